@@ -1,0 +1,95 @@
+//! Replays recorded activations forward on the tentacle and writes the
+//! deformed geometry for pictures: node positions, hexahedra, fibres with
+//! their activations, at the requested times.
+//!
+//! ```sh
+//! cargo run --release --example replay -- <results.csv> <out.json> [--fibres] [t1 t2 …]
+//! ```
+//! The CSV needs a `time` column and one `activation.<exciter>` column per
+//! exciter (as written by fmpy from the FMU outputs); row k > 0 holds the
+//! activations of the step that ended at its time. The forward replay with
+//! the same activations is exact (the inverse step *is* a forward step).
+
+use hydrostat_fmu::model::{tentacle, ExciterMode, Model};
+use hydrostat_fmu::muscle::fibre_activations;
+use hydrostat_fmu::sim::{Mode, Simulation};
+use std::sync::Arc;
+
+fn main() -> Result<(), String> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.len() < 2 {
+        return Err("usage: replay <results.csv> <out.json> [--fibres] [times…]".into());
+    }
+    let mode = if args.iter().any(|a| a == "--fibres") {
+        ExciterMode::PerFibre
+    } else {
+        ExciterMode::File
+    };
+    let times: Vec<f64> = args[2..].iter().filter_map(|a| a.parse().ok()).collect();
+    let model = Arc::new(Model::build(&tentacle::tentacle(), mode).map_err(|e| e.to_string())?);
+    let text = std::fs::read_to_string(&args[0]).map_err(|e| format!("{}: {e}", args[0]))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or("empty CSV")?.split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or(format!("CSV has no column {name:?}"))
+    };
+    let time_col = col("time")?;
+    let act_cols: Vec<usize> = model
+        .exciters
+        .iter()
+        .map(|e| col(&format!("activation.{}", e.name)))
+        .collect::<Result<_, _>>()?;
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse::<f64>().map_err(|e| format!("{v:?}: {e}")))
+                .collect()
+        })
+        .collect::<Result<_, _>>()?;
+
+    let mut sim = Simulation::new(model.clone(), "tip")?;
+    sim.mode = Mode::Forward;
+    let mut frames = Vec::new();
+    let snapshot = |sim: &Simulation| {
+        let alpha = fibre_activations(&model, &sim.state.activation);
+        serde_json::json!({
+            "time": sim.state.time,
+            "nodes": sim.state.q.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
+            "fibre_activation": alpha,
+        })
+    };
+    for (k, row) in rows.iter().enumerate() {
+        if k > 0 {
+            let dt = row[time_col] - rows[k - 1][time_col];
+            sim.excitation = act_cols.iter().map(|&c| row[c]).collect();
+            sim.advance(dt).map_err(|e| e.to_string())?;
+        }
+        if times.iter().any(|t| (t - row[time_col]).abs() < 1e-9)
+            || (times.is_empty() && k + 1 == rows.len())
+        {
+            frames.push(snapshot(&sim));
+        }
+    }
+    let out = serde_json::json!({
+        "model": model.name,
+        "rest": model.rest.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
+        "elements": model.elements.iter().map(|e| e.nodes.clone()).collect::<Vec<_>>(),
+        "fibres": model.fibres.iter().map(|f| f.nodes).collect::<Vec<_>>(),
+        "frames": frames,
+    });
+    std::fs::write(
+        &args[1],
+        serde_json::to_string(&out).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| format!("{}: {e}", args[1]))?;
+    println!(
+        "replay: {} steps, {} frames written to {}",
+        rows.len().saturating_sub(1),
+        out["frames"].as_array().map_or(0, |f| f.len()),
+        args[1]
+    );
+    Ok(())
+}

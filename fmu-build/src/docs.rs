@@ -1,0 +1,128 @@
+//! `documentation/index.html` of an FMU, generated from its definition and
+//! variable table.
+
+use hydrostat_fmu::fmi::logger::Category;
+use hydrostat_fmu::fmi::variables::{Binding, Causality};
+use hydrostat_fmu::fmi::FmuDefinition;
+use std::fmt::Write;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+pub fn index_html(def: &FmuDefinition) -> String {
+    let m = &def.model;
+    let t = &def.variables;
+    let name = esc(&def.config.name);
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{name}</title>\n\
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}}\
+table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left;vertical-align:top}}\
+code{{background:#f4f4f4}}</style>\n</head>\n<body>\n<h1>{name}</h1>\n<p>{}</p>\n",
+        esc(&m.description)
+    );
+    let _ = write!(
+        h,
+        "<p>FMI 2.0 co-simulation FMU of the model <b>{}</b>: {} nodes, {} elements, {} fibres, {} exciters ({}), \
+target set <code>{}</code> with {} points. GUID <code>{}</code>.</p>\n",
+        esc(&m.name),
+        m.rest.len(),
+        m.elements.len(),
+        m.fibres.len(),
+        m.n_exciters(),
+        def.config.exciters.name(),
+        esc(&def.config.target_set),
+        t.n_points,
+        esc(&def.guid)
+    );
+    h.push_str(
+        "<h2>How to drive it</h2>\n<ul>\n\
+<li><b>Inverse mode</b> (<code>mode = 0</code>, the default): set <code>target[i].x|y|z</code> (m) at every communication point \
+to where the target points should be; the controller computes the muscle activations (<code>activation.*</code>, 0…1) \
+that make the points (<code>marker[i].*</code>) follow. <code>tracking_error</code> is the RMS distance (m).</li>\n\
+<li><b>Input derivatives</b>: the FMU declares <code>canInterpolateInputs</code>. When the master sets first derivatives of the \
+target inputs (<code>fmi2SetRealInputDerivatives</code>, order 1, m/s; fmpy: <code>set_input_derivatives=True</code>), the controller \
+uses them as the target velocity and extrapolates the target linearly within the step. An input set without a derivative is held \
+over the step. Higher orders are ignored (fmi2Warning).</li>\n\
+<li><b>Forward mode</b> (<code>mode = 1</code>): the activations are the <code>excitation.*</code> inputs, clamped to [0, 1]; \
+replaying recorded activations reproduces the motion.</li>\n\
+<li>A communication step may span several internal steps of at most <code>h</code> and may vary from call to call.</li>\n\
+<li>A step that diverges returns fmi2Discard; the outputs keep the last good state and \
+<code>fmi2GetRealStatus(fmi2LastSuccessfulTime)</code> says when it was. Restore a saved FMU state or reset.</li>\n\
+<li>FMU states can be saved, restored and serialised; serialised states carry a format version, the model hash and a checksum, \
+and bytes of another model, version or corrupted bytes are refused.</li>\n\
+<li>Invalid inputs (NaN, infinite), unknown value references and calls in the wrong state return fmi2Error with a log message \
+and change nothing.</li>\n</ul>\n",
+    );
+    h.push_str("<h2>Log categories</h2>\n<table>\n<tr><th>category</th><th>what</th></tr>\n");
+    for c in Category::ALL {
+        let _ = writeln!(
+            h,
+            "<tr><td><code>{}</code></td><td>{}</td></tr>",
+            c.name(),
+            esc(c.description())
+        );
+    }
+    let _ = writeln!(
+        h,
+        "<tr><td><code>{}</code></td><td>{}</td></tr>\n</table>",
+        Category::ALL_NAME,
+        esc(Category::ALL_DESCRIPTION)
+    );
+    h.push_str(
+        "<h2>Exciters</h2>\n<table>\n<tr><th>exciter</th><th>fibres</th><th>weight</th></tr>\n",
+    );
+    for e in &m.exciters {
+        let _ = writeln!(
+            h,
+            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td></tr>",
+            esc(&e.name),
+            e.fibres.len(),
+            e.weight
+        );
+    }
+    h.push_str("</table>\n<h2>Variables</h2>\n<table>\n<tr><th>name</th><th>value reference</th><th>type</th><th>causality</th><th>variability</th><th>start</th><th>unit</th><th>description</th></tr>\n");
+    for v in &t.variables {
+        // long lists: the first two points, then a summary line
+        let point = match v.binding {
+            Binding::Target { point, .. } | Binding::Marker { point, .. } => Some(point),
+            _ => None,
+        };
+        if let Some(p) = point {
+            if p >= 2 {
+                if p == 2 && v.name.ends_with(".x") {
+                    let _ = writeln!(
+                        h,
+                        "<tr><td colspan=\"8\">… and so on up to point {} ({})</td></tr>",
+                        t.n_points,
+                        if v.causality == Causality::Input {
+                            "target"
+                        } else {
+                            "marker"
+                        }
+                    );
+                }
+                continue;
+            }
+        }
+        let _ = writeln!(
+            h,
+            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            esc(&v.name),
+            v.value_reference,
+            v.ty.name(),
+            v.causality.name(),
+            v.variability.name(),
+            v.start.map(|s| s.xml()).unwrap_or_default(),
+            v.unit.unwrap_or(""),
+            esc(&v.description)
+        );
+    }
+    h.push_str("</table>\n</body>\n</html>\n");
+    h
+}

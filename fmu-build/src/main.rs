@@ -1,0 +1,334 @@
+//! `fmu-build`: packages the FMUs of `fmu-build/fmus.json`.
+//!
+//! ```text
+//! cargo run --release -p fmu-build                      # build all FMUs into dist/
+//! cargo run --release -p fmu-build -- build --out DIR   # … into DIR
+//! cargo run -p fmu-build -- generate-tentacle           # write models/tentacle/tentacle.json
+//! cargo run -p fmu-build -- write-model-descriptions    # regenerate modelDescription/<fmu>/modelDescription.xml
+//! ```
+//!
+//! `build` validates every model first (a bad model stops it with the item
+//! that is wrong), builds the shared library with `cargo build --release
+//! --lib -p hydrostat-fmu`, and writes `dist/<name>.fmu` (relative to the
+//! repository root unless `--out` is given). Each FMU is a zip archive:
+//!
+//! ```text
+//! modelDescription.xml
+//! binaries/linux64/<name>.so      the crate's cdylib, renamed to the modelIdentifier
+//! resources/fmu.json              name, model file, exciter mode, target set
+//! resources/model.json            the model file
+//! documentation/index.html        the model, its variables and how to drive it
+//! ```
+//!
+//! Options of `build`: `--out DIR`, `--only NAME` (repeatable), `--lib PATH`
+//! (package this library instead of building one), `--root DIR` (the
+//! repository root; default: the one this binary was built from).
+
+mod docs;
+
+use hydrostat_fmu::fmi::{model_description, Catalogue, CatalogueEntry, FmuDefinition};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+const CATALOGUE: &str = "fmu-build/fmus.json";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("fmu-build: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+struct Options {
+    root: PathBuf,
+    out: Option<PathBuf>,
+    only: Vec<String>,
+    lib: Option<PathBuf>,
+}
+
+fn parse(args: &[String]) -> Result<Options, String> {
+    let mut o = Options {
+        root: Path::new(env!("CARGO_MANIFEST_DIR"))
+            .parent()
+            .expect("fmu-build is inside the workspace")
+            .to_path_buf(),
+        out: None,
+        only: Vec::new(),
+        lib: None,
+    };
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut value = |name: &str| {
+            it.next()
+                .cloned()
+                .ok_or_else(|| format!("{name} needs a value"))
+        };
+        match a.as_str() {
+            "--root" => o.root = PathBuf::from(value("--root")?),
+            "--out" => o.out = Some(PathBuf::from(value("--out")?)),
+            "--only" => o.only.push(value("--only")?),
+            "--lib" => o.lib = Some(PathBuf::from(value("--lib")?)),
+            other => return Err(format!("unknown option {other:?}\n{USAGE}")),
+        }
+    }
+    Ok(o)
+}
+
+const USAGE: &str =
+    "usage: fmu-build [build] [--out DIR] [--only NAME]... [--lib PATH] [--root DIR]
+       fmu-build generate-tentacle [--out FILE] [--root DIR]
+       fmu-build write-model-descriptions [--root DIR]";
+
+fn run(args: &[String]) -> Result<(), String> {
+    let (command, rest) = match args.first().map(String::as_str) {
+        Some("-h" | "--help" | "help") => {
+            println!("{USAGE}");
+            return Ok(());
+        }
+        Some(c) if !c.starts_with("--") => (c, &args[1..]),
+        _ => ("build", args),
+    };
+    let o = parse(rest)?;
+    match command {
+        "build" => build(&o),
+        "generate-tentacle" => generate_tentacle(&o),
+        "write-model-descriptions" => write_model_descriptions(&o),
+        other => Err(format!("unknown command {other:?}\n{USAGE}")),
+    }
+}
+
+fn generate_tentacle(o: &Options) -> Result<(), String> {
+    let path = o
+        .out
+        .clone()
+        .unwrap_or_else(|| o.root.join("models/tentacle/tentacle.json"));
+    let text = hydrostat_fmu::model::tentacle::tentacle().to_json();
+    write_file(&path, text.as_bytes())?;
+    println!("wrote {}", path.display());
+    Ok(())
+}
+
+/// The catalogue's entries (all, or those of `--only`), each with its
+/// model text and built definition. Any invalid model is an error.
+fn load_all(o: &Options) -> Result<Vec<(CatalogueEntry, String, FmuDefinition)>, String> {
+    let cat_path = o.root.join(CATALOGUE);
+    let text = std::fs::read_to_string(&cat_path)
+        .map_err(|e| format!("cannot read {}: {e}", cat_path.display()))?;
+    let cat = Catalogue::from_json(&text).map_err(|e| format!("{}: {e}", cat_path.display()))?;
+    for name in &o.only {
+        if !cat.fmus.iter().any(|e| &e.name == name) {
+            return Err(format!(
+                "--only {name:?}: no such FMU in {}",
+                cat_path.display()
+            ));
+        }
+    }
+    let mut out = Vec::new();
+    let mut errors = Vec::new();
+    for entry in cat.fmus {
+        if !o.only.is_empty() && !o.only.contains(&entry.name) {
+            continue;
+        }
+        let path = o.root.join(&entry.model_source);
+        let model = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) => {
+                errors.push(format!(
+                    "FMU {:?}: cannot read the model file {}: {e}",
+                    entry.name,
+                    path.display()
+                ));
+                continue;
+            }
+        };
+        match FmuDefinition::from_json(entry.config(), &model) {
+            Ok(def) => out.push((entry, model, def)),
+            Err(e) => errors.push(format!(
+                "FMU {:?}: the model {} is invalid: {e}",
+                entry.name,
+                path.display()
+            )),
+        }
+    }
+    if errors.is_empty() {
+        Ok(out)
+    } else {
+        Err(errors.join("\n"))
+    }
+}
+
+fn description_path(root: &Path, name: &str) -> PathBuf {
+    root.join("modelDescription")
+        .join(name)
+        .join("modelDescription.xml")
+}
+
+fn write_model_descriptions(o: &Options) -> Result<(), String> {
+    for (entry, _, def) in load_all(o)? {
+        let path = description_path(&o.root, &entry.name);
+        write_file(&path, model_description(&def).as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn platform() -> (&'static str, &'static str, &'static str) {
+    // (FMI platform folder, library file name of cargo, extension)
+    if cfg!(target_os = "windows") {
+        ("win64", "hydrostat_fmu.dll", "dll")
+    } else if cfg!(target_os = "macos") {
+        ("darwin64", "libhydrostat_fmu.dylib", "dylib")
+    } else {
+        ("linux64", "libhydrostat_fmu.so", "so")
+    }
+}
+
+fn target_dir(root: &Path) -> Result<PathBuf, String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(&cargo)
+        .args(["metadata", "--format-version", "1", "--no-deps"])
+        .current_dir(root)
+        .output()
+        .map_err(|e| format!("cannot run {cargo} metadata: {e}"))?;
+    if !out.status.success() {
+        return Err(format!(
+            "cargo metadata failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).map_err(|e| format!("cargo metadata output: {e}"))?;
+    v["target_directory"]
+        .as_str()
+        .map(PathBuf::from)
+        .ok_or_else(|| "cargo metadata has no target_directory".into())
+}
+
+fn build_library(root: &Path) -> Result<PathBuf, String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    println!("building the shared library: cargo build --release --lib -p hydrostat-fmu");
+    let status = Command::new(&cargo)
+        .args(["build", "--release", "--lib", "-p", "hydrostat-fmu"])
+        .current_dir(root)
+        .status()
+        .map_err(|e| format!("cannot run {cargo}: {e}"))?;
+    if !status.success() {
+        return Err(format!(
+            "cargo build --release --lib -p hydrostat-fmu failed ({status})"
+        ));
+    }
+    let lib = target_dir(root)?.join("release").join(platform().1);
+    if !lib.is_file() {
+        return Err(format!("the build did not produce {}", lib.display()));
+    }
+    Ok(lib)
+}
+
+fn build(o: &Options) -> Result<(), String> {
+    // validate every model before spending time on the build
+    let fmus = load_all(o)?;
+    let lib = match &o.lib {
+        Some(l) => l.clone(),
+        None => build_library(&o.root)?,
+    };
+    let binary = std::fs::read(&lib)
+        .map_err(|e| format!("cannot read the library {}: {e}", lib.display()))?;
+    let out_dir = o.out.clone().unwrap_or_else(|| o.root.join("dist"));
+    std::fs::create_dir_all(&out_dir)
+        .map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
+    for (entry, model_text, def) in &fmus {
+        let xml = model_description(def);
+        let checked_in = description_path(&o.root, &entry.name);
+        if std::fs::read_to_string(&checked_in).ok().as_deref() != Some(xml.as_str()) {
+            eprintln!(
+                "fmu-build: warning: {} is missing or stale; run `cargo run -p fmu-build -- write-model-descriptions`",
+                checked_in.display()
+            );
+        }
+        let mut files: Vec<(String, Vec<u8>, u32)> = vec![
+            ("modelDescription.xml".into(), xml.into_bytes(), 0o644),
+            (
+                format!("binaries/{}/{}.{}", platform().0, entry.name, platform().2),
+                binary.clone(),
+                0o755,
+            ),
+            (
+                "resources/fmu.json".into(),
+                entry.config().to_json().into_bytes(),
+                0o644,
+            ),
+            (
+                "resources/model.json".into(),
+                model_text.clone().into_bytes(),
+                0o644,
+            ),
+            (
+                "documentation/index.html".into(),
+                docs::index_html(def).into_bytes(),
+                0o644,
+            ),
+        ];
+        if let Some(doc) = &entry.documentation {
+            let p = o.root.join(doc);
+            let text = std::fs::read(&p).map_err(|e| {
+                format!(
+                    "FMU {:?}: cannot read documentation {}: {e}",
+                    entry.name,
+                    p.display()
+                )
+            })?;
+            let name = Path::new(doc)
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "README.md".into());
+            files.push((format!("documentation/{name}"), text, 0o644));
+        }
+        let path = out_dir.join(format!("{}.fmu", entry.name));
+        write_zip(&path, &files)?;
+        println!(
+            "wrote {} ({} exciters, {} variables, GUID {})",
+            path.display(),
+            def.model.n_exciters(),
+            def.variables.variables.len(),
+            def.guid
+        );
+    }
+    Ok(())
+}
+
+/// A zip with forward-slash paths, deflated, with a fixed timestamp (so the
+/// same inputs give the same archive).
+fn write_zip(path: &Path, files: &[(String, Vec<u8>, u32)]) -> Result<(), String> {
+    use zip::write::SimpleFileOptions;
+    let tmp = path.with_extension("fmu.part");
+    let f =
+        std::fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
+    let mut z = zip::ZipWriter::new(f);
+    for (name, data, mode) in files {
+        debug_assert!(!name.contains('\\'));
+        let options = SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::DEFAULT)
+            .unix_permissions(*mode);
+        z.start_file(name.as_str(), options)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        z.write_all(data)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    z.finish().map_err(|e| format!("{}: {e}", path.display()))?;
+    std::fs::rename(&tmp, path)
+        .map_err(|e| format!("cannot move {} to {}: {e}", tmp.display(), path.display()))
+}
+
+fn write_file(path: &Path, data: &[u8]) -> Result<(), String> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    std::fs::write(path, data).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Sets up and runs every test: the Rust unit and integration tests (which
+# load the built cdylib as an FMI master would), then builds the FMUs and
+# runs the fmpy test suite against the packaged .fmu files.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+cargo test --workspace --all-targets
+cargo run --release -p fmu-build
+# pytest exits 5 when it collected no test: that is a failure here too
+.venv/bin/python -m pytest -q tests/python

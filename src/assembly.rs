@@ -1,0 +1,325 @@
+//! Assembly of one step's KKT matrix and right-hand side into the fixed
+//! sparsity pattern.
+//!
+//! With h the step (s), M the lumped mass, K_e the material tangent and
+//! K_f the fibre tangent at q_k (fibre tensions from the *previous* step's
+//! activations, the same in forward and inverse mode), D = αM + βK_e + D_f
+//! the Rayleigh damping plus the fibre dashpots:
+//!
+//! ```text
+//!   A  = (1 + hα) M + (hβ + h²) K_e + h² K_f + h D_f          (kg)
+//!   b₀ = M u_k + h (f_e(q_k) + M g)                             (kg·m/s)
+//!   G  = ∂V/∂q (one row per element, hard incompressibility)   (m²)
+//!   c  = −(V(q_k) − V₀)/h                                       (m³/s)
+//!   Λ_j: nodal forces of exciter j at unit activation           (N)
+//! ```
+//!
+//! so that the step solves `[A Gᵀ; G 0] [u; μ] = [b₀ + hΛa; c]`.
+//!
+//! Each element's and fibre's local matrix is added through a scatter map
+//! computed once (local dof pair → stored entry of the upper triangle), so
+//! a step never sorts or searches.
+
+#![forbid(unsafe_code)]
+
+use crate::element;
+use crate::kkt::{KktError, KktSolver};
+use crate::material::{Definite, Material};
+use crate::model::{Incompressibility, Model};
+use crate::muscle;
+use crate::state::State;
+use nalgebra::{DMatrix, Vector3};
+
+/// Marks a local entry that is not stored (an attached dof, or the lower
+/// triangle twin of a stored entry).
+const SKIP: u32 = u32::MAX;
+
+/// The parameters of one step that assembly needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepParams {
+    /// s
+    pub h: f64,
+    /// 1/s
+    pub rayleigh_mass: f64,
+    /// s
+    pub rayleigh_stiffness: f64,
+    /// m/s²
+    pub gravity: Vector3<f64>,
+    pub incompressibility: Incompressibility,
+    pub post_stabilisation: bool,
+    /// element moduli × (1 + s·a)
+    pub activation_stiffening: f64,
+}
+
+impl StepParams {
+    /// The model's defaults.
+    pub fn from_model(model: &Model) -> StepParams {
+        let s = &model.simulation;
+        StepParams {
+            h: s.step,
+            rayleigh_mass: s.rayleigh_mass,
+            rayleigh_stiffness: s.rayleigh_stiffness,
+            gravity: Vector3::from(s.gravity),
+            incompressibility: s.incompressibility,
+            post_stabilisation: s.post_stabilisation,
+            activation_stiffening: s.activation_stiffening,
+        }
+    }
+}
+
+/// The fixed pattern, its scatter maps, and the assembled step quantities.
+pub struct Assembly {
+    pub kkt: KktSolver,
+    pub n_u: usize,
+    pub n_c: usize,
+    element_maps: Vec<Vec<u32>>,
+    fibre_maps: Vec<[u32; 36]>,
+    /// per element, the stored positions of its 8 (or 4) × 3 G entries
+    constraint_maps: Vec<Vec<u32>>,
+    diagonal: Vec<u32>,
+    /// b₀ followed by c (length n_u + n_c)
+    pub rhs0: Vec<f64>,
+    /// sparse columns of Λ in dof space: (dof, N at unit activation)
+    pub exciter_columns: Vec<Vec<(usize, f64)>>,
+    /// elastic energy at q_k, J
+    pub elastic_energy: f64,
+    /// the constraint gradients G at q_k, per element (node-local vectors)
+    pub constraint_gradients: Vec<Vec<Vector3<f64>>>,
+}
+
+fn local_dofs(model: &Model, nodes: &[usize]) -> Vec<Option<usize>> {
+    nodes
+        .iter()
+        .flat_map(|&n| (0..3).map(move |c| (n, c)))
+        .map(|(n, c)| model.dof_base[n].map(|b| b + c))
+        .collect()
+}
+
+impl Assembly {
+    /// Builds the pattern and the scatter maps for the given incompressibility.
+    pub fn new(model: &Model, incompressibility: Incompressibility) -> Result<Assembly, KktError> {
+        let n_u = model.n_dofs;
+        let n_c = model.n_constraints(incompressibility);
+        let mut entries = Vec::new();
+        let add_block = |dofs: &[Option<usize>], entries: &mut Vec<(usize, usize)>| {
+            for &r in dofs.iter().flatten() {
+                for &c in dofs.iter().flatten() {
+                    if r <= c {
+                        entries.push((r, c));
+                    }
+                }
+            }
+        };
+        let element_dofs: Vec<_> = model
+            .elements
+            .iter()
+            .map(|e| local_dofs(model, &e.nodes))
+            .collect();
+        let fibre_dofs: Vec<_> = model
+            .fibres
+            .iter()
+            .map(|f| local_dofs(model, &f.nodes))
+            .collect();
+        for d in element_dofs.iter().chain(&fibre_dofs) {
+            add_block(d, &mut entries);
+        }
+        if n_c > 0 {
+            for (e, d) in element_dofs.iter().enumerate() {
+                entries.extend(d.iter().flatten().map(|&r| (r, n_u + e)));
+            }
+        }
+        let kkt = KktSolver::new(n_u, n_c, &entries)?;
+        let map_block = |dofs: &[Option<usize>]| -> Vec<u32> {
+            let m = dofs.len();
+            let mut map = vec![SKIP; m * m];
+            for a in 0..m {
+                for b in 0..m {
+                    if let (Some(r), Some(c)) = (dofs[a], dofs[b]) {
+                        if r < c || a == b {
+                            map[a * m + b] = kkt.position(r, c).expect("entry in pattern") as u32;
+                        }
+                    }
+                }
+            }
+            map
+        };
+        let element_maps: Vec<Vec<u32>> = element_dofs.iter().map(|d| map_block(d)).collect();
+        let fibre_maps = fibre_dofs
+            .iter()
+            .map(|d| map_block(d).try_into().expect("a fibre has 6 dofs"))
+            .collect();
+        let constraint_maps = if n_c > 0 {
+            element_dofs
+                .iter()
+                .enumerate()
+                .map(|(e, d)| {
+                    d.iter()
+                        .map(|r| {
+                            r.map_or(SKIP, |r| kkt.position(r, n_u + e).expect("G entry") as u32)
+                        })
+                        .collect()
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let diagonal = (0..n_u + n_c)
+            .map(|i| kkt.position(i, i).expect("diagonal") as u32)
+            .collect();
+        Ok(Assembly {
+            kkt,
+            n_u,
+            n_c,
+            element_maps,
+            fibre_maps,
+            constraint_maps,
+            diagonal,
+            rhs0: vec![0.0; n_u + n_c],
+            exciter_columns: Vec::new(),
+            elastic_energy: 0.0,
+            constraint_gradients: Vec::new(),
+        })
+    }
+
+    /// Assembles A, G, b₀, c and Λ at the state's q_k, u_k; the fibre
+    /// tangent uses `state.activation` (the previous step's activations).
+    pub fn assemble(&mut self, model: &Model, state: &State, p: &StepParams) {
+        let h = p.h;
+        let n_u = self.n_u;
+        let q = &state.q;
+        let stiffening = self.stiffening_factors(model, state, p);
+        let values = self.kkt.values_mut();
+        values.iter_mut().for_each(|v| *v = 0.0);
+        self.rhs0.iter_mut().for_each(|v| *v = 0.0);
+
+        // mass, damping-by-mass, momentum, gravity
+        let mut force = vec![Vector3::zeros(); q.len()];
+        for (n, &m) in model.mass.iter().enumerate() {
+            force[n] += p.gravity * m;
+            if let Some(b) = model.dof_base[n] {
+                for c in 0..3 {
+                    values[self.diagonal[b + c] as usize] += (1.0 + h * p.rayleigh_mass) * m;
+                    self.rhs0[b + c] += m * state.u[n][c];
+                }
+            }
+        }
+
+        // elements: K_e into A, f_e into b₀, G rows and c
+        let k_scale = h * p.rayleigh_stiffness + h * h;
+        let mut energy = 0.0;
+        self.constraint_gradients.clear();
+        for (e, el) in model.elements.iter().enumerate() {
+            let x: Vec<Vector3<f64>> = el.nodes.iter().map(|&n| q[n]).collect();
+            let nd = 3 * el.nodes.len();
+            let mut f_local = vec![Vector3::zeros(); el.nodes.len()];
+            let mut k_local = DMatrix::zeros(nd, nd);
+            let law = &model.materials[el.material].law;
+            let scaled;
+            let material: &dyn Material = if stiffening[e] != 1.0 {
+                scaled = law.scaled(stiffening[e]);
+                &scaled
+            } else {
+                law
+            };
+            energy += element::internal_force(
+                &el.quadrature,
+                &x,
+                &Definite(material),
+                &mut f_local,
+                Some(&mut k_local),
+            );
+            let map = &self.element_maps[e];
+            for a in 0..nd {
+                for b in 0..nd {
+                    let pos = map[a * nd + b];
+                    if pos != SKIP {
+                        values[pos as usize] += k_scale * k_local[(a, b)];
+                    }
+                }
+            }
+            for (a, &n) in el.nodes.iter().enumerate() {
+                force[n] += f_local[a];
+            }
+            if self.n_c > 0 {
+                let mut g = vec![Vector3::zeros(); el.nodes.len()];
+                element::volume_gradient(&el.quadrature, &x, &mut g);
+                for (a, ga) in g.iter().enumerate() {
+                    for c in 0..3 {
+                        let pos = self.constraint_maps[e][3 * a + c];
+                        if pos != SKIP {
+                            values[pos as usize] += ga[c];
+                        }
+                    }
+                }
+                let v = element::volume(&el.quadrature, &x);
+                self.rhs0[n_u + e] = -(v - el.rest_volume) / h;
+                self.constraint_gradients.push(g);
+            }
+        }
+        self.elastic_energy = energy;
+
+        // fibres: tangent with the previous activations, dashpots
+        let alpha_prev = muscle::fibre_activations(model, &state.activation);
+        for (f, fib) in model.fibres.iter().enumerate() {
+            let tension = alpha_prev[f] * fib.max_force;
+            if tension == 0.0 && fib.damping == 0.0 {
+                continue;
+            }
+            let (n, l) = muscle::direction(q, fib.nodes);
+            let block = muscle::stiffness_block(&n, l, tension) * (h * h)
+                + n * n.transpose() * (h * fib.damping);
+            let map = &self.fibre_maps[f];
+            for a in 0..6 {
+                for b in 0..6 {
+                    let pos = map[a * 6 + b];
+                    if pos != SKIP {
+                        let sign = if (a < 3) == (b < 3) { 1.0 } else { -1.0 };
+                        values[pos as usize] += sign * block[(a % 3, b % 3)];
+                    }
+                }
+            }
+        }
+
+        for (n, f) in force.iter().enumerate() {
+            if let Some(b) = model.dof_base[n] {
+                for c in 0..3 {
+                    self.rhs0[b + c] += h * f[c];
+                }
+            }
+        }
+
+        self.exciter_columns = muscle::exciter_columns(model, q)
+            .into_iter()
+            .map(|col| {
+                let mut out = Vec::with_capacity(3 * col.len());
+                for (n, f) in col {
+                    if let Some(b) = model.dof_base[n] {
+                        out.extend((0..3).map(|c| (b + c, f[c])));
+                    }
+                }
+                out
+            })
+            .collect();
+    }
+
+    /// Per-element modulus factor 1 + s·max_b ᾱ_b over the bundles b that
+    /// occupy the element, ᾱ_b the mean fibre activation of bundle b (from
+    /// the previous step's activations).
+    fn stiffening_factors(&self, model: &Model, state: &State, p: &StepParams) -> Vec<f64> {
+        let mut factor = vec![1.0; model.elements.len()];
+        if p.activation_stiffening == 0.0 {
+            return factor;
+        }
+        let alpha = muscle::fibre_activations(model, &state.activation);
+        for b in &model.bundles {
+            if b.fibres.is_empty() {
+                continue;
+            }
+            let mean = b.fibres.iter().map(|&f| alpha[f]).sum::<f64>() / b.fibres.len() as f64;
+            for &e in &b.elements {
+                factor[e] = f64::max(factor[e], 1.0 + p.activation_stiffening * mean);
+            }
+        }
+        factor
+    }
+}

@@ -1,0 +1,119 @@
+//! Current element volume and its gradient.
+//!
+//! `V(x) = Σ_q w_q det F_q` (m^3). Since `w det F = w_Gauss det(∂x/∂ξ)`, and
+//! `det(∂x/∂ξ)` of a trilinear hex has degree ≤ 2 per natural axis, the
+//! 2×2×2 rule makes this the exact volume of the (generally non-planar
+//! faced) trilinear hex; for the tet it is exact too.
+//!
+//! `∂V/∂x_a = Σ_q w_q cof(F_q) ∂N_a/∂X` (m^2), from `∂ det F/∂F = cof F`.
+
+use super::{deformation_gradient, QuadPoint};
+use crate::material::cofactor;
+use nalgebra::Vector3;
+
+/// Current volume `Σ_q w_q det F_q`, m^3.
+pub fn volume(qps: &[QuadPoint], x: &[Vector3<f64>]) -> f64 {
+    qps.iter()
+        .map(|qp| qp.weight * deformation_gradient(qp, x).determinant())
+        .sum()
+}
+
+/// `∂V/∂x_a` (m^2) written into `grad` (overwritten, length = node count).
+pub fn volume_gradient(qps: &[QuadPoint], x: &[Vector3<f64>], grad: &mut [Vector3<f64>]) {
+    assert_eq!(grad.len(), x.len(), "volume_gradient: grad length");
+    grad.fill(Vector3::zeros());
+    for qp in qps {
+        let c = qp.weight * cofactor(&deformation_gradient(qp, x));
+        for (g, ga) in grad.iter_mut().zip(&qp.grad) {
+            *g += c * ga;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::element::testing::{affine, deformed, distorted_hex, distorted_tet, unit_cube};
+    use crate::element::{rest_quadrature, ElementKind};
+    use crate::material::testing::Rng;
+    use nalgebra::Matrix3;
+
+    #[test]
+    fn unit_cube_volume_is_one() {
+        let rest = unit_cube();
+        let qps = rest_quadrature(ElementKind::Hex8, &rest).unwrap();
+        assert!((volume(&qps, &rest) - 1.0).abs() < 1e-15);
+        let tet = [Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z()];
+        let qps = rest_quadrature(ElementKind::Tet4, &tet).unwrap();
+        assert!((volume(&qps, &tet) - 1.0 / 6.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn affine_map_scales_volume_by_det() {
+        let mut rng = Rng::new(41);
+        let rest = distorted_hex(&mut rng, 0.2);
+        let qps = rest_quadrature(ElementKind::Hex8, &rest).unwrap();
+        let v0 = volume(&qps, &rest);
+        let a = rng.deformation(0.5, 1.5);
+        let x = affine(&rest, &a, &rng.vector(3.0));
+        assert!((volume(&qps, &x) - a.determinant() * v0).abs() < 1e-13 * v0);
+    }
+
+    #[test]
+    fn hex_volume_is_exact_against_three_point_gauss() {
+        // Independent integration of det(∂x/∂ξ) with the 3×3×3 rule.
+        let mut rng = Rng::new(42);
+        let rest = distorted_hex(&mut rng, 0.2);
+        let x = deformed(&mut rng, &rest, 0.15);
+        let qps = rest_quadrature(ElementKind::Hex8, &rest).unwrap();
+        let (pts, wts) = (
+            [-(0.6f64.sqrt()), 0.0, 0.6f64.sqrt()],
+            [5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0],
+        );
+        let mut v3 = 0.0;
+        for i in 0..3 {
+            for j in 0..3 {
+                for k in 0..3 {
+                    let dn = ElementKind::Hex8.shape_grad_natural([pts[i], pts[j], pts[k]]);
+                    let mut jac = Matrix3::zeros();
+                    for (xa, ga) in x.iter().zip(&dn) {
+                        jac += xa * ga.transpose();
+                    }
+                    v3 += wts[i] * wts[j] * wts[k] * jac.determinant();
+                }
+            }
+        }
+        let v2 = volume(&qps, &x);
+        assert!((v2 - v3).abs() < 1e-13 * v3.abs(), "{v2} vs {v3}");
+    }
+
+    #[test]
+    fn volume_gradient_matches_finite_differences() {
+        let mut rng = Rng::new(43);
+        for (kind, rest) in [
+            (ElementKind::Hex8, distorted_hex(&mut rng, 0.2)),
+            (ElementKind::Tet4, distorted_tet(&mut rng, 0.2)),
+        ] {
+            let qps = rest_quadrature(kind, &rest).unwrap();
+            let x = deformed(&mut rng, &rest, 0.1);
+            let mut grad = vec![Vector3::zeros(); x.len()];
+            volume_gradient(&qps, &x, &mut grad);
+            let h = 1e-6;
+            let mut err: f64 = 0.0;
+            let mut norm: f64 = 0.0;
+            for a in 0..x.len() {
+                for i in 0..3 {
+                    let (mut xp, mut xm) = (x.clone(), x.clone());
+                    xp[a][i] += h;
+                    xm[a][i] -= h;
+                    let fd = (volume(&qps, &xp) - volume(&qps, &xm)) / (2.0 * h);
+                    err = err.max((fd - grad[a][i]).abs());
+                    norm = norm.max(grad[a][i].abs());
+                }
+            }
+            assert!(err <= 1e-7 * norm, "{kind:?}: {err:e} vs {norm:e}");
+            // translation invariance
+            assert!(grad.iter().sum::<Vector3<f64>>().norm() < 1e-12 * norm);
+        }
+    }
+}

@@ -1,0 +1,858 @@
+//! One FMU instance: the simulation it drives, its parameters, the state
+//! machine and the logger. Safe Rust: `ffi` turns the C arguments into
+//! slices and strings and calls these methods through [`Instance::call`],
+//! which checks the state machine first.
+//!
+//! Errors come in three kinds ([`FmiError`]):
+//! - *rejected* calls (wrong state, unknown value reference, wrong type, a
+//!   NaN or infinite value, a NULL pointer, a bad argument): fmi2Error with
+//!   a message, and **nothing changes**: the instance stays in its state
+//!   and can be used with valid arguments;
+//! - *discarded* steps (the step diverged or the factorisation failed):
+//!   fmi2Discard, state stepFailed, the outputs and
+//!   `fmi2GetRealStatus(fmi2LastSuccessfulTime)` show the last good state;
+//!   restore a saved state or call fmi2Reset to go on;
+//! - *failures* (an internal error or panic): fmi2Error and state error;
+//!   fmi2Reset or fmi2SetFMUstate bring the instance back.
+//!
+//! Inputs: a target input set at the current time is the target at that
+//! time; with an order-1 input derivative it moves with that velocity
+//! within the next step (the controller also uses it as the target
+//! velocity); an input set without a derivative is held over the step.
+//! Inputs not set again keep their last value and velocity (extrapolated).
+
+#![forbid(unsafe_code)]
+
+use super::config::Exciters;
+use super::definition::FmuDefinition;
+use super::logger::{Category, LogSink, Logger};
+use super::resources;
+use super::saved_state::SavedState;
+use super::state_machine::{Function, MachineState};
+use super::types::{Status, StatusKind};
+use super::variables::{Binding, Causality, Settings, Value, VarType, Variability, Variable};
+use crate::integrator::StepError;
+use crate::sim::{Mode, Simulation};
+use nalgebra::Vector3;
+use std::sync::Arc;
+
+/// Why a call did not return fmi2OK.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FmiError {
+    pub status: Status,
+    pub message: String,
+    /// the state the instance goes to (`None`: unchanged)
+    pub next: Option<MachineState>,
+}
+
+impl FmiError {
+    /// Refused without any change.
+    pub fn rejected(message: impl Into<String>) -> FmiError {
+        FmiError {
+            status: Status::Error,
+            message: message.into(),
+            next: None,
+        }
+    }
+
+    /// Failed: the instance goes to the error state.
+    pub fn failed(message: impl Into<String>) -> FmiError {
+        FmiError {
+            status: Status::Error,
+            message: message.into(),
+            next: Some(MachineState::Error),
+        }
+    }
+
+    /// Not supported in this situation (e.g. a status kind): fmi2Discard, no change.
+    pub fn discard(message: impl Into<String>) -> FmiError {
+        FmiError {
+            status: Status::Discard,
+            message: message.into(),
+            next: None,
+        }
+    }
+}
+
+pub type FmiResult<T> = Result<T, FmiError>;
+
+/// Relative tolerance on communication points (masters pass step sizes as
+/// differences of times).
+pub const TIME_TOLERANCE: f64 = 1e-9;
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= TIME_TOLERANCE * 1f64.max(a.abs()).max(b.abs())
+}
+
+pub struct Instance {
+    pub name: String,
+    pub def: Arc<FmuDefinition>,
+    logger: Logger,
+    machine: MachineState,
+    sim: Simulation,
+    settings: Settings,
+    defaults: Settings,
+    /// per target coordinate, since the last step
+    value_set: Vec<bool>,
+    derivative_set: Vec<bool>,
+    start_time: f64,
+    stop_time: Option<f64>,
+    last_successful_time: f64,
+    resource_dir: String,
+}
+
+impl Instance {
+    /// `fmi2Instantiate` after the pointer checks: loads the resources,
+    /// checks the GUID, builds the simulation.
+    pub fn instantiate(
+        name: &str,
+        guid: &str,
+        resource_location: &str,
+        sink: Option<Box<dyn LogSink>>,
+        logging_on: bool,
+    ) -> Result<Instance, (String, Logger)> {
+        let logger = Logger::new(sink, logging_on);
+        let result = (|| {
+            let dir = resources::resource_dir(resource_location)?;
+            let def = resources::load(&dir)?;
+            if def.guid != guid {
+                return Err(format!(
+                    "the GUID {guid:?} does not match this FMU's {:?} (model {:?} in {}): the modelDescription.xml and the resources do not belong together",
+                    def.guid,
+                    def.config.name,
+                    dir.display()
+                ));
+            }
+            Ok((def, dir))
+        })();
+        let (def, dir) = match result {
+            Ok(x) => x,
+            Err(e) => return Err((format!("fmi2Instantiate: {e}"), logger)),
+        };
+        match Instance::new(name, Arc::new(def), logger, dir.display().to_string()) {
+            Ok(i) => Ok(i),
+            Err((e, l)) => Err((format!("fmi2Instantiate: {e}"), l)),
+        }
+    }
+
+    /// An instance of an already loaded definition (no GUID check).
+    pub fn new(
+        name: &str,
+        def: Arc<FmuDefinition>,
+        logger: Logger,
+        resource_dir: String,
+    ) -> Result<Instance, (String, Logger)> {
+        let defaults = Settings::defaults(&def.model);
+        let sim = match Instance::fresh_simulation(&def, &defaults) {
+            Ok(s) => s,
+            Err(e) => return Err((e, logger)),
+        };
+        let n = 3 * def.variables.n_points;
+        let inst = Instance {
+            name: name.to_string(),
+            logger,
+            machine: MachineState::Instantiated,
+            sim,
+            settings: defaults.clone(),
+            defaults,
+            value_set: vec![false; n],
+            derivative_set: vec![false; n],
+            start_time: 0.0,
+            stop_time: None,
+            last_successful_time: 0.0,
+            resource_dir,
+            def,
+        };
+        inst.event(&format!(
+            "instantiated {:?}: model {:?}, {} exciters ({}), {} target points of set {:?}, {} variables; resources in {}",
+            inst.def.config.name,
+            inst.def.model.name,
+            inst.def.model.n_exciters(),
+            match inst.def.config.exciters {
+                Exciters::File => "from the model file",
+                Exciters::PerFibre => "one per fibre",
+            },
+            inst.def.variables.n_points,
+            inst.def.config.target_set,
+            inst.def.variables.variables.len(),
+            inst.resource_dir
+        ));
+        Ok(inst)
+    }
+
+    fn fresh_simulation(def: &FmuDefinition, settings: &Settings) -> Result<Simulation, String> {
+        let mut sim = Simulation::new(Arc::clone(&def.model), &def.config.target_set)?;
+        settings.apply(&mut sim)?;
+        Ok(sim)
+    }
+
+    pub fn state(&self) -> MachineState {
+        self.machine
+    }
+
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+
+    pub fn logger(&self) -> &Logger {
+        &self.logger
+    }
+
+    fn event(&self, message: &str) {
+        self.logger.log(Status::Ok, Category::Events, message);
+    }
+
+    /// Runs `body` if `f` is allowed in the current state; logs and applies
+    /// the outcome of an error.
+    pub fn call(
+        &mut self,
+        f: Function,
+        body: impl FnOnce(&mut Instance) -> FmiResult<Status>,
+    ) -> Status {
+        if let Err(m) = f.check(self.machine) {
+            self.logger.status(Status::Error, &m);
+            return Status::Error;
+        }
+        match body(self) {
+            Ok(s) => s,
+            Err(e) => {
+                self.logger
+                    .status(e.status, &format!("{}: {}", f.name(), e.message));
+                if let Some(next) = e.next {
+                    self.machine = next;
+                }
+                e.status
+            }
+        }
+    }
+
+    /// After a panic inside a call: error state and a message.
+    pub fn on_panic(&mut self, f: Function, message: &str) {
+        self.machine = MachineState::Error;
+        self.logger.status(
+            Status::Error,
+            &format!(
+                "{}: internal error (panic: {message}); the instance is in the error state: call fmi2Reset or restore a saved FMU state",
+                f.name()
+            ),
+        );
+    }
+
+    /// Logs an error that happened before the instance could be reached
+    /// (e.g. a NULL argument found by `ffi`).
+    pub fn log_error(&self, message: &str) {
+        self.logger.status(Status::Error, message);
+    }
+
+    // ----- life cycle -------------------------------------------------
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> FmiResult<Status> {
+        let unknown = self.logger.set_debug_logging(on, categories);
+        if unknown.is_empty() {
+            Ok(Status::Ok)
+        } else {
+            let msg = format!(
+                "fmi2SetDebugLogging: unknown log categories ignored: {} (known: {}, {})",
+                unknown.join(", "),
+                Category::ALL
+                    .iter()
+                    .map(|c| c.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                Category::ALL_NAME
+            );
+            self.logger.status(Status::Warning, &msg);
+            Ok(Status::Warning)
+        }
+    }
+
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> FmiResult<Status> {
+        if !start.is_finite() {
+            return Err(FmiError::rejected(format!(
+                "startTime {start} is not finite"
+            )));
+        }
+        if let Some(s) = stop {
+            if !(s.is_finite() && s >= start) {
+                return Err(FmiError::rejected(format!(
+                    "stopTime {s} is not finite or before startTime {start}"
+                )));
+            }
+        }
+        self.start_time = start;
+        self.stop_time = stop;
+        self.sim.state.time = start;
+        self.sim.target_time = start;
+        self.last_successful_time = start;
+        Ok(Status::Ok)
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> FmiResult<Status> {
+        self.machine = MachineState::InitializationMode;
+        self.event("entered initialization mode");
+        Ok(Status::Ok)
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> FmiResult<Status> {
+        self.machine = MachineState::StepComplete;
+        self.last_successful_time = self.sim.state.time;
+        self.event(&format!(
+            "exited initialization mode at t = {} s: mode {}, h = {} s",
+            self.sim.state.time,
+            match self.settings.mode {
+                Mode::Inverse => "inverse",
+                Mode::Forward => "forward",
+            },
+            self.settings.h
+        ));
+        Ok(Status::Ok)
+    }
+
+    pub fn terminate(&mut self) -> FmiResult<Status> {
+        self.machine = MachineState::Terminated;
+        self.event(&format!(
+            "terminated at t = {} s after {} internal steps",
+            self.sim.state.time, self.sim.state.steps
+        ));
+        Ok(Status::Ok)
+    }
+
+    pub fn reset(&mut self) -> FmiResult<Status> {
+        let sim =
+            Instance::fresh_simulation(&self.def, &self.defaults).map_err(FmiError::failed)?;
+        self.sim = sim;
+        self.settings = self.defaults.clone();
+        self.value_set.iter_mut().for_each(|b| *b = false);
+        self.derivative_set.iter_mut().for_each(|b| *b = false);
+        self.start_time = 0.0;
+        self.stop_time = None;
+        self.last_successful_time = 0.0;
+        self.machine = MachineState::Instantiated;
+        self.event("reset: back to the instantiated state with the start values");
+        Ok(Status::Ok)
+    }
+
+    // ----- variables ----------------------------------------------------
+
+    fn variable(&self, vr: u32, ty: VarType) -> FmiResult<&Variable> {
+        let v = self.def.variables.get(vr).ok_or_else(|| {
+            FmiError::rejected(format!(
+                "unknown value reference {vr} (this FMU has no variable with it)"
+            ))
+        })?;
+        if v.ty != ty {
+            return Err(FmiError::rejected(format!(
+                "value reference {vr} is {} ({}), not a {} variable",
+                v.name,
+                v.ty.name(),
+                ty.name()
+            )));
+        }
+        Ok(v)
+    }
+
+    fn now(&self) -> f64 {
+        self.sim.state.time
+    }
+
+    fn value(&self, v: &Variable, markers: &mut Option<Vec<Vector3<f64>>>) -> Value {
+        match v.binding {
+            Binding::Param(p) => self.settings.get(p),
+            Binding::Target { point, axis } => Value::Real(self.sim.targets[point][axis]),
+            Binding::Excitation(j) => Value::Real(self.sim.excitation[j]),
+            Binding::Activation(j) => Value::Real(self.sim.state.activation[j]),
+            Binding::Marker { point, axis } => {
+                let m = markers.get_or_insert_with(|| self.sim.markers());
+                Value::Real(m[point][axis])
+            }
+            Binding::TrackingError => Value::Real(if self.sim.state.steps == 0 {
+                self.sim.tracking_error()
+            } else {
+                self.sim.last.tracking_error
+            }),
+            Binding::QpStatus => Value::Integer(self.sim.last.qp_status),
+        }
+    }
+
+    fn get_values(&self, vrs: &[u32], ty: VarType) -> FmiResult<Vec<Value>> {
+        let mut markers = None;
+        vrs.iter()
+            .map(|&vr| Ok(self.value(self.variable(vr, ty)?, &mut markers)))
+            .collect()
+    }
+
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> FmiResult<Status> {
+        for (o, v) in out.iter_mut().zip(self.get_values(vrs, VarType::Real)?) {
+            if let Value::Real(x) = v {
+                *o = x;
+            }
+        }
+        Ok(Status::Ok)
+    }
+
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> FmiResult<Status> {
+        for (o, v) in out.iter_mut().zip(self.get_values(vrs, VarType::Integer)?) {
+            if let Value::Integer(x) = v {
+                *o = x;
+            }
+        }
+        Ok(Status::Ok)
+    }
+
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> FmiResult<Status> {
+        for (o, v) in out.iter_mut().zip(self.get_values(vrs, VarType::Boolean)?) {
+            if let Value::Boolean(x) = v {
+                *o = x;
+            }
+        }
+        Ok(Status::Ok)
+    }
+
+    /// There are no String variables: any value reference is unknown.
+    pub fn no_strings(&mut self, vrs: &[u32]) -> FmiResult<Status> {
+        match vrs.first() {
+            None => Ok(Status::Ok),
+            Some(&vr) => match self.def.variables.get(vr) {
+                None => Err(FmiError::rejected(format!(
+                    "unknown value reference {vr} (this FMU has no String variables)"
+                ))),
+                Some(v) => Err(FmiError::rejected(format!(
+                    "value reference {vr} is {} ({}); this FMU has no String variables",
+                    v.name,
+                    v.ty.name()
+                ))),
+            },
+        }
+    }
+
+    /// May this variable be set now?
+    fn settable(&self, v: &Variable) -> FmiResult<()> {
+        match v.causality {
+            Causality::Output => Err(FmiError::rejected(format!("{} is an output: outputs cannot be set", v.name))),
+            Causality::Parameter
+                if v.variability == Variability::Fixed
+                    && !matches!(self.machine, MachineState::Instantiated | MachineState::InitializationMode) =>
+            {
+                Err(FmiError::rejected(format!(
+                    "{} is a fixed parameter: it can only be set before fmi2ExitInitializationMode (state is {})",
+                    v.name,
+                    self.machine.name()
+                )))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Moves all targets to their extrapolated values at `t` and makes `t`
+    /// the time they refer to.
+    fn rebase_targets(&mut self, t: f64) {
+        if self.sim.target_time != t {
+            self.sim.targets = self.sim.targets_at(t);
+            self.sim.target_time = t;
+        }
+    }
+
+    fn set_values(&mut self, vrs: &[u32], values: Vec<Value>) -> FmiResult<Status> {
+        let ty = values.first().map(|v| v.ty());
+        // validate everything first: a refused call changes nothing
+        let mut plan = Vec::with_capacity(vrs.len());
+        for (&vr, &val) in vrs.iter().zip(&values) {
+            let v = self.variable(vr, ty.expect("non-empty"))?;
+            self.settable(v)?;
+            match (v.binding, val) {
+                (_, Value::Real(x)) if !x.is_finite() => {
+                    return Err(FmiError::rejected(format!(
+                        "{} = {x} is not finite: the value was not set",
+                        v.name
+                    )));
+                }
+                (Binding::Param(p), val) => Settings::check(p, val).map_err(FmiError::rejected)?,
+                _ => {}
+            }
+            plan.push((v.binding, val));
+        }
+        let mut params_changed = false;
+        let now = self.now();
+        for (binding, val) in plan {
+            match (binding, val) {
+                (Binding::Param(p), val) => {
+                    self.settings.set(p, val).map_err(FmiError::rejected)?;
+                    params_changed = true;
+                }
+                (Binding::Target { point, axis }, Value::Real(x)) => {
+                    self.rebase_targets(now);
+                    self.sim.targets[point][axis] = x;
+                    self.value_set[3 * point + axis] = true;
+                }
+                (Binding::Excitation(j), Value::Real(x)) => self.sim.excitation[j] = x,
+                _ => unreachable!("only inputs and parameters pass settable()"),
+            }
+        }
+        if params_changed {
+            self.settings
+                .apply(&mut self.sim)
+                .map_err(|e| FmiError::failed(format!("applying the parameters failed: {e}")))?;
+        }
+        Ok(Status::Ok)
+    }
+
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmiResult<Status> {
+        self.set_values(vrs, values.iter().map(|&x| Value::Real(x)).collect())
+    }
+
+    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> FmiResult<Status> {
+        self.set_values(vrs, values.iter().map(|&x| Value::Integer(x)).collect())
+    }
+
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> FmiResult<Status> {
+        self.set_values(vrs, values.iter().map(|&x| Value::Boolean(x)).collect())
+    }
+
+    /// `fmi2SetRealInputDerivatives`: order 1 on a target input is its
+    /// velocity (m/s). Derivatives of the excitation inputs and orders above
+    /// 1 are ignored (fmi2Warning).
+    pub fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> FmiResult<Status> {
+        let mut plan = Vec::new();
+        let mut ignored = Vec::new();
+        for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(values) {
+            let v = self.variable(vr, VarType::Real)?;
+            if v.causality != Causality::Input {
+                return Err(FmiError::rejected(format!(
+                    "{} is not an input: only inputs have input derivatives",
+                    v.name
+                )));
+            }
+            if order < 1 {
+                return Err(FmiError::rejected(format!(
+                    "derivative order {order} of {} is not positive",
+                    v.name
+                )));
+            }
+            if !x.is_finite() {
+                return Err(FmiError::rejected(format!(
+                    "derivative of order {order} of {} = {x} is not finite",
+                    v.name
+                )));
+            }
+            match (v.binding, order) {
+                (Binding::Target { point, axis }, 1) => plan.push((point, axis, x)),
+                _ => ignored.push(format!("{} (order {order})", v.name)),
+            }
+        }
+        let now = self.now();
+        if !plan.is_empty() {
+            self.rebase_targets(now);
+        }
+        for (point, axis, x) in plan {
+            self.sim.target_velocities[point][axis] = x;
+            self.derivative_set[3 * point + axis] = true;
+        }
+        if ignored.is_empty() {
+            Ok(Status::Ok)
+        } else {
+            let msg = format!(
+                "fmi2SetRealInputDerivatives: ignored (only first derivatives of the target inputs are used): {}",
+                ignored.join(", ")
+            );
+            self.logger.status(Status::Warning, &msg);
+            Ok(Status::Warning)
+        }
+    }
+
+    // ----- stepping ----------------------------------------------------
+
+    pub fn do_step(&mut self, t: f64, step: f64) -> FmiResult<Status> {
+        if !(t.is_finite() && step.is_finite() && step > 0.0) {
+            return Err(FmiError::rejected(format!(
+                "currentCommunicationPoint = {t} s and communicationStepSize = {step} s: both must be finite and the step positive"
+            )));
+        }
+        let now = self.now();
+        if !close(t, now) {
+            return Err(FmiError::rejected(format!(
+                "currentCommunicationPoint {t} s is not the FMU's time {now} s (a master that wants to go back restores a saved FMU state)"
+            )));
+        }
+        if let Some(stop) = self.stop_time {
+            if !(t + step <= stop || close(t + step, stop)) {
+                return Err(FmiError::rejected(format!(
+                    "the step to {} s goes beyond the stopTime {stop} s",
+                    t + step
+                )));
+            }
+        }
+        // the targets over the step, extrapolated with the velocities the
+        // step will use, must stay finite
+        let t_end = t + step;
+        for k in 0..self.value_set.len() {
+            let held = self.value_set[k] && !self.derivative_set[k];
+            let (p, c) = (k / 3, k % 3);
+            let v = if held {
+                0.0
+            } else {
+                self.sim.target_velocities[p][c]
+            };
+            let x = self.sim.targets[p][c] + v * (t_end - self.sim.target_time);
+            if !x.is_finite() {
+                return Err(FmiError::rejected(format!(
+                    "target[{}].{} extrapolated with its derivative {v} m/s to t = {t_end} s is not finite",
+                    p + 1,
+                    ["x", "y", "z"][c]
+                )));
+            }
+        }
+        // master's clock; inputs referenced to it
+        self.rebase_targets(now);
+        self.sim.state.time = t;
+        self.sim.target_time = t;
+        for k in 0..self.value_set.len() {
+            if self.value_set[k] && !self.derivative_set[k] {
+                self.sim.target_velocities[k / 3][k % 3] = 0.0;
+            }
+        }
+        self.value_set.iter_mut().for_each(|b| *b = false);
+        self.derivative_set.iter_mut().for_each(|b| *b = false);
+        let steps0 = self.sim.state.steps;
+        let wall = std::time::Instant::now();
+        let result = self.sim.advance(step);
+        self.last_successful_time = self.sim.state.time;
+        match result {
+            Ok(summary) => {
+                self.logger.log(
+                    Status::Ok,
+                    Category::Step,
+                    &format!(
+                        "t = {t} -> {} s: {} internal steps, qp_status {}, tracking error {:.3e} m, {:.2} ms",
+                        self.sim.state.time,
+                        self.sim.state.steps - steps0,
+                        summary.qp_status,
+                        summary.tracking_error,
+                        wall.elapsed().as_secs_f64() * 1e3
+                    ),
+                );
+                if self.sim.mode == Mode::Inverse && summary.qp_status > 0 {
+                    self.logger.status(
+                        Status::Warning,
+                        &format!(
+                            "fmi2DoStep: the QP of the last internal step before t = {} s ended with status {} ({}); the activations are the best effort",
+                            self.sim.state.time,
+                            summary.qp_status,
+                            if summary.qp_status == 1 { "iteration limit" } else { "numerical failure" }
+                        ),
+                    );
+                    return Ok(Status::Warning);
+                }
+                Ok(Status::Ok)
+            }
+            Err(e @ (StepError::Diverged(_) | StepError::Factorisation(_))) => Err(FmiError {
+                status: Status::Discard,
+                message: format!(
+                    "the step from {t} s to {} s was not completed ({e}); the outputs show the last good state at t = {} s (fmi2LastSuccessfulTime); restore a saved FMU state (e.g. to retry with a smaller h) or call fmi2Reset",
+                    t + step,
+                    self.sim.state.time
+                ),
+                next: Some(MachineState::StepFailed),
+            }),
+            Err(e) => Err(FmiError::failed(format!(
+                "the step from {t} s failed at t = {} s: {e}",
+                self.sim.state.time
+            ))),
+        }
+    }
+
+    pub fn get_status(&mut self, kind: StatusKind) -> FmiResult<Status> {
+        Err(FmiError::discard(format!(
+            "{} is not available: this FMU steps synchronously (fmi2GetStatus)",
+            kind.name()
+        )))
+    }
+
+    pub fn get_real_status(&mut self, kind: StatusKind) -> FmiResult<f64> {
+        match kind {
+            StatusKind::LastSuccessfulTime => Ok(self.last_successful_time),
+            k => Err(FmiError::discard(format!(
+                "{} is not a Real status",
+                k.name()
+            ))),
+        }
+    }
+
+    pub fn get_boolean_status(&mut self, kind: StatusKind) -> FmiResult<bool> {
+        match kind {
+            StatusKind::Terminated => Ok(false),
+            k => Err(FmiError::discard(format!(
+                "{} is not a Boolean status",
+                k.name()
+            ))),
+        }
+    }
+
+    // ----- FMU state ---------------------------------------------------
+
+    pub fn save(&self) -> SavedState {
+        SavedState {
+            model_hash: self.def.model.hash,
+            machine: self.machine,
+            settings: self.settings.clone(),
+            value_set: self.value_set.clone(),
+            derivative_set: self.derivative_set.clone(),
+            start_time: self.start_time,
+            stop_time: self.stop_time,
+            last_successful_time: self.last_successful_time,
+            snapshot: self.sim.snapshot(),
+        }
+    }
+
+    pub fn restore(&mut self, s: &SavedState) -> FmiResult<Status> {
+        if s.model_hash != self.def.model.hash {
+            return Err(FmiError::rejected("the FMU state belongs to another model"));
+        }
+        if s.value_set.len() != self.value_set.len()
+            || s.derivative_set.len() != self.derivative_set.len()
+        {
+            return Err(FmiError::rejected(
+                "the FMU state does not fit this model (target counts differ)",
+            ));
+        }
+        self.sim.restore(&s.snapshot).map_err(FmiError::rejected)?;
+        s.settings
+            .apply(&mut self.sim)
+            .map_err(|e| FmiError::failed(format!("restoring the parameters failed: {e}")))?;
+        self.settings = s.settings.clone();
+        self.value_set.clone_from(&s.value_set);
+        self.derivative_set.clone_from(&s.derivative_set);
+        self.start_time = s.start_time;
+        self.stop_time = s.stop_time;
+        self.last_successful_time = s.last_successful_time;
+        self.machine = s.machine;
+        self.event(&format!(
+            "FMU state restored: t = {} s, state {}",
+            self.sim.state.time,
+            self.machine.name()
+        ));
+        Ok(Status::Ok)
+    }
+
+    pub fn deserialize(&self, bytes: &[u8]) -> FmiResult<SavedState> {
+        let s = SavedState::from_bytes(bytes, self.def.model.hash, &self.defaults)
+            .map_err(FmiError::rejected)?;
+        let snap = &s.snapshot;
+        let model = &self.def.model;
+        let fits = snap.state.q.len() == model.rest.len()
+            && snap.state.u.len() == model.rest.len()
+            && snap.state.activation.len() == model.n_exciters()
+            && snap.excitation.len() == model.n_exciters()
+            && snap.targets.len() == self.def.variables.n_points
+            && snap.target_velocities.len() == self.def.variables.n_points
+            && s.value_set.len() == self.value_set.len();
+        if !fits {
+            return Err(FmiError::rejected(
+                "the saved state's sizes do not fit this model",
+            ));
+        }
+        Ok(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fmi::config::FmuConfig;
+    use crate::fmi::logger::testing::Capture;
+
+    fn instance() -> (Instance, Capture) {
+        let config = FmuConfig {
+            name: "tentacle".into(),
+            model: "model.json".into(),
+            exciters: Exciters::File,
+            target_set: "tip".into(),
+        };
+        let def = FmuDefinition::from_json(config, &crate::model::tentacle::tentacle().to_json())
+            .unwrap();
+        let cap = Capture::default();
+        let logger = Logger::new(Some(Box::new(cap.clone())), false);
+        let inst = Instance::new("t", Arc::new(def), logger, "/nowhere".into())
+            .map_err(|e| e.0)
+            .unwrap();
+        (inst, cap)
+    }
+
+    #[test]
+    fn error_state_allows_reset_and_restore_only() {
+        let (mut inst, cap) = instance();
+        inst.call(Function::EnterInitializationMode, |i| {
+            i.enter_initialization_mode()
+        });
+        inst.call(Function::ExitInitializationMode, |i| {
+            i.exit_initialization_mode()
+        });
+        let saved = inst.save();
+        inst.machine = MachineState::Error;
+        assert_eq!(
+            inst.call(Function::SetReal, |i| i
+                .set_real(&[super::super::variables::VR_TARGET_BASE], &[0.0])),
+            Status::Error
+        );
+        assert!(cap
+            .messages()
+            .last()
+            .unwrap()
+            .2
+            .contains("not allowed in state error"));
+        assert_eq!(
+            inst.call(Function::DoStep, |i| i.do_step(0.0, 0.01)),
+            Status::Error
+        );
+        let mut out = [0.0];
+        assert_eq!(
+            inst.call(Function::GetReal, |i| i
+                .get_real(&[super::super::variables::VR_TRACKING_ERROR], &mut out)),
+            Status::Ok
+        );
+        // restoring a state taken in stepComplete brings it back there
+        assert_eq!(
+            inst.call(Function::SetFmuState, |i| i.restore(&saved)),
+            Status::Ok
+        );
+        assert_eq!(inst.state(), MachineState::StepComplete);
+        inst.machine = MachineState::Error;
+        assert_eq!(inst.call(Function::Reset, |i| i.reset()), Status::Ok);
+        assert_eq!(inst.state(), MachineState::Instantiated);
+    }
+
+    #[test]
+    fn panic_moves_to_the_error_state() {
+        let (mut inst, cap) = instance();
+        inst.on_panic(Function::DoStep, "boom");
+        assert_eq!(inst.state(), MachineState::Error);
+        let m = cap.messages();
+        assert!(m
+            .last()
+            .unwrap()
+            .2
+            .contains("fmi2DoStep: internal error (panic: boom)"));
+    }
+
+    #[test]
+    fn saved_state_bytes_round_trip() {
+        let (mut inst, _) = instance();
+        inst.call(Function::EnterInitializationMode, |i| {
+            i.enter_initialization_mode()
+        });
+        inst.call(Function::ExitInitializationMode, |i| {
+            i.exit_initialization_mode()
+        });
+        assert!(inst.call(Function::DoStep, |i| i.do_step(0.0, 0.01)) <= Status::Warning);
+        let s = inst.save();
+        let bytes = s.to_bytes();
+        let back = inst.deserialize(&bytes).unwrap();
+        // timings are not saved, and the NaN residual compares unequal: compare bytes
+        assert_eq!(back.to_bytes(), bytes);
+        assert_eq!(back.snapshot.state, s.snapshot.state);
+    }
+}

@@ -1,0 +1,38 @@
+//! FMI 2.0 co-simulation interface: the shared library this crate builds is
+//! an FMU binary.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`ffi`] | the 34 exported `fmi2…` functions (the only `unsafe` code) |
+//! | [`types`] | the C types of the standard |
+//! | [`state_machine`] | allowed states per function |
+//! | [`instance`] | one instance: the simulation, parameters, inputs, stepping, FMU states |
+//! | [`variables`] | the variable table (single source of truth) and the parameter values |
+//! | [`model_description`] | `modelDescription.xml` generated from the table |
+//! | [`definition`] | an FMU's configuration, model, variable table and GUID |
+//! | [`config`] | `resources/fmu.json` and the catalogue of FMUs |
+//! | [`resources`] | `fmuResourceLocation` URIs and loading the resources |
+//! | [`saved_state`] | FMU states and their versioned, checked serialised form |
+//! | [`logger`] | log categories and message escaping |
+//!
+//! No global mutable state: every instance owns its model, simulation and
+//! logger, so instances in one process (also in different threads) are
+//! independent.
+
+#![deny(unsafe_code)]
+
+pub mod config;
+pub mod definition;
+pub mod ffi;
+pub mod instance;
+pub mod logger;
+pub mod model_description;
+pub mod resources;
+pub mod saved_state;
+pub mod state_machine;
+pub mod types;
+pub mod variables;
+
+pub use config::{Catalogue, CatalogueEntry, Exciters, FmuConfig};
+pub use definition::FmuDefinition;
+pub use model_description::model_description;

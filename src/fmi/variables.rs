@@ -1,0 +1,730 @@
+//! The variable table: the single source of truth for the FMU's variables.
+//! `modelDescription.xml` is generated from it and the instance resolves
+//! every value reference through it.
+//!
+//! Value references are laid out by kind, so that they are stable across
+//! models and readable in logs (i is the 1-based target point, c = 0, 1, 2
+//! for x, y, z, j the 0-based exciter index):
+//!
+//! | value references | variables | causality | type |
+//! |---|---|---|---|
+//! | 1 … 99 | parameters (`mode`, `h`, `w_motion`, …) | parameter | Real, Integer, Boolean |
+//! | 100 | `tracking_error` (m) | output | Real |
+//! | 101 | `qp_status` | output | Integer |
+//! | 1 000 000 + 3(i − 1) + c | `target[i].x|y|z` (m) | input | Real |
+//! | 2 000 000 + 3(i − 1) + c | `marker[i].x|y|z` (m) | output | Real |
+//! | 3 000 000 + j | `excitation.<exciter>` | input | Real |
+//! | 4 000 000 + j | `activation.<exciter>` | output | Real |
+//!
+//! Exciter names become structured-name components: a name made of
+//! identifiers separated by dots stays as it is (`long_sa`); a purely
+//! numeric component becomes a 1-based array index of the component before
+//! it (the per-fibre exciter `long_rp.3` is `activation.long_rp[4]`); any
+//! other component is quoted (`'…'`). The description always gives the
+//! exciter's own name.
+//!
+//! Semantics: the target inputs are the positions the target points should
+//! have at the current communication point. With input derivatives
+//! (`fmi2SetRealInputDerivatives`, order 1, m/s) the controller uses them as
+//! the target velocity and extrapolates the target linearly within the
+//! step; an input set without a derivative is held over the step. The
+//! excitation inputs are used in forward mode only (clamped to [0, 1]).
+//! `tracking_error` is the RMS over the target points of |marker − target|
+//! at the end of the last internal step (before the first step: against the
+//! current inputs); `qp_status` is 0 optimal, 1 iteration limit, 2
+//! numerical failure, −1 forward mode or no step yet.
+
+#![forbid(unsafe_code)]
+
+use crate::assembly::StepParams;
+use crate::inverse::qp::QpBackend;
+use crate::inverse::{Controller, InverseParams, TrackingLaw};
+use crate::model::{Incompressibility, Model};
+use crate::sim::{Mode, Simulation};
+use std::collections::HashMap;
+
+pub const VR_TRACKING_ERROR: u32 = 100;
+pub const VR_QP_STATUS: u32 = 101;
+pub const VR_TARGET_BASE: u32 = 1_000_000;
+pub const VR_MARKER_BASE: u32 = 2_000_000;
+pub const VR_EXCITATION_BASE: u32 = 3_000_000;
+pub const VR_ACTIVATION_BASE: u32 = 4_000_000;
+/// Largest number of target points or exciters the layout has room for.
+pub const VR_BLOCK: u32 = 1_000_000;
+
+/// Units used by the variables (each is declared in `<UnitDefinitions>`),
+/// with their SI base-unit exponents (kg, m, s).
+pub const UNITS: [(&str, [i32; 3]); 3] = [("m", [0, 1, 0]), ("s", [0, 0, 1]), ("1/s", [0, 0, -1])];
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum VarType {
+    Real,
+    Integer,
+    Boolean,
+}
+
+impl VarType {
+    pub fn name(self) -> &'static str {
+        match self {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+            VarType::Boolean => "Boolean",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    Input,
+    Output,
+}
+
+impl Causality {
+    pub fn name(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variability {
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+impl Variability {
+    pub fn name(self) -> &'static str {
+        match self {
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Calculated,
+}
+
+impl Initial {
+    pub fn name(self) -> &'static str {
+        match self {
+            Initial::Exact => "exact",
+            Initial::Calculated => "calculated",
+        }
+    }
+}
+
+/// A value of one of the FMU's types.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+}
+
+impl Value {
+    pub fn ty(self) -> VarType {
+        match self {
+            Value::Real(_) => VarType::Real,
+            Value::Integer(_) => VarType::Integer,
+            Value::Boolean(_) => VarType::Boolean,
+        }
+    }
+
+    /// The text of a `start`, `min` or `max` attribute (shortest text that
+    /// reads back to the same f64).
+    pub fn xml(self) -> String {
+        match self {
+            Value::Real(v) => format!("{v:?}"),
+            Value::Integer(v) => v.to_string(),
+            Value::Boolean(v) => v.to_string(),
+        }
+    }
+
+    fn to_bits(self) -> u64 {
+        match self {
+            Value::Real(v) => v.to_bits(),
+            Value::Integer(v) => v as i64 as u64,
+            Value::Boolean(v) => v as u64,
+        }
+    }
+
+    fn from_bits(ty: VarType, bits: u64) -> Value {
+        match ty {
+            VarType::Real => Value::Real(f64::from_bits(bits)),
+            VarType::Integer => Value::Integer(bits as i64 as i32),
+            VarType::Boolean => Value::Boolean(bits != 0),
+        }
+    }
+}
+
+/// The parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Param {
+    Mode,
+    H,
+    WMotion,
+    WL2,
+    WDamping,
+    ChaseTime,
+    QpBackend,
+    NormaliseMotion,
+    HardIncompressibility,
+    PostStabilisation,
+    RayleighMass,
+    RayleighStiffness,
+    ActivationStiffening,
+}
+
+/// Static facts about a parameter.
+pub struct ParamInfo {
+    pub name: &'static str,
+    pub value_reference: u32,
+    pub ty: VarType,
+    pub variability: Variability,
+    pub unit: Option<&'static str>,
+    pub min: Option<Value>,
+    pub max: Option<Value>,
+    pub description: &'static str,
+}
+
+impl Param {
+    pub const ALL: [Param; 13] = [
+        Param::Mode,
+        Param::H,
+        Param::WMotion,
+        Param::WL2,
+        Param::WDamping,
+        Param::ChaseTime,
+        Param::QpBackend,
+        Param::NormaliseMotion,
+        Param::HardIncompressibility,
+        Param::PostStabilisation,
+        Param::RayleighMass,
+        Param::RayleighStiffness,
+        Param::ActivationStiffening,
+    ];
+
+    pub fn info(self) -> ParamInfo {
+        use VarType::{Boolean, Integer, Real};
+        use Variability::{Fixed, Tunable};
+        let zero = Some(Value::Real(0.0));
+        let (name, vr, ty, variability, unit, min, max, description) = match self {
+            Param::Mode => (
+                "mode",
+                1,
+                Integer,
+                Tunable,
+                None,
+                Some(Value::Integer(0)),
+                Some(Value::Integer(1)),
+                "0 = inverse: the controller computes the activations that make the target points follow the target inputs; 1 = forward: the activations are the excitation inputs",
+            ),
+            Param::H => ("h", 2, Real, Tunable, Some("s"), None, None, "Internal time step (> 0); a communication step is split into equal internal steps no longer than h"),
+            Param::WMotion => ("w_motion", 3, Real, Tunable, None, zero, None, "Weight of the motion (tracking) term of the controller's QP"),
+            Param::WL2 => ("w_l2", 4, Real, Tunable, None, zero, None, "L2 weight on the activations (divided by the sum of the exciter weights)"),
+            Param::WDamping => ("w_damping", 5, Real, Tunable, None, zero, None, "Damping weight on the change of activations between steps (divided by the sum of the exciter weights)"),
+            Param::ChaseTime => ("chase_time", 6, Real, Tunable, Some("s"), None, None, "Time constant T (> 0) of the chase law v* = v_t + (x_t - x)/T"),
+            Param::QpBackend => (
+                "qp_backend",
+                7,
+                Integer,
+                Tunable,
+                None,
+                Some(Value::Integer(0)),
+                Some(Value::Integer(1)),
+                "QP solver: 0 = dense active-set solver, 1 = Clarabel (interior point)",
+            ),
+            Param::NormaliseMotion => ("normalise_motion", 8, Boolean, Tunable, None, None, None, "Scale the motion term by 1/||Hv||_F (the published normalisation)"),
+            Param::HardIncompressibility => (
+                "hard_incompressibility",
+                9,
+                Boolean,
+                Fixed,
+                None,
+                None,
+                None,
+                "true: one volume constraint per element; false: the material's own volumetric term only",
+            ),
+            Param::PostStabilisation => ("post_stabilisation", 10, Boolean, Tunable, None, None, None, "Project positions back onto the volume constraints after each step (hard incompressibility only)"),
+            Param::RayleighMass => ("rayleigh_mass", 11, Real, Tunable, Some("1/s"), zero, None, "Rayleigh mass damping coefficient alpha"),
+            Param::RayleighStiffness => ("rayleigh_stiffness", 12, Real, Tunable, Some("s"), zero, None, "Rayleigh stiffness damping coefficient beta"),
+            Param::ActivationStiffening => ("activation_stiffening", 13, Real, Tunable, None, zero, None, "Activation stiffening s: element moduli scale by 1 + s*a"),
+        };
+        ParamInfo {
+            name,
+            value_reference: vr,
+            ty,
+            variability,
+            unit,
+            min,
+            max,
+            description,
+        }
+    }
+}
+
+/// The values of all parameters of an instance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    pub mode: Mode,
+    /// s
+    pub h: f64,
+    pub w_motion: f64,
+    pub w_l2: f64,
+    pub w_damping: f64,
+    /// s
+    pub chase_time: f64,
+    pub qp_backend: QpBackend,
+    pub normalise_motion: bool,
+    pub hard_incompressibility: bool,
+    pub post_stabilisation: bool,
+    /// 1/s
+    pub rayleigh_mass: f64,
+    /// s
+    pub rayleigh_stiffness: f64,
+    pub activation_stiffening: f64,
+}
+
+impl Settings {
+    /// The model's simulation defaults and the controller's defaults.
+    pub fn defaults(model: &Model) -> Settings {
+        let s = &model.simulation;
+        let c = InverseParams::default();
+        let chase_time = match c.law {
+            TrackingLaw::Chase { time } => time,
+            TrackingLaw::Pd { .. } => s.step,
+        };
+        Settings {
+            mode: Mode::Inverse,
+            h: s.step,
+            w_motion: c.w_motion,
+            w_l2: c.w_l2,
+            w_damping: c.w_damping,
+            chase_time,
+            qp_backend: c.backend,
+            normalise_motion: c.normalise,
+            hard_incompressibility: s.incompressibility == Incompressibility::Hard,
+            post_stabilisation: s.post_stabilisation,
+            rayleigh_mass: s.rayleigh_mass,
+            rayleigh_stiffness: s.rayleigh_stiffness,
+            activation_stiffening: s.activation_stiffening,
+        }
+    }
+
+    pub fn get(&self, p: Param) -> Value {
+        match p {
+            Param::Mode => Value::Integer(match self.mode {
+                Mode::Inverse => 0,
+                Mode::Forward => 1,
+            }),
+            Param::H => Value::Real(self.h),
+            Param::WMotion => Value::Real(self.w_motion),
+            Param::WL2 => Value::Real(self.w_l2),
+            Param::WDamping => Value::Real(self.w_damping),
+            Param::ChaseTime => Value::Real(self.chase_time),
+            Param::QpBackend => Value::Integer(self.qp_backend.code()),
+            Param::NormaliseMotion => Value::Boolean(self.normalise_motion),
+            Param::HardIncompressibility => Value::Boolean(self.hard_incompressibility),
+            Param::PostStabilisation => Value::Boolean(self.post_stabilisation),
+            Param::RayleighMass => Value::Real(self.rayleigh_mass),
+            Param::RayleighStiffness => Value::Real(self.rayleigh_stiffness),
+            Param::ActivationStiffening => Value::Real(self.activation_stiffening),
+        }
+    }
+
+    /// Checks a value for a parameter without setting it.
+    pub fn check(p: Param, v: Value) -> Result<(), String> {
+        let info = p.info();
+        if v.ty() != info.ty {
+            return Err(format!(
+                "{} is a {} parameter, not {}",
+                info.name,
+                info.ty.name(),
+                v.ty().name()
+            ));
+        }
+        let bad = |why: &str| Err(format!("{} = {} is invalid: {why}", info.name, v.xml()));
+        match (p, v) {
+            (Param::Mode, Value::Integer(m)) if !(0..=1).contains(&m) => {
+                bad("0 (inverse) or 1 (forward)")
+            }
+            (Param::QpBackend, Value::Integer(c)) if QpBackend::from_code(c).is_none() => {
+                bad("0 (dense) or 1 (clarabel)")
+            }
+            (Param::H | Param::ChaseTime, Value::Real(x)) if !(x.is_finite() && x > 0.0) => {
+                bad("it must be positive and finite")
+            }
+            (_, Value::Real(x)) if !(x.is_finite() && x >= 0.0) => {
+                bad("it must be non-negative and finite")
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Sets a parameter (checked).
+    pub fn set(&mut self, p: Param, v: Value) -> Result<(), String> {
+        Settings::check(p, v)?;
+        match (p, v) {
+            (Param::Mode, Value::Integer(m)) => {
+                self.mode = if m == 0 { Mode::Inverse } else { Mode::Forward }
+            }
+            (Param::H, Value::Real(x)) => self.h = x,
+            (Param::WMotion, Value::Real(x)) => self.w_motion = x,
+            (Param::WL2, Value::Real(x)) => self.w_l2 = x,
+            (Param::WDamping, Value::Real(x)) => self.w_damping = x,
+            (Param::ChaseTime, Value::Real(x)) => self.chase_time = x,
+            (Param::QpBackend, Value::Integer(c)) => {
+                self.qp_backend = QpBackend::from_code(c).expect("checked")
+            }
+            (Param::NormaliseMotion, Value::Boolean(b)) => self.normalise_motion = b,
+            (Param::HardIncompressibility, Value::Boolean(b)) => self.hard_incompressibility = b,
+            (Param::PostStabilisation, Value::Boolean(b)) => self.post_stabilisation = b,
+            (Param::RayleighMass, Value::Real(x)) => self.rayleigh_mass = x,
+            (Param::RayleighStiffness, Value::Real(x)) => self.rayleigh_stiffness = x,
+            (Param::ActivationStiffening, Value::Real(x)) => self.activation_stiffening = x,
+            _ => unreachable!("types checked"),
+        }
+        Ok(())
+    }
+
+    /// Puts the settings into a simulation (a change of incompressibility
+    /// rebuilds its sparsity pattern).
+    pub fn apply(&self, sim: &mut Simulation) -> Result<(), String> {
+        sim.mode = self.mode;
+        let c = &mut sim.controller.params;
+        c.w_motion = self.w_motion;
+        c.w_l2 = self.w_l2;
+        c.w_damping = self.w_damping;
+        c.law = TrackingLaw::Chase {
+            time: self.chase_time,
+        };
+        c.normalise = self.normalise_motion;
+        c.backend = self.qp_backend;
+        let mut p = StepParams::from_model(&sim.model);
+        p.h = self.h;
+        p.incompressibility = if self.hard_incompressibility {
+            Incompressibility::Hard
+        } else {
+            Incompressibility::Soft
+        };
+        p.post_stabilisation = self.post_stabilisation;
+        p.rayleigh_mass = self.rayleigh_mass;
+        p.rayleigh_stiffness = self.rayleigh_stiffness;
+        p.activation_stiffening = self.activation_stiffening;
+        sim.set_step_params(p)
+    }
+
+    /// 8 bytes per parameter, in [`Param::ALL`] order.
+    pub fn to_bytes(&self, out: &mut Vec<u8>) {
+        for p in Param::ALL {
+            out.extend_from_slice(&self.get(p).to_bits().to_le_bytes());
+        }
+    }
+
+    pub const BYTES: usize = 8 * Param::ALL.len();
+
+    pub fn from_bytes(bytes: &[u8], defaults: &Settings) -> Result<Settings, String> {
+        if bytes.len() != Settings::BYTES {
+            return Err("saved parameters have the wrong length".into());
+        }
+        let mut s = defaults.clone();
+        for (k, p) in Param::ALL.into_iter().enumerate() {
+            let bits = u64::from_le_bytes(bytes[8 * k..8 * k + 8].try_into().expect("8 bytes"));
+            s.set(p, Value::from_bits(p.info().ty, bits))
+                .map_err(|e| format!("saved parameter: {e}"))?;
+        }
+        Ok(s)
+    }
+}
+
+/// What a variable stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Binding {
+    Param(Param),
+    /// point index (0-based), axis 0..3
+    Target {
+        point: usize,
+        axis: usize,
+    },
+    Excitation(usize),
+    Activation(usize),
+    Marker {
+        point: usize,
+        axis: usize,
+    },
+    TrackingError,
+    QpStatus,
+}
+
+/// One scalar variable.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variable {
+    pub name: String,
+    pub value_reference: u32,
+    pub ty: VarType,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// `None` for inputs (the attribute is not allowed there).
+    pub initial: Option<Initial>,
+    pub start: Option<Value>,
+    pub unit: Option<&'static str>,
+    pub min: Option<Value>,
+    pub max: Option<Value>,
+    pub description: String,
+    pub binding: Binding,
+}
+
+/// A structured-name component for an exciter name (see the module doc).
+pub fn exciter_component(name: &str) -> String {
+    let is_ident = |s: &str| {
+        let mut c = s.chars();
+        matches!(c.next(), Some(f) if f.is_ascii_alphabetic() || f == '_')
+            && c.all(|x| x.is_ascii_alphanumeric() || x == '_')
+    };
+    let quote = |s: &str| format!("'{}'", s.replace('\\', "\\\\").replace('\'', "\\'"));
+    let mut out = String::new();
+    for part in name.split('.') {
+        let numeric = !part.is_empty() && part.chars().all(|c| c.is_ascii_digit());
+        match part.parse::<u64>() {
+            Ok(k) if numeric && !out.is_empty() => out.push_str(&format!("[{}]", k + 1)),
+            _ => {
+                if !out.is_empty() {
+                    out.push('.');
+                }
+                out.push_str(&if is_ident(part) {
+                    part.to_string()
+                } else {
+                    quote(part)
+                });
+            }
+        }
+    }
+    if out.is_empty() {
+        out = quote(name);
+    }
+    out
+}
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// The variables of one FMU.
+#[derive(Clone, Debug)]
+pub struct VariableTable {
+    pub variables: Vec<Variable>,
+    by_vr: HashMap<u32, usize>,
+    pub n_points: usize,
+    pub n_exciters: usize,
+}
+
+impl VariableTable {
+    /// The table for a model and a target set (index into `model.target_sets`).
+    pub fn new(model: &Model, target_set: usize) -> Result<VariableTable, String> {
+        let defaults = Settings::defaults(model);
+        let rest_points = Controller::points(model, target_set, &model.rest);
+        let n_points = rest_points.len();
+        let n_exciters = model.n_exciters();
+        if 3 * n_points as u64 >= VR_BLOCK as u64 || n_exciters as u64 >= VR_BLOCK as u64 {
+            return Err(format!("{n_points} target points or {n_exciters} exciters are too many for the value reference layout"));
+        }
+        let set_name = &model.target_sets[target_set].name;
+        let mut v = Vec::new();
+        for p in Param::ALL {
+            let i = p.info();
+            v.push(Variable {
+                name: i.name.into(),
+                value_reference: i.value_reference,
+                ty: i.ty,
+                causality: Causality::Parameter,
+                variability: i.variability,
+                initial: Some(Initial::Exact),
+                start: Some(defaults.get(p)),
+                unit: i.unit,
+                min: i.min,
+                max: i.max,
+                description: i.description.into(),
+                binding: Binding::Param(p),
+            });
+        }
+        for (point, x) in rest_points.iter().enumerate() {
+            for axis in 0..3 {
+                v.push(Variable {
+                    name: format!("target[{}].{}", point + 1, AXES[axis]),
+                    value_reference: VR_TARGET_BASE + (3 * point + axis) as u32,
+                    ty: VarType::Real,
+                    causality: Causality::Input,
+                    variability: Variability::Continuous,
+                    initial: None,
+                    start: Some(Value::Real(x[axis])),
+                    unit: Some("m"),
+                    min: None,
+                    max: None,
+                    description: format!(
+                        "Target {} position of point {} of target set {set_name:?} at the communication point (start: its rest position)",
+                        AXES[axis],
+                        point + 1
+                    ),
+                    binding: Binding::Target { point, axis },
+                });
+            }
+        }
+        for (j, ex) in model.exciters.iter().enumerate() {
+            v.push(Variable {
+                name: format!("excitation.{}", exciter_component(&ex.name)),
+                value_reference: VR_EXCITATION_BASE + j as u32,
+                ty: VarType::Real,
+                causality: Causality::Input,
+                variability: Variability::Continuous,
+                initial: None,
+                start: Some(Value::Real(0.0)),
+                unit: None,
+                min: None,
+                max: None,
+                description: format!("Excitation of exciter {:?} in forward mode (clamped to [0, 1]; ignored in inverse mode)", ex.name),
+                binding: Binding::Excitation(j),
+            });
+        }
+        for (j, ex) in model.exciters.iter().enumerate() {
+            v.push(Variable {
+                name: format!("activation.{}", exciter_component(&ex.name)),
+                value_reference: VR_ACTIVATION_BASE + j as u32,
+                ty: VarType::Real,
+                causality: Causality::Output,
+                variability: Variability::Continuous,
+                initial: Some(Initial::Calculated),
+                start: None,
+                unit: None,
+                min: Some(Value::Real(0.0)),
+                max: Some(Value::Real(1.0)),
+                description: format!(
+                    "Activation of exciter {:?} applied in the last internal step",
+                    ex.name
+                ),
+                binding: Binding::Activation(j),
+            });
+        }
+        for point in 0..n_points {
+            for (axis, axis_name) in AXES.iter().enumerate() {
+                v.push(Variable {
+                    name: format!("marker[{}].{axis_name}", point + 1),
+                    value_reference: VR_MARKER_BASE + (3 * point + axis) as u32,
+                    ty: VarType::Real,
+                    causality: Causality::Output,
+                    variability: Variability::Continuous,
+                    initial: Some(Initial::Calculated),
+                    start: None,
+                    unit: Some("m"),
+                    min: None,
+                    max: None,
+                    description: format!(
+                        "Actual {axis_name} position of point {} of target set {set_name:?}",
+                        point + 1
+                    ),
+                    binding: Binding::Marker { point, axis },
+                });
+            }
+        }
+        v.push(Variable {
+            name: "tracking_error".into(),
+            value_reference: VR_TRACKING_ERROR,
+            ty: VarType::Real,
+            causality: Causality::Output,
+            variability: Variability::Continuous,
+            initial: Some(Initial::Calculated),
+            start: None,
+            unit: Some("m"),
+            min: Some(Value::Real(0.0)),
+            max: None,
+            description: "RMS over the target points of |marker - target| at the end of the last internal step".into(),
+            binding: Binding::TrackingError,
+        });
+        v.push(Variable {
+            name: "qp_status".into(),
+            value_reference: VR_QP_STATUS,
+            ty: VarType::Integer,
+            causality: Causality::Output,
+            variability: Variability::Discrete,
+            initial: Some(Initial::Calculated),
+            start: None,
+            unit: None,
+            min: None,
+            max: None,
+            description: "Status of the last QP: 0 optimal, 1 iteration limit, 2 numerical failure, -1 forward mode or no step yet".into(),
+            binding: Binding::QpStatus,
+        });
+        let mut by_vr = HashMap::new();
+        for (k, var) in v.iter().enumerate() {
+            if by_vr.insert(var.value_reference, k).is_some() {
+                return Err(format!(
+                    "value reference {} is used twice",
+                    var.value_reference
+                ));
+            }
+        }
+        let mut names = std::collections::HashSet::new();
+        for var in &v {
+            if !names.insert(var.name.as_str()) {
+                return Err(format!(
+                    "variable name {:?} is used twice (two exciters map to the same name)",
+                    var.name
+                ));
+            }
+        }
+        Ok(VariableTable {
+            variables: v,
+            by_vr,
+            n_points,
+            n_exciters,
+        })
+    }
+
+    /// The variable with this value reference.
+    pub fn get(&self, vr: u32) -> Option<&Variable> {
+        self.by_vr.get(&vr).map(|&k| &self.variables[k])
+    }
+
+    /// 1-based index in `<ModelVariables>` (what `<ModelStructure>` refers to).
+    pub fn index(&self, vr: u32) -> Option<usize> {
+        self.by_vr.get(&vr).map(|&k| k + 1)
+    }
+
+    pub fn by_name(&self, name: &str) -> Option<&Variable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exciter_names_become_structured_names() {
+        assert_eq!(exciter_component("long_sa"), "long_sa");
+        assert_eq!(exciter_component("long_rp.3"), "long_rp[4]");
+        assert_eq!(exciter_component("GG.A"), "GG.A");
+        assert_eq!(exciter_component("2x"), "'2x'");
+        assert_eq!(exciter_component("a b.0"), "'a b'[1]");
+        assert_eq!(exciter_component("it's"), "'it\\'s'");
+    }
+
+    #[test]
+    fn settings_checks() {
+        let s = Param::H;
+        assert!(Settings::check(s, Value::Real(0.0)).is_err());
+        assert!(Settings::check(s, Value::Real(f64::NAN)).is_err());
+        assert!(Settings::check(s, Value::Integer(1)).is_err());
+        assert!(Settings::check(Param::Mode, Value::Integer(2)).is_err());
+        assert!(Settings::check(Param::WL2, Value::Real(-1.0)).is_err());
+        assert!(Settings::check(Param::WL2, Value::Real(0.0)).is_ok());
+    }
+}

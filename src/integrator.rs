@@ -1,0 +1,257 @@
+//! Semi-implicit constrained backward Euler: one linearised KKT solve per
+//! step.
+//!
+//! Backward Euler on M u̇ = f(q, u, a), linearised at (q_k, u_k):
+//! f(q_{k+1}, u_{k+1}) ≈ f(q_k) − K h u_{k+1} − D u_{k+1} + Λ(q_k) a, with
+//! the volume constraints g(q) = V(q) − V₀ = 0 enforced at velocity level,
+//! g(q_{k+1}) ≈ g(q_k) + h G u_{k+1} = 0:
+//!
+//! ```text
+//!   [ M + hD + h²K   Gᵀ ] [ u_{k+1} ]   [ M u_k + h f(q_k) + h Λ a ]
+//!   [ G              0  ] [ μ       ] = [ −g(q_k)/h                 ]
+//!   q_{k+1} = q_k + h u_{k+1}
+//! ```
+//!
+//! (μ = −hλ: the constraint impulse with the symmetric sign convention.)
+//! See [`crate::assembly`] for the blocks. The fibre tangent inside K uses
+//! the previous step's activations, in forward and inverse mode alike.
+//!
+//! **Post-stabilisation** (hard incompressibility): the linearised
+//! constraint leaves a second-order volume error g(q_{k+1}); a back-solve
+//! with the same factorisation, `[A Gᵀ; G 0][δ; ν] = [0; −g(q_{k+1})]`,
+//! moves the positions by the A-orthogonal correction q_{k+1} += δ. It is
+//! repeated (at most 3 solves) while an element's relative volume error
+//! exceeds 1e-7; velocities are not changed.
+//!
+//! A step is a list of stages: [`Integrator::prepare`] (assemble, factorise),
+//! a solve for u_{k+1} ([`Integrator::solve_velocities`], or the inverse
+//! controller's sensitivities), [`Integrator::commit`] (positions,
+//! post-stabilisation, time).
+
+#![forbid(unsafe_code)]
+
+use crate::assembly::{Assembly, StepParams};
+use crate::kkt::KktError;
+use crate::model::Model;
+use crate::state::State;
+use faer::Mat;
+use nalgebra::Vector3;
+use std::time::Instant;
+
+/// Largest number of post-stabilisation back-solves per step. The
+/// projection uses G(q_k), so each solve shrinks the volume error by the
+/// relative change of G over the step; two are enough at h = 10 ms, the
+/// third is a safeguard for violent steps.
+const POST_STABILISATION_SOLVES: usize = 3;
+/// Relative element volume error below which no projection is done: 1e-7
+/// sits three orders below the 1e-4 conservation target.
+const POST_STABILISATION_TOLERANCE: f64 = 1e-7;
+
+/// Why a step failed. The state is left as it was before the step.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepError {
+    Factorisation(KktError),
+    /// The new state would not be finite (the step diverged).
+    Diverged(String),
+    /// An input was unusable (NaN activation, wrong length…).
+    BadInput(String),
+}
+
+impl std::fmt::Display for StepError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StepError::Factorisation(e) => write!(f, "step failed: {e}"),
+            StepError::Diverged(m) => write!(f, "step diverged: {m}"),
+            StepError::BadInput(m) => write!(f, "bad input: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for StepError {}
+
+impl From<KktError> for StepError {
+    fn from(e: KktError) -> Self {
+        StepError::Factorisation(e)
+    }
+}
+
+/// Wall-clock seconds spent in each stage of the last step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepTimings {
+    pub assembly: f64,
+    pub factorisation: f64,
+    pub solve: f64,
+    pub sensitivities: f64,
+    pub qp: f64,
+    pub other: f64,
+}
+
+/// What the last step measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepReport {
+    /// relative residual of the velocity solve
+    pub kkt_residual: f64,
+    pub timings: StepTimings,
+}
+
+/// The integrator: step parameters, the assembly with its factorisation.
+pub struct Integrator {
+    pub params: StepParams,
+    pub assembly: Assembly,
+    pub timings: StepTimings,
+}
+
+impl Integrator {
+    pub fn new(model: &Model, params: StepParams) -> Result<Integrator, KktError> {
+        let assembly = Assembly::new(model, params.incompressibility)?;
+        Ok(Integrator {
+            params,
+            assembly,
+            timings: StepTimings::default(),
+        })
+    }
+
+    /// Number of velocity unknowns plus constraint rows.
+    pub fn dim(&self) -> usize {
+        self.assembly.kkt.dim()
+    }
+
+    /// Stage 1: assemble at (q_k, u_k) and factorise.
+    pub fn prepare(&mut self, model: &Model, state: &State) -> Result<(), StepError> {
+        self.timings = StepTimings::default();
+        let t0 = Instant::now();
+        self.assembly.assemble(model, state, &self.params);
+        let t1 = Instant::now();
+        self.assembly.kkt.factorise()?;
+        self.timings.assembly = (t1 - t0).as_secs_f64();
+        self.timings.factorisation = t1.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// The right-hand side [b₀ + hΛa; c] for activations a.
+    pub fn rhs(&self, a: &[f64]) -> Mat<f64> {
+        let h = self.params.h;
+        let mut rhs = Mat::from_fn(self.dim(), 1, |i, _| self.assembly.rhs0[i]);
+        for (col, &aj) in self.assembly.exciter_columns.iter().zip(a) {
+            if aj != 0.0 {
+                for &(d, f) in col {
+                    rhs[(d, 0)] += h * aj * f;
+                }
+            }
+        }
+        rhs
+    }
+
+    /// Solves the factorised system in place (one column per right-hand side).
+    pub fn solve_in_place(&mut self, rhs: faer::MatMut<'_, f64>) {
+        self.assembly.kkt.solve_in_place(rhs);
+    }
+
+    /// Stage 2 (forward): [u_{k+1}; μ] for activations a, and the solve's
+    /// relative residual.
+    pub fn solve_velocities(&mut self, a: &[f64]) -> (Mat<f64>, f64) {
+        let t0 = Instant::now();
+        let b = self.rhs(a);
+        let mut x = b.clone();
+        self.solve_in_place(x.as_mut());
+        let residual = self.assembly.kkt.relative_residual(x.as_ref(), b.as_ref());
+        self.timings.solve += t0.elapsed().as_secs_f64();
+        (x, residual)
+    }
+
+    /// Stage 3: q_{k+1} = q_k + h u_{k+1}, post-stabilisation, time and
+    /// activations. `u_free` holds the velocity unknowns (length ≥ n_u).
+    /// On error the state is unchanged.
+    pub fn commit(
+        &mut self,
+        model: &Model,
+        state: &mut State,
+        u_free: &[f64],
+        a: &[f64],
+    ) -> Result<(), StepError> {
+        let t0 = Instant::now();
+        let h = self.params.h;
+        let mut q = state.q.clone();
+        let mut u = state.u.clone();
+        for (n, base) in model.dof_base.iter().enumerate() {
+            if let Some(b) = *base {
+                u[n] = Vector3::new(u_free[b], u_free[b + 1], u_free[b + 2]);
+                q[n] += u[n] * h;
+            }
+        }
+        if self.assembly.n_c > 0 && self.params.post_stabilisation {
+            for _ in 0..POST_STABILISATION_SOLVES {
+                if self.post_stabilise(model, &mut q) <= POST_STABILISATION_TOLERANCE {
+                    break;
+                }
+            }
+        }
+        let finite = |v: &[Vector3<f64>]| v.iter().all(|x| x.iter().all(|c| c.is_finite()));
+        if !finite(&q) || !finite(&u) {
+            return Err(StepError::Diverged(format!(
+                "non-finite positions or velocities at t = {:.6} s",
+                state.time + h
+            )));
+        }
+        state.q = q;
+        state.u = u;
+        state.activation.copy_from_slice(a);
+        state.steps += 1;
+        state.time += h;
+        self.timings.other += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// One projection; returns the largest relative volume error before it.
+    fn post_stabilise(&mut self, model: &Model, q: &mut [Vector3<f64>]) -> f64 {
+        let n_u = self.assembly.n_u;
+        let mut rhs = Mat::zeros(self.dim(), 1);
+        let mut worst: f64 = 0.0;
+        for (e, el) in model.elements.iter().enumerate() {
+            let x: Vec<_> = el.nodes.iter().map(|&n| q[n]).collect();
+            let g = crate::element::volume(&el.quadrature, &x) - el.rest_volume;
+            worst = worst.max((g / el.rest_volume).abs());
+            rhs[(n_u + e, 0)] = -g;
+        }
+        if worst <= POST_STABILISATION_TOLERANCE {
+            return worst;
+        }
+        self.solve_in_place(rhs.as_mut());
+        for (n, base) in model.dof_base.iter().enumerate() {
+            if let Some(b) = *base {
+                q[n] += Vector3::new(rhs[(b, 0)], rhs[(b + 1, 0)], rhs[(b + 2, 0)]);
+            }
+        }
+        worst
+    }
+
+    /// One forward step with the given activations (one per exciter).
+    pub fn forward_step(
+        &mut self,
+        model: &Model,
+        state: &mut State,
+        a: &[f64],
+    ) -> Result<StepReport, StepError> {
+        if a.len() != model.n_exciters() {
+            return Err(StepError::BadInput(format!(
+                "{} activations for {} exciters",
+                a.len(),
+                model.n_exciters()
+            )));
+        }
+        if let Some(j) = a.iter().position(|v| !v.is_finite()) {
+            return Err(StepError::BadInput(format!(
+                "activation of exciter {:?} is not finite",
+                model.exciters[j].name
+            )));
+        }
+        self.prepare(model, state)?;
+        let (x, kkt_residual) = self.solve_velocities(a);
+        let u: Vec<f64> = (0..self.assembly.n_u).map(|i| x[(i, 0)]).collect();
+        self.commit(model, state, &u, a)?;
+        Ok(StepReport {
+            kkt_residual,
+            timings: self.timings,
+        })
+    }
+}

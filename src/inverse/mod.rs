@@ -1,0 +1,387 @@
+//! The inverse controller: at every step, the muscle activations that make
+//! the target points follow their targets.
+//!
+//! With the step's KKT matrix 𝒦 factorised once (the forward step's own,
+//! fibre tangent from the previous activations), the next velocities are
+//! linear in the activations a (one per exciter):
+//!
+//! ```text
+//!   u_{k+1} = u₀ + H_u a,   u₀ = 𝒦⁻¹[b₀; c],   H_u[:, j] = 𝒦⁻¹[hΛ_j; 0]
+//!   v = J_m u_{k+1} = v₀ + H_v a,   H_v = J_m H_u,   v₀ = J_m u₀
+//! ```
+//!
+//! J_m maps node velocities to target-point velocities (shape-function
+//! weights of embedded points). When there are fewer target coordinates m
+//! than exciters n, the **adjoint path** is cheaper: 𝒦 is symmetric, so
+//! Y = 𝒦⁻¹[J_mᵀ; 0] gives H_v = Yᵀ[hΛ; 0] and v₀ = Yᵀ[b₀; c] in m solves; the
+//! step's velocities then come from one more solve with the chosen a.
+//!
+//! **Desired velocity** (the "chase" law). The targets given for a step are
+//! taken at the *start* of the step, x_t(t_k), with their velocity v_t
+//! (zero when unknown):
+//!
+//! ```text
+//!   v* = v_t + (x_t(t_k) − x_k)/T          (T = chase time, default 0.01 s)
+//!   PD option: v* = v_t + h·Kp·(x_t − x_k) + h·Kd·(v_t − v_k)
+//! ```
+//!
+//! Taking x_t at the end of the step *and* adding v_t would count the target
+//! velocity twice (a lead of h·v_t). With T = h the chase law asks the
+//! points to reach x_t(t_k) + h·v_t = x_t(t_{k+1}) at the end of the step.
+//!
+//! **The QP**, with W = diag(exciter weights w_j), W_t = diag(target weights),
+//! s = 1/‖H_v‖_F when `normalise` is on (else 1), Σw = Σ_j w_j:
+//!
+//! ```text
+//!   min_a  w_m s² ‖W_t^½ (H_v a − (v* − v₀))‖² + (w_a/Σw) aᵀWa + (w_d/Σw) ‖a − a_prev‖²
+//!   s.t.   lb ≤ a ≤ ub                        (default 0 ≤ a ≤ 1)
+//! ```
+//!
+//! This is the published controller's normalisation (the motion rows scaled
+//! by 1/‖H_v‖_F, the L2 and damping weights divided by the sum of the
+//! exciter weights); it is solved by a [`qp::QpSolver`] backend.
+
+#![forbid(unsafe_code)]
+
+pub mod qp;
+
+use crate::integrator::{Integrator, StepError};
+use crate::model::Model;
+use crate::state::State;
+use faer::Mat;
+use nalgebra::Vector3;
+use qp::{LsqBoxProblem, QpBackend, QpReport, QpSolver, QpStatus};
+use std::time::Instant;
+
+/// How the desired velocity v* is formed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TrackingLaw {
+    /// v* = v_t + (x_t − x)/T, T in s.
+    Chase { time: f64 },
+    /// v* = v_t + h·kp·(x_t − x) + h·kd·(v_t − v), kp in 1/s², kd in 1/s.
+    Pd { kp: f64, kd: f64 },
+}
+
+/// Which sensitivity computation to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sensitivity {
+    /// The cheaper of the two (direct when exciters ≤ target coordinates).
+    Auto,
+    Direct,
+    Adjoint,
+}
+
+/// Controller parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InverseParams {
+    /// Weight of the motion term w_m (dimensionless after normalisation). 1.
+    pub w_motion: f64,
+    /// L2 weight w_a. 0.01: the published controller's default.
+    pub w_l2: f64,
+    /// Damping weight w_d on ‖a − a_prev‖². 0.01: enough to stop
+    /// step-to-step chattering between transverse exciters under hard
+    /// incompressibility, small against the motion term.
+    pub w_damping: f64,
+    pub law: TrackingLaw,
+    /// Scale the motion term by 1/‖H_v‖_F (the published normalisation).
+    pub normalise: bool,
+    pub sensitivity: Sensitivity,
+    pub backend: QpBackend,
+    /// Per-exciter bounds; empty = 0 and 1 for every exciter.
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    /// Per-target-point weights; empty = 1 for every point.
+    pub target_weights: Vec<f64>,
+}
+
+impl Default for InverseParams {
+    fn default() -> Self {
+        InverseParams {
+            w_motion: 1.0,
+            w_l2: 0.01,
+            w_damping: 0.01,
+            law: TrackingLaw::Chase { time: 0.01 },
+            normalise: true,
+            sensitivity: Sensitivity::Auto,
+            backend: QpBackend::Dense,
+            lower: Vec::new(),
+            upper: Vec::new(),
+            target_weights: Vec::new(),
+        }
+    }
+}
+
+/// What one inverse step reports.
+#[derive(Clone, Debug)]
+pub struct InverseReport {
+    pub qp: QpReport,
+    /// m/s, RMS over target points of the predicted velocity error |v − v*|.
+    pub velocity_residual: f64,
+    pub used_adjoint: bool,
+    pub kkt_residual: f64,
+}
+
+/// The controller: parameters, the QP backend and its warm start.
+pub struct Controller {
+    pub params: InverseParams,
+    solver: Box<dyn QpSolver>,
+    backend: QpBackend,
+}
+
+impl Controller {
+    pub fn new(params: InverseParams) -> Controller {
+        let backend = params.backend;
+        Controller {
+            solver: backend.solver(),
+            backend,
+            params,
+        }
+    }
+
+    /// The target-point positions x = J_m q (m).
+    pub fn points(model: &Model, set: usize, q: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        model.target_sets[set]
+            .points
+            .iter()
+            .map(|p| p.nodes.iter().map(|&(n, w)| q[n] * w).sum())
+            .collect()
+    }
+
+    fn desired_velocity(
+        &self,
+        model: &Model,
+        set: usize,
+        state: &State,
+        xt: &[Vector3<f64>],
+        vt: &[Vector3<f64>],
+        h: f64,
+    ) -> Vec<Vector3<f64>> {
+        let x = Controller::points(model, set, &state.q);
+        let v = Controller::points(model, set, &state.u);
+        (0..x.len())
+            .map(|i| match self.params.law {
+                TrackingLaw::Chase { time } => vt[i] + (xt[i] - x[i]) / time,
+                TrackingLaw::Pd { kp, kd } => {
+                    vt[i] + (xt[i] - x[i]) * (h * kp) + (vt[i] - v[i]) * (h * kd)
+                }
+            })
+            .collect()
+    }
+
+    /// One inverse step: targets x_t (start of step) and their velocities
+    /// v_t; computes the activations, takes the step, and returns them.
+    pub fn step(
+        &mut self,
+        model: &Model,
+        set: usize,
+        integrator: &mut Integrator,
+        state: &mut State,
+        xt: &[Vector3<f64>],
+        vt: &[Vector3<f64>],
+    ) -> Result<(Vec<f64>, InverseReport), StepError> {
+        let points = &model.target_sets[set].points;
+        if xt.len() != points.len() || vt.len() != points.len() {
+            return Err(StepError::BadInput(format!(
+                "{} targets for {} target points",
+                xt.len(),
+                points.len()
+            )));
+        }
+        if let Some(i) = xt
+            .iter()
+            .chain(vt)
+            .position(|p| !p.iter().all(|c| c.is_finite()))
+        {
+            return Err(StepError::BadInput(format!(
+                "target {} is not finite",
+                i % points.len() + 1
+            )));
+        }
+        if self.backend != self.params.backend {
+            self.backend = self.params.backend;
+            self.solver = self.backend.solver();
+        }
+        let h = integrator.params.h;
+        let n_ex = model.n_exciters();
+        let m = 3 * points.len();
+        integrator.prepare(model, state)?;
+
+        // sensitivities
+        let t0 = Instant::now();
+        let adjoint = match self.params.sensitivity {
+            Sensitivity::Auto => n_ex > m,
+            Sensitivity::Direct => false,
+            Sensitivity::Adjoint => true,
+        };
+        let (hv, v0, hu) = sensitivities(model, set, integrator, n_ex, adjoint);
+        integrator.timings.sensitivities = t0.elapsed().as_secs_f64();
+
+        // QP
+        let t1 = Instant::now();
+        let vstar = self.desired_velocity(model, set, state, xt, vt, h);
+        let a = self.solve_qp(model, &hv, &v0, &vstar, &state.activation);
+        let (a, qp_report) = a;
+        integrator.timings.qp = t1.elapsed().as_secs_f64();
+
+        // the step with the chosen activations
+        let t2 = Instant::now();
+        let (u, kkt_residual) = match hu {
+            Some((u0, hu)) => {
+                let mut u = u0;
+                for j in 0..n_ex {
+                    if a[j] != 0.0 {
+                        for i in 0..u.len() {
+                            u[i] += hu[(i, j)] * a[j];
+                        }
+                    }
+                }
+                (u, f64::NAN)
+            }
+            None => {
+                let (x, r) = integrator.solve_velocities(&a);
+                ((0..integrator.assembly.n_u).map(|i| x[(i, 0)]).collect(), r)
+            }
+        };
+        integrator.timings.solve += t2.elapsed().as_secs_f64();
+        let mut velocity_residual = 0.0;
+        for i in 0..m {
+            let v = v0[i] + (0..n_ex).map(|j| hv[(i, j)] * a[j]).sum::<f64>();
+            velocity_residual += (v - vstar[i / 3][i % 3]).powi(2);
+        }
+        let velocity_residual = (velocity_residual / points.len() as f64).sqrt();
+        integrator.commit(model, state, &u, &a)?;
+        Ok((
+            a,
+            InverseReport {
+                qp: qp_report,
+                velocity_residual,
+                used_adjoint: adjoint,
+                kkt_residual,
+            },
+        ))
+    }
+
+    fn solve_qp(
+        &mut self,
+        model: &Model,
+        hv: &Mat<f64>,
+        v0: &[f64],
+        vstar: &[Vector3<f64>],
+        a_prev: &[f64],
+    ) -> (Vec<f64>, QpReport) {
+        let p = &self.params;
+        let n = model.n_exciters();
+        let m = v0.len();
+        let frob = hv.norm_l2();
+        let s = if p.normalise && frob > 0.0 {
+            1.0 / frob
+        } else {
+            1.0
+        };
+        let tw = |i: usize| p.target_weights.get(i / 3).copied().unwrap_or(1.0);
+        let row_scale: Vec<f64> = (0..m).map(|i| (p.w_motion * tw(i)).sqrt() * s).collect();
+        let a_mat = Mat::from_fn(m, n, |i, j| row_scale[i] * hv[(i, j)]);
+        let b: Vec<f64> = (0..m)
+            .map(|i| row_scale[i] * (vstar[i / 3][i % 3] - v0[i]))
+            .collect();
+        let wsum: f64 = model.exciters.iter().map(|e| e.weight).sum();
+        let diag: Vec<f64> = model
+            .exciters
+            .iter()
+            .map(|e| (p.w_l2 * e.weight + p.w_damping) / wsum)
+            .collect();
+        let linear: Vec<f64> = a_prev
+            .iter()
+            .map(|ap| -2.0 * p.w_damping / wsum * ap)
+            .collect();
+        let lower = if p.lower.len() == n {
+            p.lower.clone()
+        } else {
+            vec![0.0; n]
+        };
+        let upper = if p.upper.len() == n {
+            p.upper.clone()
+        } else {
+            vec![1.0; n]
+        };
+        let problem = LsqBoxProblem {
+            a: a_mat.as_ref(),
+            b: &b,
+            diag: &diag,
+            linear: &linear,
+            lower: &lower,
+            upper: &upper,
+        };
+        let mut x: Vec<f64> = a_prev.to_vec();
+        let report = self.solver.solve(&problem, &mut x);
+        if report.status == QpStatus::NumericalFailure && !x.iter().all(|v| v.is_finite()) {
+            x = lower.clone();
+        }
+        (x, report)
+    }
+}
+
+/// H_v (m × n), v₀ (m) and, on the direct path, (u₀, H_u).
+#[allow(clippy::type_complexity)]
+fn sensitivities(
+    model: &Model,
+    set: usize,
+    integrator: &mut Integrator,
+    n_ex: usize,
+    adjoint: bool,
+) -> (Mat<f64>, Vec<f64>, Option<(Vec<f64>, Mat<f64>)>) {
+    let h = integrator.params.h;
+    let dim = integrator.dim();
+    let n_u = integrator.assembly.n_u;
+    let points = &model.target_sets[set].points;
+    let m = 3 * points.len();
+    // J_m as (row, dof, weight)
+    let mut jm = Vec::new();
+    for (p, pt) in points.iter().enumerate() {
+        for &(node, w) in &pt.nodes {
+            if let Some(b) = model.dof_base[node] {
+                for c in 0..3 {
+                    jm.push((3 * p + c, b + c, w));
+                }
+            }
+        }
+    }
+    if adjoint {
+        let mut y = Mat::zeros(dim, m);
+        for &(r, d, w) in &jm {
+            y[(d, r)] += w;
+        }
+        integrator.solve_in_place(y.as_mut());
+        let rhs0 = &integrator.assembly.rhs0;
+        let cols = &integrator.assembly.exciter_columns;
+        let hv = Mat::from_fn(m, n_ex, |i, j| {
+            h * cols[j].iter().map(|&(d, f)| y[(d, i)] * f).sum::<f64>()
+        });
+        let v0 = (0..m)
+            .map(|i| (0..dim).map(|d| y[(d, i)] * rhs0[d]).sum())
+            .collect();
+        (hv, v0, None)
+    } else {
+        let mut x = Mat::zeros(dim, n_ex + 1);
+        for (d, &b) in integrator.assembly.rhs0.iter().enumerate() {
+            x[(d, 0)] = b;
+        }
+        for (j, col) in integrator.assembly.exciter_columns.iter().enumerate() {
+            for &(d, f) in col {
+                x[(d, j + 1)] += h * f;
+            }
+        }
+        integrator.solve_in_place(x.as_mut());
+        let mut hv = Mat::zeros(m, n_ex);
+        let mut v0 = vec![0.0; m];
+        for &(r, d, w) in &jm {
+            v0[r] += w * x[(d, 0)];
+            for j in 0..n_ex {
+                hv[(r, j)] += w * x[(d, j + 1)];
+            }
+        }
+        let u0 = (0..n_u).map(|d| x[(d, 0)]).collect();
+        let hu = Mat::from_fn(n_u, n_ex, |d, j| x[(d, j + 1)]);
+        (hv, v0, Some((u0, hu)))
+    }
+}

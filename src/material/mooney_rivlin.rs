@@ -1,0 +1,249 @@
+//! Mooney-Rivlin material in the form used by the ICP tongue model.
+//!
+//! ```text
+//! W  = C10 (Ī1 − 3) + C20 (Ī1 − 3)² + (κ/2) (J − 1)²          (J/m^3)
+//! J  = det F,   I1 = tr(FᵀF) = F : F,   Ī1 = J^(−2/3) I1,   G = F^(−T)
+//! ```
+//!
+//! `C10`, `C20` and the bulk modulus `κ` are in Pa. With
+//! `W' = C10 + 2 C20 (Ī1 − 3)`, `W'' = 2 C20`, `a = J^(−2/3)` and
+//! `D = ∂Ī1/∂F = a (2F − (2/3) I1 G)`:
+//!
+//! ```text
+//! P  = W' D + κ (J − 1) J G                                       (Pa)
+//! dD = −(2/3)(G : dF) D + a (2 dF − (4/3)(F : dF) G + (2/3) I1 G dFᵀ G)
+//! dP = W'' (D : dF) D + W' dD
+//!      + κ (2J − 1) J (G : dF) G − κ (J − 1) J G dFᵀ G
+//! ```
+//!
+//! using `dJ = J G : dF` and `dG = −G dFᵀ G`. In index form
+//! `∂(G dFᵀ G)_ij / ∂F_kl = G_il G_kj`.
+//!
+//! `J^(−2/3)` is taken as `1/cbrt(J)²`, so the formulas stay real (and the
+//! derivatives consistent) for inverted `F`; at `J = 0` they are infinite.
+
+use super::{cofactor, vec_index, Mat3, Material, Tangent};
+
+/// Mooney-Rivlin material: `c10`, `c20` (Pa) and bulk modulus `bulk` (κ, Pa).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MooneyRivlin {
+    /// First deviatoric coefficient C10, Pa.
+    pub c10: f64,
+    /// Second deviatoric coefficient C20 (of `(Ī1 − 3)²`), Pa.
+    pub c20: f64,
+    /// Bulk modulus κ of the volumetric penalty, Pa.
+    pub bulk: f64,
+}
+
+/// Invariants and derived quantities shared by energy, stress and tangent.
+struct Kinematics {
+    j: f64,
+    i1: f64,
+    /// J^(−2/3)
+    a: f64,
+    /// F^(−T)
+    g: Mat3,
+    /// ∂Ī1/∂F
+    d: Mat3,
+}
+
+impl Kinematics {
+    fn new(f: &Mat3) -> Self {
+        let j = f.determinant();
+        let i1 = f.norm_squared();
+        let c = j.cbrt();
+        let a = 1.0 / (c * c);
+        // F^(−T) = cof(F) / J (NaN/inf for singular F, like the energy).
+        let g = cofactor(f) / j;
+        let d = a * (2.0 * f - (2.0 / 3.0) * i1 * g);
+        Kinematics { j, i1, a, g, d }
+    }
+
+    fn i1_bar_minus_3(&self) -> f64 {
+        self.i1 * self.a - 3.0
+    }
+}
+
+impl MooneyRivlin {
+    fn energy_from(&self, k: &Kinematics) -> f64 {
+        let e = k.i1_bar_minus_3();
+        let v = k.j - 1.0;
+        self.c10 * e + self.c20 * e * e + 0.5 * self.bulk * v * v
+    }
+
+    fn w1(&self, k: &Kinematics) -> f64 {
+        self.c10 + 2.0 * self.c20 * k.i1_bar_minus_3()
+    }
+
+    fn stress_from(&self, k: &Kinematics) -> Mat3 {
+        self.w1(k) * k.d + self.bulk * (k.j - 1.0) * k.j * k.g
+    }
+
+    fn tangent_from(&self, f: &Mat3, k: &Kinematics) -> Tangent {
+        let w1 = self.w1(k);
+        let w2 = 2.0 * self.c20;
+        let (g, d) = (&k.g, &k.d);
+        let vol_gg = self.bulk * (2.0 * k.j - 1.0) * k.j;
+        // coefficient of the G dFᵀ G term
+        let c_gtg = w1 * k.a * (2.0 / 3.0) * k.i1 - self.bulk * (k.j - 1.0) * k.j;
+        let mut t = Tangent::zeros();
+        for l in 0..3 {
+            for kk in 0..3 {
+                let q = vec_index(kk, l);
+                let (dq, gq, fq) = (d[(kk, l)], g[(kk, l)], f[(kk, l)]);
+                for jj in 0..3 {
+                    for i in 0..3 {
+                        let p = vec_index(i, jj);
+                        let (dp, gp) = (d[(i, jj)], g[(i, jj)]);
+                        t[(p, q)] = w2 * dp * dq
+                            - (2.0 / 3.0) * w1 * dp * gq
+                            - (4.0 / 3.0) * w1 * k.a * gp * fq
+                            + vol_gg * gp * gq
+                            + c_gtg * g[(i, l)] * g[(kk, jj)];
+                    }
+                }
+                t[(q, q)] += 2.0 * w1 * k.a;
+            }
+        }
+        0.5 * (t + t.transpose())
+    }
+}
+
+impl Material for MooneyRivlin {
+    fn energy_density(&self, f: &Mat3) -> f64 {
+        let j = f.determinant();
+        let c = j.cbrt();
+        let e = f.norm_squared() * (1.0 / (c * c)) - 3.0;
+        let v = j - 1.0;
+        self.c10 * e + self.c20 * e * e + 0.5 * self.bulk * v * v
+    }
+
+    fn first_piola(&self, f: &Mat3) -> Mat3 {
+        self.stress_from(&Kinematics::new(f))
+    }
+
+    fn tangent(&self, f: &Mat3) -> Tangent {
+        self.tangent_from(f, &Kinematics::new(f))
+    }
+
+    fn stress_and_tangent(&self, f: &Mat3) -> (Mat3, Tangent) {
+        let k = Kinematics::new(f);
+        (self.stress_from(&k), self.tangent_from(f, &k))
+    }
+
+    fn energy_and_stress(&self, f: &Mat3) -> (f64, Mat3) {
+        let k = Kinematics::new(f);
+        (self.energy_from(&k), self.stress_from(&k))
+    }
+
+    fn energy_stress_tangent(&self, f: &Mat3) -> (f64, Mat3, Tangent) {
+        let k = Kinematics::new(f);
+        (
+            self.energy_from(&k),
+            self.stress_from(&k),
+            self.tangent_from(f, &k),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::testing::{check_consistency, Rng};
+    use nalgebra::Vector3;
+
+    fn material() -> MooneyRivlin {
+        MooneyRivlin {
+            c10: 1.0e3,
+            c20: 3.0e2,
+            bulk: 2.0e4,
+        }
+    }
+
+    #[test]
+    fn rest_state_is_stress_free() {
+        let m = material();
+        assert!(m.energy_density(&Mat3::identity()).abs() < 1e-12);
+        assert!(m.first_piola(&Mat3::identity()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn rigid_rotation_gives_zero_stress() {
+        let m = material();
+        let mut rng = Rng::new(11);
+        for _ in 0..50 {
+            let q = rng.rotation(std::f64::consts::PI);
+            assert!(m.first_piola(&q).norm() < 1e-10 * m.c10);
+            assert!(m.energy_density(&q).abs() < 1e-10 * m.c10);
+        }
+    }
+
+    #[test]
+    fn fd_consistency_large_deformations() {
+        let mut rng = Rng::new(12);
+        for m in [
+            material(),
+            MooneyRivlin {
+                c10: 1.0e3,
+                c20: 0.0,
+                bulk: 1.0e7,
+            },
+        ] {
+            for _ in 0..60 {
+                let f = rng.deformation(0.4, 2.2);
+                check_consistency(&m, &f, m.c10);
+            }
+        }
+    }
+
+    #[test]
+    fn fd_consistency_inverted() {
+        // The energy is smooth through J < 0 with the real cube root.
+        let m = material();
+        let mut rng = Rng::new(13);
+        for _ in 0..20 {
+            let mut f = rng.deformation(0.5, 1.5);
+            f.column_mut(1).neg_mut();
+            check_consistency(&m, &f, m.c10);
+        }
+    }
+
+    /// Nominal stress of the compressible model in uniaxial stretch `l` with
+    /// the lateral stretch solved for `P22 = 0` by bisection.
+    fn uniaxial_nominal_stress(m: &MooneyRivlin, l: f64) -> (f64, f64) {
+        let p22 = |t: f64| m.first_piola(&Mat3::from_diagonal(&Vector3::new(l, t, t)))[(1, 1)];
+        let (mut lo, mut hi) = (0.2, 3.0);
+        assert!(p22(lo) < 0.0 && p22(hi) > 0.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if p22(mid) < 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let t = 0.5 * (lo + hi);
+        let p = m.first_piola(&Mat3::from_diagonal(&Vector3::new(l, t, t)));
+        assert!(p[(1, 1)].abs() < 1e-9 * p[(0, 0)].abs().max(m.c10));
+        assert!(p[(2, 2)].abs() < 1e-9 * p[(0, 0)].abs().max(m.c10));
+        (p[(0, 0)], t)
+    }
+
+    #[test]
+    fn uniaxial_stretch_matches_incompressible_analytic() {
+        let (c10, c20) = (1.0e3, 4.0e2);
+        let m = MooneyRivlin {
+            c10,
+            c20,
+            bulk: 1.0e4 * c10,
+        };
+        for l in [0.6, 0.8, 1.1, 1.5, 2.0] {
+            let (p11, t) = uniaxial_nominal_stress(&m, l);
+            let i1 = l * l + 2.0 / l;
+            let analytic = 2.0 * (l - l.powi(-2)) * (c10 + 2.0 * c20 * (i1 - 3.0));
+            let rel = (p11 - analytic).abs() / analytic.abs();
+            assert!(rel < 1e-2, "λ = {l}: P11 {p11} vs {analytic} ({rel:.2e})");
+            assert!((t - l.powf(-0.5)).abs() < 1e-2 * t, "lateral stretch {t}");
+        }
+    }
+}

@@ -1,0 +1,346 @@
+//! A simulation: the model, its state, the integrator and the inverse
+//! controller, with the inputs of the current communication interval. This
+//! is the object an FMU instance drives.
+//!
+//! Inputs are the targets x_t (m) of the chosen target set at the start of
+//! an interval, optionally their velocities v_t (m/s), and, in forward mode,
+//! the exciter excitations. Within an interval of several internal steps the
+//! targets are extrapolated linearly, x_t(t) = x_t(t₀) + v_t·(t − t₀); with
+//! no velocity given they are held.
+
+#![forbid(unsafe_code)]
+
+use crate::assembly::StepParams;
+use crate::integrator::{Integrator, StepError, StepTimings};
+use crate::inverse::{qp::QpStatus, Controller, InverseParams};
+use crate::model::Model;
+use crate::state::State;
+use nalgebra::Vector3;
+use std::sync::Arc;
+
+/// What the simulation computes the activations from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Activations from the inverse controller tracking the targets.
+    Inverse,
+    /// Activations = the excitation inputs (clamped to [0, 1]).
+    Forward,
+}
+
+/// Figures of the last internal step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepSummary {
+    /// QP status code (0 optimal, 1 iteration limit, 2 numerical failure;
+    /// -1 in forward mode)
+    pub qp_status: i32,
+    /// m, RMS over target points of |x − x_t| at the end of the step
+    pub tracking_error: f64,
+    pub kkt_residual: f64,
+    pub timings: StepTimings,
+}
+
+pub struct Simulation {
+    pub model: Arc<Model>,
+    pub state: State,
+    pub integrator: Integrator,
+    pub controller: Controller,
+    pub mode: Mode,
+    /// index of the tracked target set
+    pub target_set: usize,
+    /// m, the targets at `target_time`
+    pub targets: Vec<Vector3<f64>>,
+    /// m/s
+    pub target_velocities: Vec<Vector3<f64>>,
+    /// s, the time the targets refer to
+    pub target_time: f64,
+    /// forward-mode excitations, one per exciter
+    pub excitation: Vec<f64>,
+    pub last: StepSummary,
+}
+
+impl Simulation {
+    /// A simulation at rest with the targets at the rest positions.
+    pub fn new(model: Arc<Model>, target_set: &str) -> Result<Simulation, String> {
+        let set = model
+            .target_sets
+            .iter()
+            .position(|t| t.name == target_set)
+            .ok_or_else(|| format!("model {:?} has no target set {target_set:?}", model.name))?;
+        let params = StepParams::from_model(&model);
+        let integrator = Integrator::new(&model, params).map_err(|e| e.to_string())?;
+        let state = State::rest(&model);
+        let targets = Controller::points(&model, set, &state.q);
+        Ok(Simulation {
+            integrator,
+            controller: Controller::new(InverseParams::default()),
+            mode: Mode::Inverse,
+            target_set: set,
+            target_velocities: vec![Vector3::zeros(); targets.len()],
+            targets,
+            target_time: 0.0,
+            excitation: vec![0.0; model.n_exciters()],
+            last: StepSummary {
+                qp_status: -1,
+                tracking_error: 0.0,
+                kkt_residual: 0.0,
+                timings: StepTimings::default(),
+            },
+            state,
+            model,
+        })
+    }
+
+    /// Changes the step parameters; a change of incompressibility rebuilds
+    /// the sparsity pattern.
+    pub fn set_step_params(&mut self, params: StepParams) -> Result<(), String> {
+        if params.incompressibility != self.integrator.params.incompressibility {
+            self.integrator = Integrator::new(&self.model, params).map_err(|e| e.to_string())?;
+        } else {
+            self.integrator.params = params;
+        }
+        Ok(())
+    }
+
+    /// Target-point positions now, m.
+    pub fn markers(&self) -> Vec<Vector3<f64>> {
+        Controller::points(&self.model, self.target_set, &self.state.q)
+    }
+
+    /// The targets extrapolated to time t.
+    pub fn targets_at(&self, t: f64) -> Vec<Vector3<f64>> {
+        let dt = t - self.target_time;
+        self.targets
+            .iter()
+            .zip(&self.target_velocities)
+            .map(|(x, v)| x + v * dt)
+            .collect()
+    }
+
+    /// RMS over target points of |x − x_t(now)|, m.
+    pub fn tracking_error(&self) -> f64 {
+        let x = self.markers();
+        let t = self.targets_at(self.state.time);
+        let s: f64 = x.iter().zip(&t).map(|(a, b)| (a - b).norm_squared()).sum();
+        (s / x.len() as f64).sqrt()
+    }
+
+    /// One internal step of size `integrator.params.h`. On error the state
+    /// is unchanged.
+    pub fn step(&mut self) -> Result<StepSummary, StepError> {
+        let model = Arc::clone(&self.model);
+        let qp_status = match self.mode {
+            Mode::Forward => {
+                if let Some(j) = self.excitation.iter().position(|e| !e.is_finite()) {
+                    return Err(StepError::BadInput(format!(
+                        "excitation.{} is not finite",
+                        model.exciters[j].name
+                    )));
+                }
+                let a: Vec<f64> = self.excitation.iter().map(|e| e.clamp(0.0, 1.0)).collect();
+                let r = self.integrator.forward_step(&model, &mut self.state, &a)?;
+                self.last.kkt_residual = r.kkt_residual;
+                -1
+            }
+            Mode::Inverse => {
+                let xt = self.targets_at(self.state.time);
+                let vt = self.target_velocities.clone();
+                let (_, report) = self.controller.step(
+                    &model,
+                    self.target_set,
+                    &mut self.integrator,
+                    &mut self.state,
+                    &xt,
+                    &vt,
+                )?;
+                self.last.kkt_residual = report.kkt_residual;
+                match report.qp.status {
+                    QpStatus::Optimal => 0,
+                    QpStatus::IterationLimit => 1,
+                    QpStatus::NumericalFailure => 2,
+                }
+            }
+        };
+        self.last.qp_status = qp_status;
+        self.last.tracking_error = self.tracking_error();
+        self.last.timings = self.integrator.timings;
+        Ok(self.last)
+    }
+
+    /// Advances by `duration` s in equal internal steps no longer than the
+    /// configured h (the last configured h is restored afterwards). On error
+    /// the state is the one after the last successful internal step.
+    pub fn advance(&mut self, duration: f64) -> Result<StepSummary, StepError> {
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(StepError::BadInput(format!(
+                "communication step {duration} is not positive"
+            )));
+        }
+        let h = self.integrator.params.h;
+        let n = ((duration / h) - 1e-9).ceil().max(1.0) as usize;
+        let t_end = self.state.time + duration;
+        self.integrator.params.h = duration / n as f64;
+        let t0 = self.state.time;
+        let mut result = Ok(self.last);
+        for k in 0..n {
+            result = self.step();
+            if result.is_err() {
+                break;
+            }
+            // keep time exact: t0 + k·h_sub, end exactly at t_end
+            self.state.time = if k + 1 == n {
+                t_end
+            } else {
+                t0 + (k + 1) as f64 * duration / n as f64
+            };
+        }
+        self.integrator.params.h = h;
+        result
+    }
+}
+
+/// Everything that changes during a run, for FMU get/set state and
+/// serialisation. Restoring a snapshot and re-running is bit-identical.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    pub state: State,
+    pub targets: Vec<Vector3<f64>>,
+    pub target_velocities: Vec<Vector3<f64>>,
+    pub target_time: f64,
+    pub excitation: Vec<f64>,
+    pub last: StepSummary,
+}
+
+impl Simulation {
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            state: self.state.clone(),
+            targets: self.targets.clone(),
+            target_velocities: self.target_velocities.clone(),
+            target_time: self.target_time,
+            excitation: self.excitation.clone(),
+            last: self.last,
+        }
+    }
+
+    /// Restores a snapshot of this model (sizes are checked).
+    pub fn restore(&mut self, s: &Snapshot) -> Result<(), String> {
+        let ok = s.state.q.len() == self.state.q.len()
+            && s.state.u.len() == self.state.u.len()
+            && s.state.activation.len() == self.state.activation.len()
+            && s.targets.len() == self.targets.len()
+            && s.target_velocities.len() == self.targets.len()
+            && s.excitation.len() == self.excitation.len();
+        if !ok {
+            return Err("the saved state does not fit this model (sizes differ)".into());
+        }
+        self.state = s.state.clone();
+        self.targets = s.targets.clone();
+        self.target_velocities = s.target_velocities.clone();
+        self.target_time = s.target_time;
+        self.excitation = s.excitation.clone();
+        self.last = s.last;
+        Ok(())
+    }
+}
+
+impl Snapshot {
+    /// Little-endian payload: counts, then every float of the snapshot in a
+    /// fixed order (no framing: the FMI layer adds magic, version, model hash
+    /// and checksum).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        let put = |out: &mut Vec<u8>, v: f64| out.extend_from_slice(&v.to_le_bytes());
+        let put_u = |out: &mut Vec<u8>, v: u64| out.extend_from_slice(&v.to_le_bytes());
+        let s = &self.state;
+        for len in [
+            s.q.len(),
+            s.activation.len(),
+            self.targets.len(),
+            self.excitation.len(),
+        ] {
+            put_u(&mut out, len as u64);
+        }
+        put(&mut out, s.time);
+        put_u(&mut out, s.steps);
+        for v in
+            s.q.iter()
+                .chain(&s.u)
+                .chain(&self.targets)
+                .chain(&self.target_velocities)
+        {
+            v.iter().for_each(|&c| put(&mut out, c));
+        }
+        s.activation
+            .iter()
+            .chain(&self.excitation)
+            .for_each(|&a| put(&mut out, a));
+        put(&mut out, self.target_time);
+        put_u(&mut out, self.last.qp_status as i64 as u64);
+        put(&mut out, self.last.tracking_error);
+        put(&mut out, self.last.kkt_residual);
+        out
+    }
+
+    /// Inverse of [`Snapshot::to_bytes`]; errors on a wrong length.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Snapshot, String> {
+        let mut pos = 0usize;
+        let mut take = || -> Result<[u8; 8], String> {
+            let b = bytes.get(pos..pos + 8).ok_or("saved state is truncated")?;
+            pos += 8;
+            Ok(b.try_into().expect("8 bytes"))
+        };
+        let mut counts = [0usize; 4];
+        for c in &mut counts {
+            *c = usize::try_from(u64::from_le_bytes(take()?)).map_err(|_| "bad count")?;
+            if *c > bytes.len() {
+                return Err("saved state has an impossible count".into());
+            }
+        }
+        let [nq, na, nt, ne] = counts;
+        let time = f64::from_le_bytes(take()?);
+        let steps = u64::from_le_bytes(take()?);
+        let mut vecs = |n: usize| -> Result<Vec<Vector3<f64>>, String> {
+            (0..n)
+                .map(|_| {
+                    Ok(Vector3::new(
+                        f64::from_le_bytes(take()?),
+                        f64::from_le_bytes(take()?),
+                        f64::from_le_bytes(take()?),
+                    ))
+                })
+                .collect()
+        };
+        let q = vecs(nq)?;
+        let u = vecs(nq)?;
+        let targets = vecs(nt)?;
+        let target_velocities = vecs(nt)?;
+        let mut floats = |n: usize| -> Result<Vec<f64>, String> {
+            (0..n).map(|_| Ok(f64::from_le_bytes(take()?))).collect()
+        };
+        let activation = floats(na)?;
+        let excitation = floats(ne)?;
+        let rest = floats(4)?;
+        if pos != bytes.len() {
+            return Err("saved state has trailing bytes".into());
+        }
+        Ok(Snapshot {
+            state: State {
+                time,
+                steps,
+                q,
+                u,
+                activation,
+            },
+            targets,
+            target_velocities,
+            target_time: rest[0],
+            excitation,
+            last: StepSummary {
+                qp_status: rest[1].to_bits() as i64 as i32,
+                tracking_error: rest[2],
+                kkt_residual: rest[3],
+                timings: StepTimings::default(),
+            },
+        })
+    }
+}

@@ -1,0 +1,77 @@
+//! The mutable simulation state: what changes from step to step.
+//!
+//! Positions q and velocities u of every node (m, m/s; attached nodes
+//! included, they follow their frame), the simulated time (s), the step
+//! count, and the activations applied in the last step (they enter the next
+//! step's fibre tangent, so they are part of the state).
+
+#![forbid(unsafe_code)]
+
+use crate::model::Model;
+use nalgebra::Vector3;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct State {
+    /// s
+    pub time: f64,
+    pub steps: u64,
+    /// m, one per node
+    pub q: Vec<Vector3<f64>>,
+    /// m/s, one per node
+    pub u: Vec<Vector3<f64>>,
+    /// the activations of the last step, one per exciter
+    pub activation: Vec<f64>,
+}
+
+impl State {
+    /// At rest in the reference configuration, all activations zero.
+    pub fn rest(model: &Model) -> State {
+        State {
+            time: 0.0,
+            steps: 0,
+            q: model.rest.clone(),
+            u: vec![Vector3::zeros(); model.rest.len()],
+            activation: vec![0.0; model.n_exciters()],
+        }
+    }
+
+    /// Kinetic energy ½ Σ m |u|², J.
+    pub fn kinetic_energy(&self, model: &Model) -> f64 {
+        0.5 * self
+            .u
+            .iter()
+            .zip(&model.mass)
+            .map(|(u, m)| m * u.norm_squared())
+            .sum::<f64>()
+    }
+
+    /// Current volume of every element, m³.
+    pub fn element_volumes(&self, model: &Model) -> Vec<f64> {
+        model
+            .elements
+            .iter()
+            .map(|e| {
+                let x: Vec<_> = e.nodes.iter().map(|&n| self.q[n]).collect();
+                crate::element::volume(&e.quadrature, &x)
+            })
+            .collect()
+    }
+
+    /// max_e |V_e / V_e,0 − 1|.
+    pub fn max_volume_error(&self, model: &Model) -> f64 {
+        self.element_volumes(model)
+            .iter()
+            .zip(&model.elements)
+            .map(|(v, e)| (v / e.rest_volume - 1.0).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// true when every position, velocity and activation is finite.
+    pub fn is_finite(&self) -> bool {
+        self.q
+            .iter()
+            .chain(&self.u)
+            .all(|v| v.iter().all(|c| c.is_finite()))
+            && self.activation.iter().all(|a| a.is_finite())
+    }
+}

@@ -1,0 +1,158 @@
+//! Forward dynamics of the tentacle: the facts the inverse controller
+//! depends on, volume conservation, solver accuracy, energy, determinism.
+
+use hydrostat_fmu::assembly::StepParams;
+use hydrostat_fmu::integrator::Integrator;
+use hydrostat_fmu::model::{tentacle, ExciterMode, Incompressibility, Model};
+use hydrostat_fmu::state::State;
+use nalgebra::Vector3;
+
+fn model() -> Model {
+    Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap()
+}
+
+fn params(m: &Model, inc: Incompressibility) -> StepParams {
+    StepParams {
+        incompressibility: inc,
+        ..StepParams::from_model(m)
+    }
+}
+
+/// Activation vector with `value` on the exciters whose names start with any prefix.
+fn activation(m: &Model, prefixes: &[&str], value: f64) -> Vec<f64> {
+    m.exciters
+        .iter()
+        .map(|e| {
+            if prefixes.iter().any(|p| e.name.starts_with(p)) {
+                value
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+fn tip_centroid(m: &Model, s: &State) -> Vector3<f64> {
+    let tip = &m.target_set("tip").unwrap().points;
+    tip.iter().map(|p| s.q[p.nodes[0].0]).sum::<Vector3<f64>>() / tip.len() as f64
+}
+
+/// Runs `steps` forward steps; returns the final state, the largest KKT
+/// residual and the largest element volume error seen.
+fn run(m: &Model, inc: Incompressibility, a: &[f64], steps: usize) -> (State, f64, f64) {
+    let mut integ = Integrator::new(m, params(m, inc)).unwrap();
+    let mut s = State::rest(m);
+    let (mut res, mut vol) = (0.0f64, 0.0f64);
+    for _ in 0..steps {
+        let r = integ.forward_step(m, &mut s, a).unwrap();
+        res = res.max(r.kkt_residual);
+        vol = vol.max(s.max_volume_error(m));
+    }
+    (s, res, vol)
+}
+
+#[test]
+fn transverse_activation_elongates_the_tentacle() {
+    let m = model();
+    let (s, _, _) = run(
+        &m,
+        Incompressibility::Soft,
+        &activation(&m, &["vert", "horz"], 0.3),
+        50,
+    );
+    let tip = tip_centroid(&m, &s);
+    let rest = tip_centroid(&m, &State::rest(&m));
+    println!("tip moved by {:?} m", tip - rest);
+    assert!(
+        tip.x - rest.x < -1e-3,
+        "tip must move toward −x, moved {}",
+        tip.x - rest.x
+    );
+    assert!(
+        (tip.y - rest.y).abs() < 1e-9 && (tip.z - rest.z).abs() < 1e-9,
+        "symmetric: no bend"
+    );
+}
+
+#[test]
+fn superior_longitudinal_activation_bends_toward_plus_z() {
+    let m = model();
+    let (s, _, _) = run(
+        &m,
+        Incompressibility::Soft,
+        &activation(&m, &["long_s"], 0.3),
+        50,
+    );
+    let d = tip_centroid(&m, &s) - tip_centroid(&m, &State::rest(&m));
+    println!("tip moved by {d:?} m");
+    assert!(d.z > 2e-3, "tip must move toward +z, moved {}", d.z);
+    assert!(d.y.abs() < 1e-9);
+}
+
+#[test]
+fn right_longitudinal_activation_bends_toward_plus_y() {
+    let m = model();
+    let (s, _, _) = run(
+        &m,
+        Incompressibility::Soft,
+        &activation(&m, &["long_r"], 0.3),
+        50,
+    );
+    let d = tip_centroid(&m, &s) - tip_centroid(&m, &State::rest(&m));
+    println!("tip moved by {d:?} m");
+    assert!(d.y > 2e-3, "tip must move toward +y, moved {}", d.y);
+    assert!(d.z.abs() < 1e-9);
+}
+
+#[test]
+fn hard_incompressibility_conserves_every_element_volume_for_one_second() {
+    let m = model();
+    let a = activation(&m, &["vert", "horz"], 0.3);
+    let (s, residual, volume) = run(&m, Incompressibility::Hard, &a, 100);
+    let (s_soft, _, volume_soft) = run(&m, Incompressibility::Soft, &a, 100);
+    println!(
+        "hard: max volume error {volume:.3e}, max KKT residual {residual:.3e}, tip x {:.5}; soft: volume drift {volume_soft:.3e}, tip x {:.5}",
+        tip_centroid(&m, &s).x,
+        tip_centroid(&m, &s_soft).x
+    );
+    assert!(volume <= 1e-4, "volume error {volume}");
+    assert!(residual <= 1e-12, "KKT residual {residual}");
+}
+
+#[test]
+fn passive_motion_never_gains_energy() {
+    let m = model();
+    let mut integ = Integrator::new(&m, params(&m, Incompressibility::Soft)).unwrap();
+    let mut s = State::rest(&m);
+    // a bending velocity field growing from the base (x = 0.05) to the tip
+    for (n, x) in m.rest.iter().enumerate() {
+        if m.dof_base[n].is_some() {
+            s.u[n] = Vector3::new(0.0, 0.1, 0.2) * ((0.05 - x.x) / 0.1);
+        }
+    }
+    let zero = vec![0.0; m.n_exciters()];
+    integ.prepare(&m, &s).unwrap();
+    let mut energy = s.kinetic_energy(&m) + integ.assembly.elastic_energy;
+    let e0 = energy;
+    for step in 0..100 {
+        integ.forward_step(&m, &mut s, &zero).unwrap();
+        integ.prepare(&m, &s).unwrap();
+        let e = s.kinetic_energy(&m) + integ.assembly.elastic_energy;
+        assert!(
+            e <= energy + 1e-12 * e0,
+            "energy grew at step {step}: {energy} -> {e}"
+        );
+        energy = e;
+    }
+    println!("energy {e0:.3e} J -> {energy:.3e} J in 1 s");
+    assert!(energy < e0);
+}
+
+#[test]
+fn the_same_run_twice_is_bit_identical() {
+    let m = model();
+    let a = activation(&m, &["long_s", "vert"], 0.4);
+    let (s1, _, _) = run(&m, Incompressibility::Hard, &a, 20);
+    let (s2, _, _) = run(&m, Incompressibility::Hard, &a, 20);
+    assert!(s1 == s2);
+}

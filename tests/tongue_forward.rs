@@ -1,0 +1,65 @@
+//! A forward sanity run of the converted tongue: the superior longitudinal
+//! (SL) alone at 0.2 for 10 steps lifts the tip and pulls it back (the /r/
+//! direction), symmetrically, with volumes conserved.
+
+use hydrostat_fmu::assembly::StepParams;
+use hydrostat_fmu::integrator::Integrator;
+use hydrostat_fmu::model::tongue::{self, Variant};
+use hydrostat_fmu::model::{ExciterMode, Model};
+use hydrostat_fmu::state::State;
+use nalgebra::Vector3;
+use std::time::Instant;
+
+#[test]
+fn superior_longitudinal_lifts_and_retracts_the_tip() {
+    let m = Model::build(&tongue::tongue(Variant::TONGUE).unwrap(), ExciterMode::File).unwrap();
+    let mut integ = Integrator::new(&m, StepParams::from_model(&m)).unwrap();
+    let mut s = State::rest(&m);
+    let mut a = vec![0.0; m.n_exciters()];
+    a[m.exciter_index("SL").unwrap()] = 0.2;
+    let tip = &m.target_set("tip14").unwrap().points;
+    let centroid =
+        |s: &State| tip.iter().map(|p| s.q[p.nodes[0].0]).sum::<Vector3<f64>>() / tip.len() as f64;
+    let c0 = centroid(&s);
+    let (mut first_volume_error, mut later_volume_error, mut seconds) = (0.0, 0.0f64, 0.0);
+    for k in 0..10 {
+        let t = Instant::now();
+        let r = integ.forward_step(&m, &mut s, &a).unwrap();
+        seconds += t.elapsed().as_secs_f64();
+        let e = s.max_volume_error(&m);
+        if k == 0 {
+            first_volume_error = e;
+        } else {
+            later_volume_error = later_volume_error.max(e);
+        }
+        assert!(
+            r.kkt_residual < 1e-8,
+            "step {k}: residual {}",
+            r.kkt_residual
+        );
+    }
+    let d = centroid(&s) - c0;
+    println!(
+        "10 steps: {:.1} ms/step; tip centroid moved ({:.2}, {:.2}, {:.2}) mm; max element volume error {first_volume_error:.1e} \
+         (step 1), {later_volume_error:.1e} (steps 2–10)",
+        seconds * 100.0,
+        d.x * 1e3,
+        d.y * 1e3,
+        d.z * 1e3
+    );
+    assert!(s.is_finite());
+    assert!(d.z > 5e-3, "up (+z): {d:?}");
+    assert!(d.x > 5e-3, "backward (+x): {d:?}");
+    assert!(d.y.abs() < 1e-6, "the mesh and SL are symmetric: {d:?}");
+    // The first step, from rest with a step in activation, leaves a larger
+    // error after post-stabilisation (measured 8.8e-4); steps 2–10 stay
+    // near 5e-6.
+    assert!(
+        first_volume_error < 2e-3,
+        "step 1 volume error {first_volume_error}"
+    );
+    assert!(
+        later_volume_error < 1e-4,
+        "steps 2–10 volume error {later_volume_error}"
+    );
+}
