@@ -16,6 +16,12 @@
 //!
 //! so that the step solves `[A Gᵀ; G 0] [u; μ] = [b₀ + hΛa; c]`.
 //!
+//! Each constraint row (of G and c) is multiplied by a constant
+//! s_e = m̄_e / ‖∂V_e/∂x‖∞ at rest (m̄_e the mean lumped mass of the
+//! element's nodes, kg/m²), which brings G to the magnitude of A: the
+//! equilibrated system factorises to a residual near round-off with one
+//! refinement step. The scale changes μ only, never u.
+//!
 //! Each element's and fibre's local matrix is added through a scatter map
 //! computed once (local dof pair → stored entry of the upper triangle), so
 //! a step never sorts or searches.
@@ -83,8 +89,8 @@ pub struct Assembly {
     pub exciter_columns: Vec<Vec<(usize, f64)>>,
     /// elastic energy at q_k, J
     pub elastic_energy: f64,
-    /// the constraint gradients G at q_k, per element (node-local vectors)
-    pub constraint_gradients: Vec<Vec<Vector3<f64>>>,
+    /// row scale s_e of each volume constraint (kg/m², see the module doc)
+    pub constraint_scale: Vec<f64>,
 }
 
 fn local_dofs(model: &Model, nodes: &[usize]) -> Vec<Option<usize>> {
@@ -163,6 +169,11 @@ impl Assembly {
         } else {
             Vec::new()
         };
+        let constraint_scale = if n_c > 0 {
+            constraint_scales(model)
+        } else {
+            Vec::new()
+        };
         let diagonal = (0..n_u + n_c)
             .map(|i| kkt.position(i, i).expect("diagonal") as u32)
             .collect();
@@ -177,7 +188,7 @@ impl Assembly {
             rhs0: vec![0.0; n_u + n_c],
             exciter_columns: Vec::new(),
             elastic_energy: 0.0,
-            constraint_gradients: Vec::new(),
+            constraint_scale,
         })
     }
 
@@ -207,12 +218,22 @@ impl Assembly {
         // elements: K_e into A, f_e into b₀, G rows and c
         let k_scale = h * p.rayleigh_stiffness + h * h;
         let mut energy = 0.0;
-        self.constraint_gradients.clear();
+        let mut k_local = DMatrix::zeros(0, 0);
         for (e, el) in model.elements.iter().enumerate() {
-            let x: Vec<Vector3<f64>> = el.nodes.iter().map(|&n| q[n]).collect();
-            let nd = 3 * el.nodes.len();
-            let mut f_local = vec![Vector3::zeros(); el.nodes.len()];
-            let mut k_local = DMatrix::zeros(nd, nd);
+            let nn = el.nodes.len();
+            let nd = 3 * nn;
+            let mut x_buf = [Vector3::zeros(); element::MAX_NODES];
+            for (xa, &n) in x_buf.iter_mut().zip(&el.nodes) {
+                *xa = q[n];
+            }
+            let x = &x_buf[..nn];
+            let mut f_buf = [Vector3::zeros(); element::MAX_NODES];
+            let f_local = &mut f_buf[..nn];
+            if k_local.nrows() == nd {
+                k_local.fill(0.0);
+            } else {
+                k_local = DMatrix::zeros(nd, nd);
+            }
             let law = &model.materials[el.material].law;
             let scaled;
             let material: &dyn Material = if stiffening[e] != 1.0 {
@@ -223,9 +244,9 @@ impl Assembly {
             };
             energy += element::internal_force(
                 &el.quadrature,
-                &x,
+                x,
                 &Definite(material),
-                &mut f_local,
+                f_local,
                 Some(&mut k_local),
             );
             let map = &self.element_maps[e];
@@ -242,18 +263,18 @@ impl Assembly {
             }
             if self.n_c > 0 {
                 let mut g = vec![Vector3::zeros(); el.nodes.len()];
-                element::volume_gradient(&el.quadrature, &x, &mut g);
+                element::volume_gradient(&el.quadrature, x, &mut g);
+                let scale = self.constraint_scale[e];
                 for (a, ga) in g.iter().enumerate() {
                     for c in 0..3 {
                         let pos = self.constraint_maps[e][3 * a + c];
                         if pos != SKIP {
-                            values[pos as usize] += ga[c];
+                            values[pos as usize] += scale * ga[c];
                         }
                     }
                 }
-                let v = element::volume(&el.quadrature, &x);
-                self.rhs0[n_u + e] = -(v - el.rest_volume) / h;
-                self.constraint_gradients.push(g);
+                let v = element::volume(&el.quadrature, x);
+                self.rhs0[n_u + e] = -scale * (v - el.rest_volume) / h;
             }
         }
         self.elastic_energy = energy;
@@ -322,4 +343,20 @@ impl Assembly {
         }
         factor
     }
+}
+
+/// The row scale of each element's volume constraint (see the module doc).
+fn constraint_scales(model: &Model) -> Vec<f64> {
+    model
+        .elements
+        .iter()
+        .map(|el| {
+            let x: Vec<Vector3<f64>> = el.nodes.iter().map(|&n| model.rest[n]).collect();
+            let mut g = vec![Vector3::zeros(); x.len()];
+            element::volume_gradient(&el.quadrature, &x, &mut g);
+            let gmax = g.iter().map(|v| v.amax()).fold(0.0, f64::max);
+            let mass = el.nodes.iter().map(|&n| model.mass[n]).sum::<f64>() / el.nodes.len() as f64;
+            mass / gmax
+        })
+        .collect()
 }

@@ -211,7 +211,7 @@ impl Integrator {
             let x: Vec<_> = el.nodes.iter().map(|&n| q[n]).collect();
             let g = crate::element::volume(&el.quadrature, &x) - el.rest_volume;
             worst = worst.max((g / el.rest_volume).abs());
-            rhs[(n_u + e, 0)] = -g;
+            rhs[(n_u + e, 0)] = -self.assembly.constraint_scale[e] * g;
         }
         if worst <= POST_STABILISATION_TOLERANCE {
             return worst;

@@ -26,13 +26,15 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::reborrow::ReborrowMut;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, SymbolicCholesky,
     SymmetricOrdering,
 };
+use faer::sparse::linalg::matmul::sparse_dense_matmul;
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
-use faer::{MatMut, MatRef, Par, Side};
+use faer::{Accum, MatMut, MatRef, Par, Side};
 
 /// Relative pivot threshold of the dynamic regularisation (times the largest
 /// diagonal magnitude): below it a pivot counts as zero. 1e-13 sits just above
@@ -42,10 +44,10 @@ const REG_EPSILON: f64 = 1e-13;
 /// magnitude); iterative refinement removes the perturbation it causes.
 const REG_DELTA: f64 = 1e-9;
 
-/// Steps of iterative refinement after each solve. 2: the first removes
-/// the regularisation's perturbation, the second the round-off of the
-/// constraint block's scaling (relative residual ≈ 1e-16 on the tentacle).
-const REFINEMENT_STEPS: usize = 2;
+/// Steps of iterative refinement after each solve: one removes the
+/// regularisation's perturbation (relative residual ≈ 1e-15 on the
+/// equilibrated tentacle and tongue systems).
+const REFINEMENT_STEPS: usize = 1;
 
 /// Why a factorisation failed.
 #[derive(Debug, Clone, PartialEq)]
@@ -87,6 +89,8 @@ pub struct KktSolver {
     values: Vec<f64>,
     l_values: Vec<f64>,
     signs: Vec<i8>,
+    /// stored position of each diagonal entry
+    diagonal_positions: Vec<usize>,
     factor_mem: MemBuffer,
     factorised: bool,
 }
@@ -137,7 +141,17 @@ impl KktSolver {
         );
         let mut signs = vec![1i8; n];
         signs[n_u..].iter_mut().for_each(|s| *s = -1);
+        let diagonal_positions = (0..n)
+            .map(|c| {
+                let (start, end) = (pattern.col_ptr()[c], pattern.col_ptr()[c + 1]);
+                start
+                    + pattern.row_idx()[start..end]
+                        .binary_search(&c)
+                        .expect("diagonal in pattern")
+            })
+            .collect();
         Ok(KktSolver {
+            diagonal_positions,
             n_u,
             n_c,
             pattern,
@@ -225,12 +239,10 @@ impl KktSolver {
     }
 
     fn diagonal_scale(&self) -> f64 {
-        let mut scale: f64 = 0.0;
-        for c in 0..self.dim() {
-            if let Some(p) = self.position(c, c) {
-                scale = scale.max(self.values[p].abs());
-            }
-        }
+        let scale = self
+            .diagonal_positions
+            .iter()
+            .fold(0.0f64, |m, &p| m.max(self.values[p].abs()));
         if scale > 0.0 {
             scale
         } else {
@@ -276,18 +288,21 @@ impl KktSolver {
     /// out −= K x, with K the full symmetric matrix of the stored upper
     /// triangle.
     pub fn multiply_sub(&self, x: MatRef<'_, f64>, mut out: MatMut<'_, f64>) {
-        let col_ptr = self.pattern.col_ptr();
-        let row_idx = self.pattern.row_idx();
-        for k in 0..x.ncols() {
-            for c in 0..self.dim() {
-                for p in col_ptr[c]..col_ptr[c + 1] {
-                    let r = row_idx[p];
-                    let v = self.values[p];
-                    out[(r, k)] -= v * x[(c, k)];
-                    if r != c {
-                        out[(c, k)] -= v * x[(r, k)];
-                    }
-                }
+        // K = U + Uᵀ − diag(U): two sparse products, then add the diagonal back
+        let upper = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
+        sparse_dense_matmul(out.rb_mut(), Accum::Add, upper, x, -1.0, Par::Seq);
+        sparse_dense_matmul(
+            out.rb_mut(),
+            Accum::Add,
+            upper.transpose(),
+            x,
+            -1.0,
+            Par::Seq,
+        );
+        for (i, &p) in self.diagonal_positions.iter().enumerate() {
+            let d = self.values[p];
+            for k in 0..x.ncols() {
+                out[(i, k)] += d * x[(i, k)];
             }
         }
     }

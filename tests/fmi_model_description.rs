@@ -5,7 +5,7 @@
 
 use hydrostat_fmu::fmi::{model_description, Catalogue, FmuDefinition};
 use quick_xml::events::Event;
-use quick_xml::Reader;
+use quick_xml::{Reader, XmlVersion};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -63,14 +63,17 @@ fn elements(xml: &str) -> Vec<(String, HashMap<String, String>)> {
     loop {
         match r.read_event().expect("well-formed XML") {
             Event::Start(e) | Event::Empty(e) => {
-                let name = String::from_utf8(e.name().as_ref().to_vec()).unwrap();
+                let name = AsRef::<str>::as_ref(&e.name()).to_string();
                 let attrs = e
                     .attributes()
                     .map(|a| {
                         let a = a.unwrap();
+                        let key = AsRef::<str>::as_ref(&a.key).to_string();
                         (
-                            String::from_utf8(a.key.as_ref().to_vec()).unwrap(),
-                            a.unescape_value().unwrap().into_owned(),
+                            key,
+                            a.normalized_value(XmlVersion::Explicit1_0)
+                                .unwrap()
+                                .into_owned(),
                         )
                     })
                     .collect();

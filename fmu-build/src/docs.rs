@@ -26,10 +26,10 @@ table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;te
 code{{background:#f4f4f4}}</style>\n</head>\n<body>\n<h1>{name}</h1>\n<p>{}</p>\n",
         esc(&m.description)
     );
-    let _ = write!(
+    let _ = writeln!(
         h,
         "<p>FMI 2.0 co-simulation FMU of the model <b>{}</b>: {} nodes, {} elements, {} fibres, {} exciters ({}), \
-target set <code>{}</code> with {} points. GUID <code>{}</code>.</p>\n",
+target set <code>{}</code> with {} points. GUID <code>{}</code>.</p>",
         esc(&m.name),
         m.rest.len(),
         m.elements.len(),

@@ -332,3 +332,93 @@ fn write_file(path: &Path, data: &[u8]) -> Result<(), String> {
     }
     std::fs::write(path, data).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_root(tag: &str) -> PathBuf {
+        let root =
+            std::env::temp_dir().join(format!("fmu-build test {tag} {}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(root.join("fmu-build")).unwrap();
+        std::fs::create_dir_all(root.join("models")).unwrap();
+        std::fs::write(
+            root.join(CATALOGUE),
+            r#"{"fmus": [{"name": "t", "model_source": "models/t.json", "exciters": "file", "target_set": "tip"}]}"#,
+        )
+        .unwrap();
+        root
+    }
+
+    fn options(root: &Path) -> Options {
+        Options {
+            root: root.to_path_buf(),
+            out: Some(root.join("dist")),
+            only: Vec::new(),
+            lib: None,
+        }
+    }
+
+    #[test]
+    fn an_invalid_model_stops_the_build_with_the_bad_item() {
+        let root = temp_root("invalid");
+        let mut file = hydrostat_fmu::model::tentacle::tentacle();
+        file.fibres[7].max_force = -1.0;
+        std::fs::write(root.join("models/t.json"), file.to_json()).unwrap();
+        let e = match build(&options(&root)) {
+            Err(e) => e,
+            Ok(()) => panic!("built an FMU from an invalid model"),
+        };
+        assert!(
+            e.contains("FMU \"t\"") && e.contains("fibre 7") && e.contains("max_force"),
+            "{e}"
+        );
+        std::fs::write(root.join("models/t.json"), "{").unwrap();
+        let e = load_all(&options(&root)).err().unwrap();
+        assert!(
+            e.contains("models/t.json") && e.contains("not valid"),
+            "{e}"
+        );
+        std::fs::remove_file(root.join("models/t.json")).unwrap();
+        let e = load_all(&options(&root)).err().unwrap();
+        assert!(e.contains("cannot read the model file"), "{e}");
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn packages_an_fmu_with_forward_slash_paths() {
+        let root = temp_root("zip");
+        std::fs::write(
+            root.join("models/t.json"),
+            hydrostat_fmu::model::tentacle::tentacle().to_json(),
+        )
+        .unwrap();
+        let lib = root.join("fake.so");
+        std::fs::write(&lib, b"not really a library").unwrap();
+        let mut o = options(&root);
+        o.lib = Some(lib);
+        build(&o).unwrap();
+        let f = std::fs::File::open(root.join("dist/t.fmu")).unwrap();
+        let mut z = zip::ZipArchive::new(f).unwrap();
+        let mut names: Vec<String> = (0..z.len())
+            .map(|i| z.by_index(i).unwrap().name().to_string())
+            .collect();
+        names.sort();
+        let so = format!("binaries/{}/t.{}", platform().0, platform().2);
+        let mut expected = vec![
+            "documentation/index.html".to_string(),
+            "modelDescription.xml".into(),
+            "resources/fmu.json".into(),
+            "resources/model.json".into(),
+            so,
+        ];
+        expected.sort();
+        assert_eq!(names, expected);
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut z.by_name("resources/fmu.json").unwrap(), &mut text)
+            .unwrap();
+        assert!(text.contains("\"model\": \"model.json\""), "{text}");
+        let _ = std::fs::remove_dir_all(&root);
+    }
+}

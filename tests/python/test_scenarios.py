@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from fmu_helpers import (STEP, STOP, activations, group_mean, inverse_run, marker_names, outputs, tip_rest,
-                         tracking_rms)
+from fmu_helpers import (STEP, STOP, activations, group_mean, inverse_run, marker_names, outputs, target_signals,
+                         tip_rest, tracking_rms)
 
 MOTION = 0.02  # m, 20% of the 0.1 m length
 RMS_LIMIT = 0.05 * MOTION
@@ -77,9 +77,12 @@ def test_forward_mode_with_recorded_activations_reproduces_the_motion(tentacle_f
     acts = activations(inverse)
     # the activation recorded at t_{k+1} was applied over [t_k, t_{k+1}]:
     # in forward mode the excitation set at t_k drives that step
+    # (the targets are given too, though forward mode does not use them)
     times = inverse["time"][:-1]
-    sig = np.zeros(len(times), dtype=[("time", np.float64)] + [(f"excitation.{n}", np.float64) for n in acts])
-    sig["time"] = times
+    targets = target_signals(tentacle_fmu, scenario, times)
+    sig = np.zeros(len(times), dtype=targets.dtype.descr + [(f"excitation.{n}", np.float64) for n in acts])
+    for n in targets.dtype.names:
+        sig[n] = targets[n]
     for n, a in acts.items():
         sig[f"excitation.{n}"] = a[1:]
     forward = simulate_fmu(

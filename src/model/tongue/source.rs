@@ -243,12 +243,15 @@ fn code(line: &str) -> &str {
     line.split('!').next().unwrap_or("").trim()
 }
 
+/// Named element components `CM,NAME,ELEM`: (name, 0-based element indices).
+pub type ElementSets = Vec<(String, Vec<usize>)>;
+
 /// `CreateMuscles.mac`: the muscle names in `muscleName` order and every
 /// element component `CM,NAME,ELEM` with its 0-based element indices.
 pub fn parse_muscle_sets(
     text: &str,
     n_elements: usize,
-) -> Result<(Vec<String>, Vec<(String, Vec<usize>)>), String> {
+) -> Result<(Vec<String>, ElementSets), String> {
     let mut names: Vec<(usize, String)> = Vec::new();
     let mut sets = Vec::new();
     let mut selection = BTreeSet::new();
@@ -409,7 +412,7 @@ pub fn parse_fibres(text: &str) -> Result<Vec<Vec<Vec<AnsysNode>>>, String> {
 /// `MuscleMaxForce.txt`: `NAME newtons` pairs (whitespace separated).
 pub fn parse_max_forces(text: &str) -> Result<Vec<(String, f64)>, String> {
     let t: Vec<&str> = text.split_whitespace().collect();
-    if t.len() % 2 != 0 {
+    if !t.len().is_multiple_of(2) {
         return Err("MuscleMaxForce.txt: expected `NAME force` pairs".into());
     }
     t.chunks(2)

@@ -83,7 +83,7 @@ impl KnotTrajectory {
         let n: usize = kind[1]
             .parse()
             .map_err(|_| format!("trajectory: bad vector size {:?}", kind[1]))?;
-        if n == 0 || n % 3 != 0 {
+        if n == 0 || !n.is_multiple_of(3) {
             return Err(format!("trajectory: vector size {n} is not 3 × points"));
         }
         let (mut times, mut knots) = (Vec::new(), Vec::new());
