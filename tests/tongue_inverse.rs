@@ -1,0 +1,115 @@
+//! The /r/ scenario on the tongue (the seed's result): the 14 tip targets
+//! follow `upbend_final.txt` for 1 s under the inverse controller.
+
+use hydrostat_fmu::model::tongue::{models_dir, Tongue};
+use hydrostat_fmu::model::{ExciterMode, Model};
+use hydrostat_fmu::scenario::{run_forward, Record};
+use hydrostat_fmu::sim::{Mode, Simulation};
+use std::sync::Arc;
+
+fn tongue(variant: &str) -> Arc<Model> {
+    let text = std::fs::read_to_string(models_dir().join(format!("{variant}.json"))).unwrap();
+    Arc::new(Model::from_json(&text, ExciterMode::File).unwrap())
+}
+
+/// Runs the inverse along the tip14 arc; returns the record and the names.
+fn run_r(model: &Arc<Model>) -> Record {
+    let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
+    let mut sim = Simulation::new(model.clone(), "tip14").unwrap();
+    sim.mode = Mode::Inverse;
+    let mut rec = Record::default();
+    for _ in 0..100 {
+        let t = sim.state.time;
+        let (x, v) = traj.sample(t);
+        sim.targets = x;
+        sim.target_velocities = v;
+        sim.target_time = t;
+        sim.step().unwrap();
+        rec.time.push(sim.state.time);
+        rec.activation.push(sim.state.activation.clone());
+        let m = sim.markers();
+        let xt = traj.position(sim.state.time);
+        let e = m
+            .iter()
+            .zip(&xt)
+            .map(|(a, b)| (a - b).norm_squared())
+            .sum::<f64>()
+            / m.len() as f64;
+        rec.tracking_error.push(e.sqrt());
+        rec.marker.push(m);
+        rec.target.push(xt);
+        rec.qp_status.push(sim.last.qp_status);
+        rec.volume_error.push(sim.state.max_volume_error(model));
+    }
+    rec
+}
+
+#[test]
+fn tongue_tip_elevation_recruits_the_superior_longitudinal() {
+    let model = tongue("tongue");
+    let names: Vec<String> = model.exciters.iter().map(|e| e.name.clone()).collect();
+    let r = run_r(&model);
+    let mean = |prefix: &str| r.mean_of(&names, |n| n.starts_with(prefix));
+    let (sl, trans, mh, gh) = (mean("SL"), mean("TRANS"), mean("MH"), mean("GH"));
+    let max_volume = r.volume_error.iter().cloned().fold(0.0, f64::max);
+    println!(
+        "/r/ tip14: RMS tracking {:.3} mm, max volume error {max_volume:.2e}; SL {sl:.4}, MH {mh:.4}, TRANS {trans:.4}, GH {gh:.5} ({:.1}% of SL)",
+        r.rms_tracking_error() * 1e3,
+        100.0 * gh / sl
+    );
+    // SL is the most active muscle over the motion
+    for (j, n) in names.iter().enumerate() {
+        if n != "SL" {
+            assert!(
+                r.mean_activation(j) < sl,
+                "{n} ({}) is more active than SL ({sl})",
+                r.mean_activation(j)
+            );
+        }
+    }
+    assert!(
+        trans >= 0.1 * sl && mh >= 0.1 * sl,
+        "TRANS {trans}, MH {mh} against SL {sl}"
+    );
+    assert!(
+        r.rms_tracking_error() <= 1e-3,
+        "RMS {}",
+        r.rms_tracking_error()
+    );
+    assert!(max_volume <= 1e-4, "volume error {max_volume}");
+    assert!(r.qp_status.iter().all(|&q| q == 0));
+
+    // forward replay of the computed activations reproduces the tip motion
+    let mut replay = Simulation::new(model.clone(), "tip14").unwrap();
+    let f = run_forward(&mut replay, &r.activation, None).unwrap();
+    let worst = r
+        .marker
+        .iter()
+        .zip(&f.marker)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(p, q)| (p - q).norm()))
+        .fold(0.0, f64::max);
+    println!("/r/ forward replay: max marker difference {worst:.3e} m");
+    assert!(worst <= 1e-6);
+}
+
+#[test]
+fn bilateral_tongue_recruits_the_same_muscles() {
+    let model = tongue("tongue_bilateral");
+    let names: Vec<String> = model.exciters.iter().map(|e| e.name.clone()).collect();
+    let r = run_r(&model);
+    let mean = |n: &str| r.mean_activation(names.iter().position(|x| x == n).unwrap());
+    println!(
+        "/r/ bilateral: RMS {:.3} mm; SL {:.4}, MH {:.4}, TRANS {:.4}, GH {:.5}",
+        r.rms_tracking_error() * 1e3,
+        mean("SL"),
+        mean("MH"),
+        mean("TRANS"),
+        mean("GH")
+    );
+    assert!(names
+        .iter()
+        .filter(|n| *n != "SL")
+        .all(|n| mean(n) < mean("SL")));
+    assert!(mean("TRANS") >= 0.1 * mean("SL") && mean("MH") >= 0.1 * mean("SL"));
+    assert!(r.rms_tracking_error() <= 1e-3);
+}
