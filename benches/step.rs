@@ -1,51 +1,78 @@
-//! Per-step wall time of the tentacle forward and inverse steps, with the
-//! breakdown by stage. Run with `cargo bench --bench step`.
+//! Per-step wall time of the forward and inverse steps of the tentacle and
+//! the tongue, with the breakdown by stage. Run with
+//! `cargo bench --bench step` (add `tentacle` or `tongue` to run one model).
 //!
-//! Each line: median over a realistic run (the elongation-plus-bending
-//! scenario, 100 steps of 10 ms) of the step time and of each stage, in ms,
-//! and the overhead ratio = step / (factorisation + solves).
+//! Each line: the median over a realistic run (tentacle: the
+//! elongation-plus-bending scenario; tongue: the /r/ arc on tip14), 100
+//! steps of 10 ms, of the step time and of each stage, in ms; the overhead
+//! ratio = step / (factorisation + sensitivity solves + velocity solve), the
+//! part of the step that is not the irreducible sparse work; and the peak
+//! resident memory of the process so far (VmHWM).
 
+use hydrostat_fmu::assembly::StepParams;
 use hydrostat_fmu::inverse::qp::QpBackend;
+use hydrostat_fmu::model::tongue::{models_dir, Tongue};
 use hydrostat_fmu::model::{tentacle, ExciterMode, Incompressibility, Model};
 use hydrostat_fmu::scenario::Trajectory;
 use hydrostat_fmu::sim::{Mode, Simulation};
+use nalgebra::Vector3;
 use std::sync::Arc;
 use std::time::Instant;
 
-fn median(v: &mut [f64]) -> f64 {
+type Targets = dyn Fn(f64) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
+
+fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
 }
 
-fn bench(label: &str, mode: ExciterMode, inverse: bool, backend: QpBackend, hard: bool) {
-    let model = Arc::new(Model::build(&tentacle::tentacle(), mode).unwrap());
-    let mut sim = Simulation::new(model.clone(), "tip").unwrap();
-    let mut p = sim.integrator.params.clone();
-    p.incompressibility = if hard {
-        Incompressibility::Hard
-    } else {
-        Incompressibility::Soft
-    };
-    sim.set_step_params(p).unwrap();
-    sim.controller.params.backend = backend;
-    let traj = Trajectory::tentacle("elongation_bend", sim.markers()).unwrap();
-    let forward_a: Vec<f64> = model
-        .exciters
-        .iter()
-        .map(|e| if e.name.starts_with("vert") { 0.3 } else { 0.0 })
-        .collect();
-    sim.mode = if inverse {
+fn peak_memory_mb() -> f64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|kb| kb.parse::<f64>().ok())
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+struct Case<'a> {
+    label: &'a str,
+    model: Arc<Model>,
+    set: &'a str,
+    inverse: bool,
+    backend: QpBackend,
+    hard: Option<bool>,
+}
+
+fn bench(c: Case, targets: &Targets) {
+    let mut sim = Simulation::new(c.model.clone(), c.set).unwrap();
+    if let Some(hard) = c.hard {
+        let inc = if hard {
+            Incompressibility::Hard
+        } else {
+            Incompressibility::Soft
+        };
+        sim.set_step_params(StepParams {
+            incompressibility: inc,
+            ..sim.integrator.params.clone()
+        })
+        .unwrap();
+    }
+    sim.controller.params.backend = c.backend;
+    sim.mode = if c.inverse {
         Mode::Inverse
     } else {
         Mode::Forward
     };
-    sim.excitation = forward_a;
-    let steps = 100;
+    // forward runs use the activations of a fixed gentle co-contraction
+    sim.excitation = vec![0.1; c.model.n_exciters()];
     let mut rows: Vec<[f64; 7]> = Vec::new();
-    for _ in 0..steps {
+    for _ in 0..100 {
         let t = sim.state.time;
-        sim.targets = traj.position(t);
-        sim.target_velocities = traj.velocity(t);
+        let (x, v) = targets(t);
+        sim.targets = x;
+        sim.target_velocities = v;
         sim.target_time = t;
         let t0 = Instant::now();
         let s = sim.step().unwrap();
@@ -61,64 +88,97 @@ fn bench(label: &str, mode: ExciterMode, inverse: bool, backend: QpBackend, hard
             tm.other,
         ]);
     }
-    let col = |k: usize| median(&mut rows.iter().map(|r| r[k] * 1e3).collect::<Vec<_>>());
+    let col = |k: usize| median(rows.iter().map(|r| r[k] * 1e3).collect());
     let (total, asm, fac, sens, qp, solve, other) =
         (col(0), col(1), col(2), col(3), col(4), col(5), col(6));
     println!(
-        "{label:<44} step {total:7.3} ms | assembly {asm:6.3} factorisation {fac:6.3} sensitivities {sens:6.3} qp {qp:6.3} solve {solve:6.3} other {other:6.3} | overhead ratio {:.2}",
-        total / (fac + sens + solve)
+        "{:<44} step {total:8.3} ms | assembly {asm:7.3} factorisation {fac:7.3} sensitivities {sens:7.3} qp {qp:7.3} solve {solve:7.3} other {other:7.3} | overhead ratio {:5.2} | peak memory {:6.1} MB",
+        c.label,
+        total / (fac + sens + solve),
+        peak_memory_mb()
     );
 }
 
+fn tentacle_cases() {
+    for (mode, tag) in [
+        (ExciterMode::File, "16 exciters"),
+        (ExciterMode::PerFibre, "276 fibres"),
+    ] {
+        let model = Arc::new(Model::build(&tentacle::tentacle(), mode).unwrap());
+        let rest = Simulation::new(model.clone(), "tip").unwrap().markers();
+        let traj = Trajectory::tentacle("elongation_bend", rest).unwrap();
+        let targets = move |t: f64| (traj.position(t), traj.velocity(t));
+        let case = |label, inverse, backend, hard| Case {
+            label,
+            model: model.clone(),
+            set: "tip",
+            inverse,
+            backend,
+            hard: Some(hard),
+        };
+        if mode == ExciterMode::File {
+            bench(
+                case("tentacle forward (soft)", false, QpBackend::Dense, false),
+                &targets,
+            );
+            bench(
+                case("tentacle forward (hard)", false, QpBackend::Dense, true),
+                &targets,
+            );
+        }
+        let l = |s: &str| -> &'static str {
+            Box::leak(format!("tentacle inverse {tag} {s}").into_boxed_str())
+        };
+        bench(case(l("dense-qp"), true, QpBackend::Dense, false), &targets);
+        bench(
+            case(l("clarabel"), true, QpBackend::Clarabel, false),
+            &targets,
+        );
+        bench(
+            case(l("hard dense-qp"), true, QpBackend::Dense, true),
+            &targets,
+        );
+    }
+}
+
+fn tongue_cases() {
+    let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
+    let targets = move |t: f64| traj.sample(t);
+    for (file, mode, tag) in [
+        ("tongue", ExciterMode::File, "21 muscles"),
+        ("tongue_bilateral", ExciterMode::File, "11 groups"),
+        ("tongue", ExciterMode::PerFibre, "1574 fibres"),
+    ] {
+        let text = std::fs::read_to_string(models_dir().join(format!("{file}.json"))).unwrap();
+        let model = Arc::new(Model::from_json(&text, mode).unwrap());
+        let case = |label, inverse, backend| Case {
+            label,
+            model: model.clone(),
+            set: "tip14",
+            inverse,
+            backend,
+            hard: None,
+        };
+        if tag == "21 muscles" {
+            bench(case("tongue forward", false, QpBackend::Dense), &targets);
+        }
+        let label: &'static str =
+            Box::leak(format!("tongue inverse {tag} dense-qp").into_boxed_str());
+        bench(case(label, true, QpBackend::Dense), &targets);
+    }
+}
+
 fn main() {
-    println!("hydrostat-fmu step benchmark (median over 100 steps, one core)");
-    bench(
-        "tentacle forward (soft)",
-        ExciterMode::File,
-        false,
-        QpBackend::Dense,
-        false,
-    );
-    bench(
-        "tentacle forward (hard)",
-        ExciterMode::File,
-        false,
-        QpBackend::Dense,
-        true,
-    );
-    bench(
-        "tentacle inverse 16 exciters dense-qp",
-        ExciterMode::File,
-        true,
-        QpBackend::Dense,
-        false,
-    );
-    bench(
-        "tentacle inverse 16 exciters clarabel",
-        ExciterMode::File,
-        true,
-        QpBackend::Clarabel,
-        false,
-    );
-    bench(
-        "tentacle inverse 16 exciters hard dense-qp",
-        ExciterMode::File,
-        true,
-        QpBackend::Dense,
-        true,
-    );
-    bench(
-        "tentacle inverse 276 fibres dense-qp",
-        ExciterMode::PerFibre,
-        true,
-        QpBackend::Dense,
-        false,
-    );
-    bench(
-        "tentacle inverse 276 fibres clarabel",
-        ExciterMode::PerFibre,
-        true,
-        QpBackend::Clarabel,
-        false,
-    );
+    let only: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
+    let run = |name: &str| only.is_empty() || only.iter().any(|o| o == name);
+    println!("hydrostat-fmu step benchmark (median over 100 steps of 10 ms, one core)");
+    if run("tentacle") {
+        tentacle_cases();
+    }
+    if run("tongue") {
+        tongue_cases();
+    }
 }
