@@ -17,11 +17,10 @@
 //! the previous step's activations, in forward and inverse mode alike.
 //!
 //! **Post-stabilisation** (hard incompressibility): the linearised
-//! constraint leaves a second-order volume error g(q_{k+1}); a back-solve
-//! with the same factorisation, `[A Gᵀ; G 0][δ; ν] = [0; −g(q_{k+1})]`,
-//! moves the positions by the A-orthogonal correction q_{k+1} += δ. It is
-//! repeated (at most 3 solves) while an element's relative volume error
-//! exceeds 1e-7; velocities are not changed.
+//! constraint leaves a second-order volume error g(q_{k+1}); the positions
+//! are projected back onto the constraints by mass-weighted Gauss–Newton
+//! iterations with the current gradients ([`crate::projection`]).
+//! Velocities are not changed.
 //!
 //! A step is a list of stages: [`Integrator::prepare`] (assemble, factorise),
 //! a solve for u_{k+1} ([`Integrator::solve_velocities`], or the inverse
@@ -32,20 +31,12 @@
 
 use crate::assembly::{Assembly, StepParams};
 use crate::kkt::KktError;
-use crate::model::Model;
+use crate::model::{Incompressibility, Model};
+use crate::projection::VolumeProjection;
 use crate::state::State;
 use faer::Mat;
 use nalgebra::Vector3;
 use std::time::Instant;
-
-/// Largest number of post-stabilisation back-solves per step. The
-/// projection uses G(q_k), so each solve shrinks the volume error by the
-/// relative change of G over the step; two are enough at h = 10 ms, the
-/// third is a safeguard for violent steps.
-const POST_STABILISATION_SOLVES: usize = 3;
-/// Relative element volume error below which no projection is done: 1e-7
-/// sits three orders below the 1e-4 conservation target.
-const POST_STABILISATION_TOLERANCE: f64 = 1e-7;
 
 /// Why a step failed. The state is left as it was before the step.
 #[derive(Debug, Clone, PartialEq)]
@@ -98,15 +89,24 @@ pub struct StepReport {
 pub struct Integrator {
     pub params: StepParams,
     pub assembly: Assembly,
+    /// the volume projection (hard incompressibility only)
+    projection: Option<VolumeProjection>,
     pub timings: StepTimings,
 }
 
 impl Integrator {
     pub fn new(model: &Model, params: StepParams) -> Result<Integrator, KktError> {
         let assembly = Assembly::new(model, params.incompressibility)?;
+        let projection = match params.incompressibility {
+            Incompressibility::Hard => {
+                Some(VolumeProjection::new(model).map_err(KktError::Symbolic)?)
+            }
+            Incompressibility::Soft => None,
+        };
         Ok(Integrator {
             params,
             assembly,
+            projection,
             timings: StepTimings::default(),
         })
     }
@@ -179,12 +179,12 @@ impl Integrator {
                 q[n] += u[n] * h;
             }
         }
-        if self.assembly.n_c > 0 && self.params.post_stabilisation {
-            for _ in 0..POST_STABILISATION_SOLVES {
-                if self.post_stabilise(model, &mut q) <= POST_STABILISATION_TOLERANCE {
-                    break;
-                }
-            }
+        if let Some(projection) = self
+            .projection
+            .as_mut()
+            .filter(|_| self.params.post_stabilisation)
+        {
+            projection.project(model, &mut q);
         }
         let finite = |v: &[Vector3<f64>]| v.iter().all(|x| x.iter().all(|c| c.is_finite()));
         if !finite(&q) || !finite(&u) {
@@ -200,29 +200,6 @@ impl Integrator {
         state.time += h;
         self.timings.other += t0.elapsed().as_secs_f64();
         Ok(())
-    }
-
-    /// One projection; returns the largest relative volume error before it.
-    fn post_stabilise(&mut self, model: &Model, q: &mut [Vector3<f64>]) -> f64 {
-        let n_u = self.assembly.n_u;
-        let mut rhs = Mat::zeros(self.dim(), 1);
-        let mut worst: f64 = 0.0;
-        for (e, el) in model.elements.iter().enumerate() {
-            let x: Vec<_> = el.nodes.iter().map(|&n| q[n]).collect();
-            let g = crate::element::volume(&el.quadrature, &x) - el.rest_volume;
-            worst = worst.max((g / el.rest_volume).abs());
-            rhs[(n_u + e, 0)] = -self.assembly.constraint_scale[e] * g;
-        }
-        if worst <= POST_STABILISATION_TOLERANCE {
-            return worst;
-        }
-        self.solve_in_place(rhs.as_mut());
-        for (n, base) in model.dof_base.iter().enumerate() {
-            if let Some(b) = *base {
-                q[n] += Vector3::new(rhs[(b, 0)], rhs[(b + 1, 0)], rhs[(b + 2, 0)]);
-            }
-        }
-        worst
     }
 
     /// One forward step with the given activations (one per exciter).

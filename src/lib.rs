@@ -25,6 +25,7 @@ pub mod kkt;
 pub mod material;
 pub mod model;
 pub mod muscle;
+pub mod projection;
 pub mod scenario;
 pub mod sim;
 pub mod state;

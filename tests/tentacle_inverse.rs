@@ -276,14 +276,17 @@ fn unreachable_target_finishes_with_bounded_activations() {
     assert!(r.mean_of(&n, is_transverse) > 0.5);
 }
 
+/// With hard incompressibility, no bang-bang switching between exciters
+/// from step to step; both QP backends give the same run.
 #[test]
 fn hard_incompressibility_runs_without_chattering() {
-    for backend in [QpBackend::Dense] {
+    let mut runs = Vec::new();
+    for backend in [QpBackend::Dense, QpBackend::Clarabel] {
         let mut s = sim(ExciterMode::File, true);
         s.controller.params.backend = backend;
         let (r, _) = scenario(&mut s, "elongation_bend");
         let n = names(&s);
-        report("hard elongation+bend", &r, &n);
+        report(&format!("hard elongation+bend {backend:?}"), &r, &n);
         let max_change = r
             .activation
             .windows(2)
@@ -295,14 +298,22 @@ fn hard_incompressibility_runs_without_chattering() {
             })
             .fold(0.0, f64::max);
         let max_volume = r.volume_error.iter().cloned().fold(0.0, f64::max);
-        println!(
-            "max step-to-step activation change {max_change:.4}, max volume error {max_volume:.2e}"
-        );
+        println!("{backend:?}: max step-to-step activation change {max_change:.4}, max volume error {max_volume:.2e}");
         assert!(
             max_change <= 0.1,
             "activations chatter: change {max_change}"
         );
         assert!(max_volume <= 1e-4);
         assert!(r.rms_tracking_error() <= 0.05 * 0.028);
+        assert!(r.qp_status.iter().all(|&q| q == 0));
+        runs.push(r);
     }
+    let diff = runs[0]
+        .activation
+        .iter()
+        .zip(&runs[1].activation)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0, f64::max);
+    println!("dense vs clarabel: max activation difference over the run {diff:.2e}");
+    assert!(diff <= 1e-4, "backends differ by {diff}");
 }

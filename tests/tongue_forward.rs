@@ -51,11 +51,12 @@ fn superior_longitudinal_lifts_and_retracts_the_tip() {
     assert!(d.z > 5e-3, "up (+z): {d:?}");
     assert!(d.x > 5e-3, "backward (+x): {d:?}");
     assert!(d.y.abs() < 1e-6, "the mesh and SL are symmetric: {d:?}");
-    // The first step, from rest with a step in activation, leaves a larger
-    // error after post-stabilisation (measured 8.8e-4); steps 2–10 stay
-    // near 5e-6.
+    // Every step, the first one from rest with a step in activation too,
+    // keeps every element within 1e-4 of its rest volume (regression: the
+    // projection with the step's start-of-step gradients left 8.8e-4 on
+    // step 1; the Gauss–Newton projection leaves 1.8e-10).
     assert!(
-        first_volume_error < 2e-3,
+        first_volume_error < 1e-4,
         "step 1 volume error {first_volume_error}"
     );
     assert!(

@@ -402,7 +402,7 @@ mod tests {
         let f = std::fs::File::open(root.join("dist/t.fmu")).unwrap();
         let mut z = zip::ZipArchive::new(f).unwrap();
         let mut names: Vec<String> = (0..z.len())
-            .map(|i| z.by_index(i).unwrap().name().to_string())
+            .map(|i| z.by_index(i).unwrap().name().unwrap().to_string())
             .collect();
         names.sort();
         let so = format!("binaries/{}/t.{}", platform().0, platform().2);

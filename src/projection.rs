@@ -1,0 +1,209 @@
+//! Post-stabilisation of the volume constraints: after a step, the
+//! positions are projected back onto g(q) = V(q) − V₀ = 0.
+//!
+//! The linearised constraint of the step leaves a second-order volume error.
+//! Each projection iteration is a Gauss–Newton step with the lumped mass as
+//! metric and the constraint gradients at the *current* positions:
+//!
+//! ```text
+//!   S λ = −g(q),   S = G M⁻¹ Gᵀ   (m⁶/kg, one row per element)
+//!   q ← q + M⁻¹ Gᵀ λ               (only free nodes move)
+//! ```
+//!
+//! S is sparse (elements that share a free node), symmetric positive
+//! definite, with a pattern fixed per model: its symbolic Cholesky analysis
+//! is done once. The iteration converges quadratically; it stops when every
+//! element's relative volume error is below the tolerance or after the
+//! iteration limit. Velocities are not changed.
+
+#![forbid(unsafe_code)]
+
+use crate::element;
+use crate::model::Model;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
+use faer::{MatMut, Par, Side};
+use nalgebra::Vector3;
+
+/// Relative element volume error below which no projection is done: 1e-8,
+/// four orders below the 1e-4 conservation target.
+pub const TOLERANCE: f64 = 1e-8;
+/// Largest number of projection iterations per step; with quadratic
+/// convergence two suffice at h = 10 ms, the rest is a safeguard.
+pub const MAX_ITERATIONS: usize = 4;
+
+/// One coupling term of S: element pair (e, f) through local nodes (a, b)
+/// of a shared free node with inverse mass w.
+struct Coupling {
+    position: usize,
+    e: u32,
+    a: u8,
+    f: u32,
+    b: u8,
+    inv_mass: f64,
+}
+
+/// The fixed pattern of S and its factorisation workspace.
+pub struct VolumeProjection {
+    pattern: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicCholesky<usize>,
+    couplings: Vec<Coupling>,
+    values: Vec<f64>,
+    l_values: Vec<f64>,
+    mem: MemBuffer,
+}
+
+impl VolumeProjection {
+    pub fn new(model: &Model) -> Result<VolumeProjection, String> {
+        let n_e = model.elements.len();
+        let mut incident: Vec<Vec<(u32, u8)>> = vec![Vec::new(); model.rest.len()];
+        for (e, el) in model.elements.iter().enumerate() {
+            for (a, &n) in el.nodes.iter().enumerate() {
+                if model.dof_base[n].is_some() {
+                    incident[n].push((e as u32, a as u8));
+                }
+            }
+        }
+        let mut pairs: Vec<Pair<usize, usize>> =
+            (0..n_e).map(|e| Pair { row: e, col: e }).collect();
+        for inc in &incident {
+            for &(e, _) in inc {
+                for &(f, _) in inc {
+                    if e <= f {
+                        pairs.push(Pair {
+                            row: e as usize,
+                            col: f as usize,
+                        });
+                    }
+                }
+            }
+        }
+        let (pattern, _) = SymbolicSparseColMat::try_new_from_indices(n_e, n_e, &pairs)
+            .map_err(|e| format!("projection pattern: {e:?}"))?;
+        let symbolic = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Upper,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| format!("projection analysis: {e:?}"))?;
+        let position = |r: usize, c: usize| {
+            let (start, end) = (pattern.col_ptr()[c], pattern.col_ptr()[c + 1]);
+            start
+                + pattern.row_idx()[start..end]
+                    .binary_search(&r)
+                    .expect("entry in pattern")
+        };
+        let mut couplings = Vec::new();
+        for (n, inc) in incident.iter().enumerate() {
+            for &(e, a) in inc {
+                for &(f, b) in inc {
+                    if e <= f {
+                        let p = position(e as usize, f as usize);
+                        couplings.push(Coupling {
+                            position: p,
+                            e,
+                            a,
+                            f,
+                            b,
+                            inv_mass: 1.0 / model.mass[n],
+                        });
+                    }
+                }
+            }
+        }
+        let mem = MemBuffer::new(
+            symbolic
+                .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
+                .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)),
+        );
+        Ok(VolumeProjection {
+            values: vec![0.0; pattern.row_idx().len()],
+            l_values: vec![0.0; symbolic.len_val()],
+            pattern,
+            symbolic,
+            couplings,
+            mem,
+        })
+    }
+
+    /// Projects q onto the volume constraints; returns the largest relative
+    /// element volume error left.
+    pub fn project(&mut self, model: &Model, q: &mut [Vector3<f64>]) -> f64 {
+        let n_e = model.elements.len();
+        let mut grads: Vec<[Vector3<f64>; element::MAX_NODES]> =
+            vec![[Vector3::zeros(); element::MAX_NODES]; n_e];
+        let mut g = vec![0.0; n_e];
+        for iteration in 0..=MAX_ITERATIONS {
+            let mut worst: f64 = 0.0;
+            for (e, el) in model.elements.iter().enumerate() {
+                let x: Vec<Vector3<f64>> = el.nodes.iter().map(|&n| q[n]).collect();
+                g[e] = element::volume(&el.quadrature, &x) - el.rest_volume;
+                worst = worst.max((g[e] / el.rest_volume).abs());
+                element::volume_gradient(&el.quadrature, &x, &mut grads[e][..x.len()]);
+            }
+            if worst <= TOLERANCE || iteration == MAX_ITERATIONS || !worst.is_finite() {
+                return worst;
+            }
+            self.values.iter_mut().for_each(|v| *v = 0.0);
+            for c in &self.couplings {
+                self.values[c.position] += c.inv_mass
+                    * grads[c.e as usize][c.a as usize].dot(&grads[c.f as usize][c.b as usize]);
+            }
+            let mut lambda: Vec<f64> = g.iter().map(|v| -v).collect();
+            if self.solve(&mut lambda).is_err() {
+                return worst;
+            }
+            for (e, el) in model.elements.iter().enumerate() {
+                for (a, &n) in el.nodes.iter().enumerate() {
+                    if model.dof_base[n].is_some() {
+                        q[n] += grads[e][a] * (lambda[e] / model.mass[n]);
+                    }
+                }
+            }
+        }
+        unreachable!("the loop returns on its last iteration")
+    }
+
+    fn solve(&mut self, rhs: &mut [f64]) -> Result<(), ()> {
+        let scale = self
+            .values
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()))
+            .max(f64::MIN_POSITIVE);
+        let matrix = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
+        let regularization = LltRegularization {
+            dynamic_regularization_delta: 1e-12 * scale,
+            dynamic_regularization_epsilon: 1e-14 * scale,
+        };
+        self.symbolic
+            .factorize_numeric_llt(
+                &mut self.l_values,
+                matrix,
+                Side::Upper,
+                regularization,
+                Par::Seq,
+                MemStack::new(&mut self.mem),
+                Default::default(),
+            )
+            .map_err(|_| ())?;
+        let llt = LltRef::new(&self.symbolic, &self.l_values);
+        let n = rhs.len();
+        llt.solve_in_place_with_conj(
+            faer::Conj::No,
+            MatMut::from_column_major_slice_mut(rhs, n, 1),
+            Par::Seq,
+            MemStack::new(&mut self.mem),
+        );
+        if rhs.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(())
+        }
+    }
+}
