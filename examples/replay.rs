@@ -1,9 +1,10 @@
-//! Replays recorded activations forward on the tentacle and writes the
-//! deformed geometry for pictures: node positions, hexahedra, fibres with
-//! their activations, at the requested times.
+//! Replays recorded activations forward on a model (the tentacle unless
+//! `--model FILE` names a model file) and writes the deformed geometry for
+//! pictures: node positions, hexahedra, fibres with their activations, at
+//! the requested times (default: the last row).
 //!
 //! ```sh
-//! cargo run --release --example replay -- <results.csv> <out.json> [--fibres] [t1 t2 …]
+//! cargo run --release --example replay -- <results.csv> <out.json> [--model FILE] [--fibres] [t1 t2 …]
 //! ```
 //! The CSV needs a `time` column and one `activation.<exciter>` column per
 //! exciter (as written by fmpy from the FMU outputs); row k > 0 holds the
@@ -26,7 +27,15 @@ fn main() -> Result<(), String> {
         ExciterMode::File
     };
     let times: Vec<f64> = args[2..].iter().filter_map(|a| a.parse().ok()).collect();
-    let model = Arc::new(Model::build(&tentacle::tentacle(), mode).map_err(|e| e.to_string())?);
+    let model = match args.iter().position(|a| a == "--model") {
+        Some(i) => {
+            let path = args.get(i + 1).ok_or("--model needs a file")?;
+            let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+            Model::from_json(&text, mode).map_err(|e| e.to_string())?
+        }
+        None => Model::build(&tentacle::tentacle(), mode).map_err(|e| e.to_string())?,
+    };
+    let model = Arc::new(model);
     let text = std::fs::read_to_string(&args[0]).map_err(|e| format!("{}: {e}", args[0]))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().ok_or("empty CSV")?.split(',').collect();
@@ -50,7 +59,13 @@ fn main() -> Result<(), String> {
         })
         .collect::<Result<_, _>>()?;
 
-    let mut sim = Simulation::new(model.clone(), "tip")?;
+    let set = model
+        .target_sets
+        .first()
+        .ok_or("the model has no target set")?
+        .name
+        .clone();
+    let mut sim = Simulation::new(model.clone(), &set)?;
     sim.mode = Mode::Forward;
     let mut frames = Vec::new();
     let snapshot = |sim: &Simulation| {

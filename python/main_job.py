@@ -1,9 +1,10 @@
 """The main job: tentacle inverse simulations through fmpy, with pictures.
 
-For each scenario (elongation, then elongation plus bending) it drives
-``dist/tentacle.fmu`` with the tip target trajectory (inputs
+For each tentacle scenario (elongation, then elongation plus bending) it
+drives ``dist/tentacle.fmu`` with the tip target trajectory (inputs
 ``target[i].x|y|z`` with their derivatives), records every output, and
-writes into the output folder:
+writes into the output folder (then the same for the tongue's /r/
+tongue-tip elevation through ``dist/tongue.fmu``, files ``tongue_r*``):
 
 - ``<scenario>.csv``: time, activations, targets, markers, tracking error, QP status;
 - ``<scenario>_activations.png``: activation of every exciter over time;
@@ -25,8 +26,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from fmpy import read_model_description, simulate_fmu  # noqa: E402
 from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
+from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
 
+from fmpy_compat import input_derivatives_fix  # noqa: E402
 from tentacle_scenarios import trajectory  # noqa: E402
+from tongue_scenarios import sample as tongue_sample  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 STEP = 0.01  # s, communication step = the model's internal step
@@ -44,22 +48,25 @@ def run_scenario(fmu, md, name):
     rest = tip_rest_positions(md)
     times = np.arange(0.0, 1.0 + STEP / 2, STEP)
     pos, _ = trajectory(name, rest, times)
-    names = ["time"] + [f"target[{i}].{c}" for i in range(1, len(rest) + 1) for c in "xyz"]
+    # excitations are forward-mode inputs: given as zeros so fmpy does not warn
+    excitations = [v.name for v in md.modelVariables if v.name.startswith("excitation.")]
+    names = ["time"] + [f"target[{i}].{c}" for i in range(1, len(rest) + 1) for c in "xyz"] + excitations
     signals = np.zeros(len(times), dtype=[(n, np.float64) for n in names])
     signals["time"] = times
     for i in range(len(rest)):
         for k, c in enumerate("xyz"):
             signals[f"target[{i + 1}].{c}"] = pos[:, i, k]
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
-    result = simulate_fmu(
-        fmu,
-        stop_time=1.0,
-        step_size=STEP,
-        output_interval=STEP,
-        input=signals,
-        set_input_derivatives=True,
-        output=outputs,
-    )
+    with input_derivatives_fix():
+        result = simulate_fmu(
+            fmu,
+            stop_time=1.0,
+            step_size=STEP,
+            output_interval=STEP,
+            input=signals,
+            set_input_derivatives=True,
+            output=outputs,
+        )
     return result, signals
 
 
@@ -105,36 +112,106 @@ def plot_tip(path, result, signals, title):
     plt.close(fig)
 
 
-def plot_deformed(path, geometry, title):
-    frames = geometry["frames"]
-    fig = plt.figure(figsize=(6 * len(frames), 5.5))
+HEX_EDGES = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
+
+
+def draw_geometry(ax, geometry, frame, scale=1e3):
+    """Mesh edges in grey and fibres coloured by activation (white 0 → red 1)."""
+    x = np.array(frame["nodes"]) * scale
+    edges = {tuple(sorted((el[a], el[b]))) for el in geometry["elements"] for a, b in HEX_EDGES}
+    ax.add_collection3d(Line3DCollection([(x[a], x[b]) for a, b in edges], colors="0.45", linewidths=0.4))
     fibres = np.array(geometry["fibres"])
-    edges = {(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)}
-    for k, fr in enumerate(frames):
-        ax = fig.add_subplot(1, len(frames), k + 1, projection="3d")
-        x = np.array(fr["nodes"]) * 1e3
-        for el in geometry["elements"]:
-            for a, b in edges:
-                p, q = x[el[a]], x[el[b]]
-                ax.plot([p[0], q[0]], [p[1], q[1]], [p[2], q[2]], color="0.75", lw=0.4)
-        act = np.clip(np.array(fr["fibre_activation"]), 0, 1)
-        order = np.argsort(act)
-        for f in order:
-            p, q = x[fibres[f, 0]], x[fibres[f, 1]]
-            ax.plot([p[0], q[0]], [p[1], q[1]], [p[2], q[2]], color=WHITE_RED(act[f]), lw=1.0 + 3.0 * act[f])
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("y (mm)")
-        ax.set_zlabel("z (mm)")
-        ax.set_box_aspect((1, 0.6, 0.6))
-        ax.set_xlim(-80, 55)
-        ax.set_ylim(-40, 40)
-        ax.set_zlim(-40, 40)
-        ax.view_init(elev=18, azim=-60)
-        ax.set_facecolor("0.35")
-        ax.set_title(f"t = {fr['time']:.2f} s")
+    act = np.clip(np.array(frame["fibre_activation"]), 0, 1)
+    order = np.argsort(act)
+    segs = [(x[fibres[f, 0]], x[fibres[f, 1]]) for f in order]
+    ax.add_collection3d(Line3DCollection(segs, colors=WHITE_RED(act[order]), linewidths=0.8 + 3.0 * act[order]))
+    lo, hi = x.min(axis=0), x.max(axis=0)
+    c, r = (lo + hi) / 2, (hi - lo).max() / 2 * 1.05
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(c[2] - r, c[2] + r)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_zlabel("z (mm)")
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_pane_color((0.12, 0.12, 0.14, 1.0))
+    ax.set_facecolor("0.12")
+
+
+def plot_deformed(path, geometry, title, views):
+    """One panel per (frame index, elevation, azimuth, label) in `views`."""
+    fig = plt.figure(figsize=(6 * len(views), 5.8))
+    for k, (f, elev, azim, label) in enumerate(views):
+        ax = fig.add_subplot(1, len(views), k + 1, projection="3d")
+        frame = geometry["frames"][f]
+        draw_geometry(ax, geometry, frame)
+        ax.view_init(elev=elev, azim=azim)
+        ax.set_title(f"t = {frame['time']:.2f} s, {label}")
     sm = plt.cm.ScalarMappable(cmap=WHITE_RED, norm=plt.Normalize(0, 1))
     fig.colorbar(sm, ax=fig.axes, shrink=0.6, label="fibre activation")
-    fig.suptitle(f"{title}: deformed tentacle, fibres coloured by activation")
+    fig.suptitle(f"{title}: deformed mesh, fibres coloured by activation")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def replay(csv, geometry_file, times, model=None):
+    """Exact forward replay of the recorded activations → node positions."""
+    cmd = ["cargo", "run", "--quiet", "--release", "--example", "replay", "--", str(csv), str(geometry_file)]
+    if model:
+        cmd += ["--model", str(model)]
+    subprocess.run(cmd + [str(t) for t in times], cwd=ROOT, check=True)
+    return json.loads(pathlib.Path(geometry_file).read_text())
+
+
+def run_tongue(fmu, md):
+    """The /r/ scenario: the 14 tip targets follow upbend_final.txt."""
+    times = np.arange(0.0, 1.0 + STEP / 2, STEP)
+    pos, _ = tongue_sample(times)
+    n = pos.shape[1]
+    excitations = [v.name for v in md.modelVariables if v.name.startswith("excitation.")]
+    names = ["time"] + [f"target[{i}].{c}" for i in range(1, n + 1) for c in "xyz"] + excitations
+    signals = np.zeros(len(times), dtype=[(nm, np.float64) for nm in names])
+    signals["time"] = times
+    for i in range(n):
+        for k, c in enumerate("xyz"):
+            signals[f"target[{i + 1}].{c}"] = pos[:, i, k]
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    with input_derivatives_fix():
+        result = simulate_fmu(fmu, stop_time=1.0, step_size=STEP, output_interval=STEP, input=signals,
+                              set_input_derivatives=True, output=outputs)
+    return result, signals
+
+
+def plot_tongue_tip(path, result, signals):
+    n = sum(1 for c in result.dtype.names if c.startswith("marker[") and c.endswith(".x"))
+    fig, ax = plt.subplots(figsize=(6, 5.5))
+    for i in range(1, n + 1):
+        ax.plot(signals[f"target[{i}].x"] * 1e3, signals[f"target[{i}].z"] * 1e3, "k--", lw=0.8)
+        ax.plot(result[f"marker[{i}].x"] * 1e3, result[f"marker[{i}].z"] * 1e3, "r-", lw=0.8)
+    ax.plot([], [], "k--", label="target")
+    ax.plot([], [], "r-", label="tip node (FMU)")
+    ax.set_xlabel("x (mm, backward)")
+    ax.set_ylabel("z (mm, up)")
+    ax.set_aspect("equal", adjustable="datalim")
+    rms = np.sqrt(np.mean(result["tracking_error"] ** 2)) * 1e3
+    ax.set_title(f"/r/: 14 tip nodes, sagittal plane; RMS tracking error {rms:.3f} mm")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_tongue_activations(path, result):
+    act = {n.split(".", 1)[1]: result[n] for n in result.dtype.names if n.startswith("activation.")}
+    fig, ax = plt.subplots(figsize=(9, 5))
+    for name, a in sorted(act.items(), key=lambda kv: -kv[1].mean()):
+        ax.plot(result["time"], a, "--" if name.endswith("_L") else "-", label=name)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("activation")
+    ax.set_title("/r/ tongue-tip elevation: activation per muscle")
+    ax.legend(ncol=4, fontsize=8)
+    fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -154,16 +231,27 @@ def main():
         write_csv(csv, result, signals)
         plot_activations(out / f"{name}_activations.png", result, title)
         plot_tip(out / f"{name}_tip.png", result, signals, title)
-        geometry_file = out / f"{name}_geometry.json"
-        subprocess.run(
-            ["cargo", "run", "--quiet", "--release", "--example", "replay", "--", str(csv), str(geometry_file), "0.5", "1"],
-            cwd=ROOT,
-            check=True,
-        )
-        plot_deformed(out / f"{name}_deformed.png", json.loads(geometry_file.read_text()), title)
-        means = {n.split(".", 1)[1]: float(np.mean(result[n])) for n in result.dtype.names if n.startswith("activation.")}
-        rms = float(np.sqrt(np.mean(result["tracking_error"] ** 2)))
-        print(f"{name}: RMS tracking error {rms * 1e3:.3f} mm; mean activations " + ", ".join(f"{k} {v:.3f}" for k, v in means.items()))
+        geometry = replay(csv, out / f"{name}_geometry.json", [0.5, 1.0])
+        plot_deformed(out / f"{name}_deformed.png", geometry, title, [(0, 18, -60, "oblique"), (1, 18, -60, "oblique")])
+        report(name, result)
+
+    tongue_fmu = str(pathlib.Path(args.dist) / "tongue.fmu")
+    result, signals = run_tongue(tongue_fmu, read_model_description(tongue_fmu))
+    csv = out / "tongue_r.csv"
+    write_csv(csv, result, signals)
+    plot_tongue_activations(out / "tongue_r_activations.png", result)
+    plot_tongue_tip(out / "tongue_r_tip.png", result, signals)
+    geometry = replay(csv, out / "tongue_r_geometry.json", [0.5], model=ROOT / "models" / "tongue" / "tongue.json")
+    plot_deformed(out / "tongue_r_deformed.png", geometry, "/r/ at the peak of the arc",
+                  [(0, 0, -90, "sagittal (from the left)"), (0, 25, -125, "oblique")])
+    report("tongue /r/", result)
+
+
+def report(name, result):
+    means = {n.split(".", 1)[1]: float(np.mean(result[n])) for n in result.dtype.names if n.startswith("activation.")}
+    rms = float(np.sqrt(np.mean(result["tracking_error"] ** 2)))
+    top = sorted(means.items(), key=lambda kv: -kv[1])
+    print(f"{name}: RMS tracking error {rms * 1e3:.3f} mm; mean activations " + ", ".join(f"{k} {v:.3f}" for k, v in top))
 
 
 if __name__ == "__main__":

@@ -4,10 +4,10 @@ cached inverse runs, and the figures the tests assert on."""
 import contextlib
 import functools
 
-import fmpy.simulation
 import numpy as np
 from fmpy import read_model_description, simulate_fmu
 
+from fmpy_compat import input_derivatives_fix
 from tentacle_scenarios import trajectory
 
 STEP = 0.01  # s: communication step, passed explicitly as output_interval
@@ -55,26 +55,6 @@ def target_signals(path, scenario, times=None):
 
 def outputs(path):
     return [v.name for v in model_description(path).modelVariables if v.causality == "output"]
-
-
-@contextlib.contextmanager
-def input_derivatives_fix():
-    """fmpy 0.3.32's `Input` allocates 9 derivative slots per input type
-    (`derivatives=(value_type * 9)()` in simulation.py), so
-    `set_input_derivatives=True` fails with more than 9 continuous inputs
-    ("ValueError: Can only assign sequence of same size"); the tentacle has
-    48. This resizes the buffer to the number of inputs while it is active."""
-    original = fmpy.simulation.Input.__init__
-
-    def init(self, *args, **kwargs):
-        original(self, *args, **kwargs)
-        self.continuous = [c._replace(derivatives=(type(c.values)._type_ * len(c.values))()) for c in self.continuous]
-
-    fmpy.simulation.Input.__init__ = init
-    try:
-        yield
-    finally:
-        fmpy.simulation.Input.__init__ = original
 
 
 @functools.lru_cache(maxsize=None)

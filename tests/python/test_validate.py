@@ -30,9 +30,11 @@ def test_capability_flags(name):
     de = md.defaultExperiment
     assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 1.0, 0.01)
     names = {v.name for v in md.modelVariables}
+    n_points = {"tentacle": 16, "tentacle_fibres": 16}.get(name, 14)  # tongue FMUs track tip14
     for required in ["mode", "h", "w_motion", "w_l2", "w_damping", "chase_time", "hard_incompressibility",
-                     "qp_backend", "tracking_error", "qp_status", "target[1].x", "marker[16].z"]:
+                     "qp_backend", "tracking_error", "qp_status", "target[1].x", f"marker[{n_points}].z"]:
         assert required in names, required
+    assert f"marker[{n_points + 1}].x" not in names
     cats = {c.name for c in md.logCategories}
     assert {"logEvents", "logStep", "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logAll"} <= cats
     assert {u.name for u in md.unitDefinitions} >= {"m", "s"}

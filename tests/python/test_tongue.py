@@ -1,0 +1,42 @@
+"""The /r/ tongue-tip elevation through the packaged tongue FMUs (fmpy)."""
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+
+from conftest import fmu_path
+from fmpy_compat import input_derivatives_fix
+from tongue_scenarios import sample
+
+STEP = 0.01
+
+
+def run_r(name):
+    path = str(fmu_path(name))
+    md = read_model_description(path)
+    times = np.arange(0.0, 1.0 + STEP / 2, STEP)
+    pos, _ = sample(times)
+    cols = ["time"] + [f"target[{i}].{c}" for i in range(1, pos.shape[1] + 1) for c in "xyz"]
+    sig = np.zeros(len(times), dtype=[(c, np.float64) for c in cols])
+    sig["time"] = times
+    for i in range(pos.shape[1]):
+        for k, c in enumerate("xyz"):
+            sig[f"target[{i + 1}].{c}"] = pos[:, i, k]
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    with input_derivatives_fix():
+        return simulate_fmu(path, stop_time=1.0, step_size=STEP, output_interval=STEP, input=sig,
+                            set_input_derivatives=True, output=outputs)
+
+
+@pytest.mark.parametrize("name", ["tongue", "tongue_bilateral"])
+def test_r_recruits_the_superior_longitudinal(name):
+    r = run_r(name)
+    mean = {n.split(".", 1)[1]: float(np.mean(r[n])) for n in r.dtype.names if n.startswith("activation.")}
+    group = lambda p: np.mean([v for k, v in mean.items() if k.startswith(p)])  # noqa: E731
+    rms = float(np.sqrt(np.mean(r["tracking_error"] ** 2)))
+    print(f"{name} /r/: RMS {rms * 1e3:.3f} mm, SL {group('SL'):.4f}, MH {group('MH'):.4f}, "
+          f"TRANS {group('TRANS'):.4f}, GH {group('GH'):.5f}")
+    assert max(mean, key=mean.get) == "SL"
+    assert group("TRANS") >= 0.1 * group("SL") and group("MH") >= 0.1 * group("SL")
+    assert rms <= 1e-3
+    assert np.all(r["qp_status"][1:] == 0)  # row 0 is before the first step
