@@ -18,6 +18,11 @@ use crate::state::State;
 use nalgebra::Vector3;
 use std::sync::Arc;
 
+/// Most internal steps one [`Simulation::advance`] may take: 10⁶ steps of
+/// 10 ms are almost three simulated hours, far beyond any communication
+/// step; a longer request is refused instead of running for hours.
+const MAX_SUBSTEPS: f64 = 1e6;
+
 /// What the simulation computes the activations from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -176,7 +181,13 @@ impl Simulation {
             )));
         }
         let h = self.integrator.params.h;
-        let n = ((duration / h) - 1e-9).ceil().max(1.0) as usize;
+        let n = ((duration / h) - 1e-9).ceil().max(1.0);
+        if n > MAX_SUBSTEPS {
+            return Err(StepError::BadInput(format!(
+                "communication step {duration} s would take {n:.0} internal steps of {h} s (at most {MAX_SUBSTEPS:.0})"
+            )));
+        }
+        let n = n as usize;
         let t_end = self.state.time + duration;
         self.integrator.params.h = duration / n as f64;
         let t0 = self.state.time;

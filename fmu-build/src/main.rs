@@ -4,6 +4,7 @@
 //! cargo run --release -p fmu-build                      # build all FMUs into dist/
 //! cargo run --release -p fmu-build -- build --out DIR   # … into DIR
 //! cargo run -p fmu-build -- generate-tentacle           # write models/tentacle/tentacle.json
+//! cargo run -p fmu-build -- generate-tongue             # convert models/tongue/source/ into models/tongue/*.json
 //! cargo run -p fmu-build -- write-model-descriptions    # regenerate modelDescription/<fmu>/modelDescription.xml
 //! ```
 //!
@@ -82,6 +83,7 @@ fn parse(args: &[String]) -> Result<Options, String> {
 const USAGE: &str =
     "usage: fmu-build [build] [--out DIR] [--only NAME]... [--lib PATH] [--root DIR]
        fmu-build generate-tentacle [--out FILE] [--root DIR]
+       fmu-build generate-tongue [--root DIR]
        fmu-build write-model-descriptions [--root DIR]";
 
 fn run(args: &[String]) -> Result<(), String> {
@@ -97,6 +99,7 @@ fn run(args: &[String]) -> Result<(), String> {
     match command {
         "build" => build(&o),
         "generate-tentacle" => generate_tentacle(&o),
+        "generate-tongue" => generate_tongue(&o),
         "write-model-descriptions" => write_model_descriptions(&o),
         other => Err(format!("unknown command {other:?}\n{USAGE}")),
     }
@@ -110,6 +113,14 @@ fn generate_tentacle(o: &Options) -> Result<(), String> {
     let text = hydrostat_fmu::model::tentacle::tentacle().to_json();
     write_file(&path, text.as_bytes())?;
     println!("wrote {}", path.display());
+    Ok(())
+}
+
+/// Converts `models/tongue/source/` into the checked-in tongue model files.
+fn generate_tongue(o: &Options) -> Result<(), String> {
+    for path in hydrostat_fmu::model::tongue::write_models(&o.root.join("models/tongue"))? {
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }
 
