@@ -19,6 +19,8 @@
 //! tetrahedron (1 point). Stiffness degrees of freedom are numbered
 //! `3 * local_node + component`.
 
+#![forbid(unsafe_code)]
+
 mod embedding;
 mod force;
 pub mod hex8;

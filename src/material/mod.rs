@@ -19,6 +19,8 @@
 //! also implements [`Material`] by a `match` (no allocation), and
 //! [`MaterialSpec::build`] gives a boxed trait object.
 
+#![forbid(unsafe_code)]
+
 pub mod corotated;
 pub mod mooney_rivlin;
 #[cfg(test)]

@@ -62,6 +62,8 @@
 //! whatever happened (on failure it is a best-effort point), and the
 //! [`QpReport`] says how much it can be trusted.
 
+#![forbid(unsafe_code)]
+
 pub mod clarabel;
 pub mod dense;
 
