@@ -181,6 +181,21 @@ impl Record {
         js.iter().map(|&j| self.mean_activation(j)).sum::<f64>() / js.len() as f64
     }
 
+    /// Largest distance between the markers of two records of the same run
+    /// length (e.g. an inverse run and its forward replay), m.
+    pub fn max_marker_difference(&self, other: &Record) -> f64 {
+        self.marker
+            .iter()
+            .zip(&other.marker)
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(p, q)| (p - q).norm()))
+            .fold(0.0, f64::max)
+    }
+
+    /// Largest relative element volume error over the run.
+    pub fn max_volume_error(&self) -> f64 {
+        self.volume_error.iter().copied().fold(0.0, f64::max)
+    }
+
     /// Writes a CSV: time, activations, target and marker positions, error, status.
     pub fn write_csv(&self, path: &std::path::Path, exciters: &[String]) -> std::io::Result<()> {
         let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
@@ -221,20 +236,36 @@ impl Record {
 /// velocities. The error of each row is against the target at the row's time.
 pub fn run_inverse(
     sim: &mut Simulation,
-    traj: &Trajectory,
+    traj: &dyn Targets,
     steps: usize,
 ) -> Result<Record, StepError> {
     sim.mode = Mode::Inverse;
     let mut rec = Record::default();
     for _ in 0..steps {
         let t = sim.state.time;
-        sim.targets = traj.position(t);
-        sim.target_velocities = traj.velocity(t);
+        (sim.targets, sim.target_velocities) = traj.sample(t);
         sim.target_time = t;
         sim.step()?;
-        rec.push(sim, traj.position(sim.state.time));
+        rec.push(sim, traj.sample(sim.state.time).0);
     }
     Ok(rec)
+}
+
+/// Anything that gives target positions (m) and velocities (m/s) at a time (s).
+pub trait Targets {
+    fn sample(&self, t: f64) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
+}
+
+impl Targets for Trajectory {
+    fn sample(&self, t: f64) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+        (self.position(t), self.velocity(t))
+    }
+}
+
+impl Targets for crate::model::tongue::KnotTrajectory {
+    fn sample(&self, t: f64) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+        crate::model::tongue::KnotTrajectory::sample(self, t)
+    }
 }
 
 /// Runs forward with one activation vector per step (e.g. a recorded run).

@@ -61,7 +61,7 @@ fn report(label: &str, r: &Record, names: &[String]) {
         side_mean(r, names, 'i'),
         side_mean(r, names, 'r'),
         side_mean(r, names, 'l'),
-        r.volume_error.iter().cloned().fold(0.0, f64::max),
+        r.max_volume_error(),
     );
 }
 
@@ -135,12 +135,7 @@ fn forward_replay_reproduces_the_inverse_trajectory() {
     let (r, _) = scenario(&mut s, "elongation_bend");
     let mut replay = sim(ExciterMode::File, false);
     let f = run_forward(&mut replay, &r.activation, None).unwrap();
-    let worst = r
-        .marker
-        .iter()
-        .zip(&f.marker)
-        .flat_map(|(a, b)| a.iter().zip(b).map(|(p, q)| (p - q).norm()))
-        .fold(0.0, f64::max);
+    let worst = r.max_marker_difference(&f);
     println!("forward replay: max marker difference {worst:.3e} m");
     assert!(worst <= 1e-6, "replay differs by {worst} m");
 }
@@ -297,7 +292,7 @@ fn hard_incompressibility_runs_without_chattering() {
                     .fold(0.0, f64::max)
             })
             .fold(0.0, f64::max);
-        let max_volume = r.volume_error.iter().cloned().fold(0.0, f64::max);
+        let max_volume = r.max_volume_error();
         println!("{backend:?}: max step-to-step activation change {max_change:.4}, max volume error {max_volume:.2e}");
         assert!(
             max_change <= 0.1,

@@ -3,8 +3,8 @@
 
 use hydrostat_fmu::model::tongue::{models_dir, Tongue};
 use hydrostat_fmu::model::{ExciterMode, Model};
-use hydrostat_fmu::scenario::{run_forward, Record};
-use hydrostat_fmu::sim::{Mode, Simulation};
+use hydrostat_fmu::scenario::{run_forward, run_inverse, Record};
+use hydrostat_fmu::sim::Simulation;
 use std::sync::Arc;
 
 fn tongue(variant: &str) -> Arc<Model> {
@@ -12,36 +12,11 @@ fn tongue(variant: &str) -> Arc<Model> {
     Arc::new(Model::from_json(&text, ExciterMode::File).unwrap())
 }
 
-/// Runs the inverse along the tip14 arc; returns the record and the names.
+/// Runs the inverse along the tip14 arc for 1 s.
 fn run_r(model: &Arc<Model>) -> Record {
     let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
     let mut sim = Simulation::new(model.clone(), "tip14").unwrap();
-    sim.mode = Mode::Inverse;
-    let mut rec = Record::default();
-    for _ in 0..100 {
-        let t = sim.state.time;
-        let (x, v) = traj.sample(t);
-        sim.targets = x;
-        sim.target_velocities = v;
-        sim.target_time = t;
-        sim.step().unwrap();
-        rec.time.push(sim.state.time);
-        rec.activation.push(sim.state.activation.clone());
-        let m = sim.markers();
-        let xt = traj.position(sim.state.time);
-        let e = m
-            .iter()
-            .zip(&xt)
-            .map(|(a, b)| (a - b).norm_squared())
-            .sum::<f64>()
-            / m.len() as f64;
-        rec.tracking_error.push(e.sqrt());
-        rec.marker.push(m);
-        rec.target.push(xt);
-        rec.qp_status.push(sim.last.qp_status);
-        rec.volume_error.push(sim.state.max_volume_error(model));
-    }
-    rec
+    run_inverse(&mut sim, &traj, 100).unwrap()
 }
 
 #[test]
@@ -51,7 +26,7 @@ fn tongue_tip_elevation_recruits_the_superior_longitudinal() {
     let r = run_r(&model);
     let mean = |prefix: &str| r.mean_of(&names, |n| n.starts_with(prefix));
     let (sl, trans, mh, gh) = (mean("SL"), mean("TRANS"), mean("MH"), mean("GH"));
-    let max_volume = r.volume_error.iter().cloned().fold(0.0, f64::max);
+    let max_volume = r.max_volume_error();
     println!(
         "/r/ tip14: RMS tracking {:.3} mm, max volume error {max_volume:.2e}; SL {sl:.4}, MH {mh:.4}, TRANS {trans:.4}, GH {gh:.5} ({:.1}% of SL)",
         r.rms_tracking_error() * 1e3,
@@ -82,12 +57,7 @@ fn tongue_tip_elevation_recruits_the_superior_longitudinal() {
     // forward replay of the computed activations reproduces the tip motion
     let mut replay = Simulation::new(model.clone(), "tip14").unwrap();
     let f = run_forward(&mut replay, &r.activation, None).unwrap();
-    let worst = r
-        .marker
-        .iter()
-        .zip(&f.marker)
-        .flat_map(|(a, b)| a.iter().zip(b).map(|(p, q)| (p - q).norm()))
-        .fold(0.0, f64::max);
+    let worst = r.max_marker_difference(&f);
     println!("/r/ forward replay: max marker difference {worst:.3e} m");
     assert!(worst <= 1e-6);
 }
