@@ -5,7 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-cargo test --workspace --all-targets
+cargo build --workspace --all-targets   # benches and examples must build too
+cargo test --workspace                 # unit, integration and doc tests (the benchmark is not a test)
 cargo run --release -p fmu-build
 # pytest exits 5 when it collected no test: that is a failure here too
 .venv/bin/python -m pytest -q tests/python
