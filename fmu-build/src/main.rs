@@ -6,6 +6,7 @@
 //! cargo run -p fmu-build -- generate-tentacle           # write models/tentacle/tentacle.json
 //! cargo run -p fmu-build -- generate-tongue             # convert models/tongue/source/ into models/tongue/*.json
 //! cargo run -p fmu-build -- write-model-descriptions    # regenerate modelDescription/<fmu>/modelDescription.xml
+//! cargo run --release -p fmu-build -- custom CONFIG     # a custom FMU (own targets, exciters) into dist/ (see custom.rs)
 //! ```
 //!
 //! `build` validates every model first (a bad model stops it with the item
@@ -25,6 +26,7 @@
 //! (package this library instead of building one), `--root DIR` (the
 //! repository root; default: the one this binary was built from).
 
+mod custom;
 mod docs;
 
 use hydrostat_fmu::fmi::{model_description, Catalogue, CatalogueEntry, FmuDefinition};
@@ -84,7 +86,8 @@ const USAGE: &str =
     "usage: fmu-build [build] [--out DIR] [--only NAME]... [--lib PATH] [--root DIR]
        fmu-build generate-tentacle [--out FILE] [--root DIR]
        fmu-build generate-tongue [--root DIR]
-       fmu-build write-model-descriptions [--root DIR]";
+       fmu-build write-model-descriptions [--root DIR]
+       fmu-build custom CONFIG.json [--out DIR] [--lib PATH] [--root DIR]";
 
 fn run(args: &[String]) -> Result<(), String> {
     let (command, rest) = match args.first().map(String::as_str) {
@@ -95,6 +98,9 @@ fn run(args: &[String]) -> Result<(), String> {
         Some(c) if !c.starts_with("--") => (c, &args[1..]),
         _ => ("build", args),
     };
+    if command == "custom" {
+        return custom::command(rest);
+    }
     let o = parse(rest)?;
     match command {
         "build" => build(&o),
@@ -243,47 +249,19 @@ fn build_library(root: &Path) -> Result<PathBuf, String> {
 fn build(o: &Options) -> Result<(), String> {
     // validate every model before spending time on the build
     let fmus = load_all(o)?;
-    let lib = match &o.lib {
-        Some(l) => l.clone(),
-        None => build_library(&o.root)?,
-    };
-    let binary = std::fs::read(&lib)
-        .map_err(|e| format!("cannot read the library {}: {e}", lib.display()))?;
+    let binary = library(o)?;
     let out_dir = o.out.clone().unwrap_or_else(|| o.root.join("dist"));
-    std::fs::create_dir_all(&out_dir)
-        .map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
     for (entry, model_text, def) in &fmus {
-        let xml = model_description(def);
         let checked_in = description_path(&o.root, &entry.name);
-        if std::fs::read_to_string(&checked_in).ok().as_deref() != Some(xml.as_str()) {
+        if std::fs::read_to_string(&checked_in).ok().as_deref()
+            != Some(model_description(def).as_str())
+        {
             eprintln!(
                 "fmu-build: warning: {} is missing or stale; run `cargo run -p fmu-build -- write-model-descriptions`",
                 checked_in.display()
             );
         }
-        let mut files: Vec<(String, Vec<u8>, u32)> = vec![
-            ("modelDescription.xml".into(), xml.into_bytes(), 0o644),
-            (
-                format!("binaries/{}/{}.{}", platform().0, entry.name, platform().2),
-                binary.clone(),
-                0o755,
-            ),
-            (
-                "resources/fmu.json".into(),
-                entry.config().to_json().into_bytes(),
-                0o644,
-            ),
-            (
-                "resources/model.json".into(),
-                model_text.clone().into_bytes(),
-                0o644,
-            ),
-            (
-                "documentation/index.html".into(),
-                docs::index_html(def).into_bytes(),
-                0o644,
-            ),
-        ];
+        let mut extra_docs = Vec::new();
         if let Some(doc) = &entry.documentation {
             let p = o.root.join(doc);
             let text = std::fs::read(&p).map_err(|e| {
@@ -293,23 +271,85 @@ fn build(o: &Options) -> Result<(), String> {
                     p.display()
                 )
             })?;
-            let name = Path::new(doc)
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "README.md".into());
-            files.push((format!("documentation/{name}"), text, 0o644));
+            extra_docs.push((doc_file_name(&p), text));
         }
-        let path = out_dir.join(format!("{}.fmu", entry.name));
-        write_zip(&path, &files)?;
-        println!(
-            "wrote {} ({} exciters, {} variables, GUID {})",
-            path.display(),
-            def.model.n_exciters(),
-            def.variables.variables.len(),
-            def.guid
-        );
+        package(&out_dir, def, model_text, &binary, &extra_docs)?;
     }
     Ok(())
+}
+
+/// The bytes of the shared library to package: `--lib`, or a fresh
+/// `cargo build --release --lib -p hydrostat-fmu`.
+fn library(o: &Options) -> Result<Vec<u8>, String> {
+    let lib = match &o.lib {
+        Some(l) => l.clone(),
+        None => build_library(&o.root)?,
+    };
+    std::fs::read(&lib).map_err(|e| format!("cannot read the library {}: {e}", lib.display()))
+}
+
+/// The name under `documentation/` of an extra documentation file.
+fn doc_file_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "README.md".into())
+}
+
+/// Writes `out_dir/<name>.fmu` for a built definition: its generated
+/// `modelDescription.xml`, the library under the modelIdentifier's name,
+/// `resources/fmu.json` and `resources/model.json` (`model_text`), the
+/// generated `documentation/index.html` and `extra_docs` (file name under
+/// `documentation/`, bytes).
+fn package(
+    out_dir: &Path,
+    def: &FmuDefinition,
+    model_text: &str,
+    binary: &[u8],
+    extra_docs: &[(String, Vec<u8>)],
+) -> Result<PathBuf, String> {
+    let name = &def.config.name;
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
+    let mut files: Vec<(String, Vec<u8>, u32)> = vec![
+        (
+            "modelDescription.xml".into(),
+            model_description(def).into_bytes(),
+            0o644,
+        ),
+        (
+            format!("binaries/{}/{name}.{}", platform().0, platform().2),
+            binary.to_vec(),
+            0o755,
+        ),
+        (
+            "resources/fmu.json".into(),
+            def.config.to_json().into_bytes(),
+            0o644,
+        ),
+        (
+            "resources/model.json".into(),
+            model_text.as_bytes().to_vec(),
+            0o644,
+        ),
+        (
+            "documentation/index.html".into(),
+            docs::index_html(def).into_bytes(),
+            0o644,
+        ),
+    ];
+    for (file, text) in extra_docs {
+        files.push((format!("documentation/{file}"), text.clone(), 0o644));
+    }
+    let path = out_dir.join(format!("{name}.fmu"));
+    write_zip(&path, &files)?;
+    println!(
+        "wrote {} ({} exciters, {} variables, GUID {})",
+        path.display(),
+        def.model.n_exciters(),
+        def.variables.variables.len(),
+        def.guid
+    );
+    Ok(path)
 }
 
 /// A zip with forward-slash paths, deflated, with a fixed timestamp (so the
