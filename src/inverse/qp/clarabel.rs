@@ -56,9 +56,8 @@ use ::clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use super::{
-    kkt_error, objective, sanitize_into_box, validate, LsqBoxProblem, QpReport, QpSolver, QpStatus,
-};
+use super::problem::{accepts, residual, sanitize_into_box};
+use super::{kkt_error, objective, LsqBoxProblem, QpReport, QpSolver, QpStatus};
 
 /// Which conic formulation [`ClarabelSolver`] builds (see the module
 /// documentation).
@@ -281,8 +280,7 @@ impl QpSolver for ClarabelSolver {
     }
 
     fn solve(&mut self, p: &LsqBoxProblem<'_>, x: &mut [f64]) -> QpReport {
-        if validate(p).is_err() || x.len() != p.nvars() {
-            sanitize_into_box(p, x);
+        if !accepts(p, x) {
             return QpReport::failure(p, x, 0);
         }
         let n = p.nvars();
@@ -296,7 +294,6 @@ impl QpSolver for ClarabelSolver {
         }
         let form = conic_form(p, self.options.formulation);
         let Some((cl_status, z, iters)) = run_clarabel(&form, &self.options) else {
-            sanitize_into_box(p, x);
             return QpReport::failure(p, x, 0);
         };
         let status = match cl_status {
@@ -306,11 +303,7 @@ impl QpSolver for ClarabelSolver {
         };
         let iterations = iters as usize;
         if z.len() < n || !z[..n].iter().all(|v| v.is_finite()) {
-            sanitize_into_box(p, x);
-            return QpReport {
-                status: QpStatus::NumericalFailure,
-                ..QpReport::failure(p, x, iterations)
-            };
+            return QpReport::failure(p, x, iterations);
         }
         x.copy_from_slice(&z[..n]);
         sanitize_into_box(p, x);
@@ -328,13 +321,7 @@ impl QpSolver for ClarabelSolver {
 /// points out of the box there.
 fn snap_to_bounds(p: &LsqBoxProblem<'_>, x: &mut [f64], rel: f64) {
     let (m, n) = (p.nrows(), p.nvars());
-    let mut r: Vec<f64> = p.b.iter().map(|v| -v).collect();
-    for (j, &xj) in x.iter().enumerate() {
-        let col = p.a.col(j);
-        for (i, ri) in r.iter_mut().enumerate() {
-            *ri += col[i] * xj;
-        }
-    }
+    let r = residual(p, x);
     for (j, xj) in x.iter_mut().enumerate().take(n) {
         let col = p.a.col(j);
         let g = 2.0 * ((0..m).map(|i| col[i] * r[i]).sum::<f64>() + p.diag[j] * *xj) + p.linear[j];
@@ -371,10 +358,7 @@ mod tests {
                     let mut x = vec![0.0; n];
                     let rep = s.solve(&p, &mut x);
                     assert_eq!(rep.status, QpStatus::Optimal, "{formulation:?} m={m} n={n}");
-                    assert!(x
-                        .iter()
-                        .enumerate()
-                        .all(|(i, &v)| v >= p.lower[i] && v <= p.upper[i]));
+                    assert!(in_box(&p, &x));
                     assert!(
                         rep.kkt_error <= 1e-6,
                         "{formulation:?} m={m} n={n}: {rep:?}"

@@ -1,0 +1,209 @@
+//! Tests of the dense backend on its own: analytic solutions, warm starts,
+//! the interior-point fallback and crossover, hard (singular, badly scaled)
+//! problems, and the workspace's KKT evaluation.
+
+use super::*;
+use crate::inverse::qp::test_support::*;
+use crate::inverse::qp::{kkt_error, objective, ClarabelSolver};
+use faer::Mat;
+
+#[test]
+fn diagonal_problem_matches_analytic_solution() {
+    // A = diag(a), so f separates: xᵢ* = clamp((2aᵢbᵢ − cᵢ) / (2(aᵢ² + dᵢ))).
+    let n = 6;
+    let av = [1.0, 2.0, 0.5, 3.0, 1.5, 0.0];
+    let b = [0.5, -1.0, 4.0, 0.9, 0.3, 1.0];
+    let d = [0.1, 0.0, 0.2, 0.0, 1.0, 0.5];
+    let c = [0.0, 0.3, -0.1, 0.2, 0.0, -0.4];
+    let lo = [0.0; 6];
+    let hi = [1.0; 6];
+    let a = Mat::from_fn(n, n, |i, j| if i == j { av[i] } else { 0.0 });
+    let p = LsqBoxProblem {
+        a: a.as_ref(),
+        b: &b,
+        diag: &d,
+        linear: &c,
+        lower: &lo,
+        upper: &hi,
+    };
+    let expect: Vec<f64> = (0..n)
+        .map(|i| ((2.0 * av[i] * b[i] - c[i]) / (2.0 * (av[i] * av[i] + d[i]))).clamp(lo[i], hi[i]))
+        .collect();
+    let mut solver = DenseSolver::new();
+    for warm in [[0.0; 6], [1.0; 6], [0.5; 6]] {
+        let mut x = warm;
+        let rep = solver.solve(&p, &mut x);
+        assert_eq!(rep.status, QpStatus::Optimal);
+        for i in 0..n {
+            assert!(
+                (x[i] - expect[i]).abs() < 1e-14,
+                "x[{i}] = {} vs {}",
+                x[i],
+                expect[i]
+            );
+        }
+        assert!(rep.kkt_error <= 1e-14);
+        assert!((rep.objective - objective(&p, &x)).abs() <= 1e-14 * (1.0 + rep.objective.abs()));
+    }
+    // The reference backend agrees to its own accuracy.
+    let mut x = [0.5; 6];
+    let rep = ClarabelSolver::new().solve(&p, &mut x);
+    assert_eq!(rep.status, QpStatus::Optimal);
+    for i in 0..n {
+        assert!(
+            (x[i] - expect[i]).abs() < 1e-7,
+            "clarabel x[{i}] = {}",
+            x[i]
+        );
+    }
+    // Some of them sit on a bound, some inside: the test covers both.
+    assert!(expect.iter().any(|&v| v == 0.0 || v == 1.0));
+    assert!(expect.iter().any(|&v| v > 0.0 && v < 1.0));
+}
+
+#[test]
+fn warm_start_needs_fewer_iterations_than_cold() {
+    let mut rng = Rng::new(11);
+    let mut solver = DenseSolver::new();
+    let (mut cold_total, mut warm_total) = (0, 0);
+    for &(m, n) in &[(48, 16), (48, 120), (42, 400)] {
+        let mut prob = random_problem(&mut rng, m, n, 0.0, BoxKind::Unit);
+        let mut x = vec![0.0; n];
+        let first = solver.solve(&prob.view(), &mut x);
+        assert_eq!(first.status, QpStatus::Optimal);
+        // Small perturbation of the target, as between two time steps.
+        for v in prob.b.iter_mut() {
+            *v += 1e-3 * rng.normal();
+        }
+        let mut xc = vec![0.0; n];
+        let cold = solver.solve(&prob.view(), &mut xc);
+        let warm = solver.solve(&prob.view(), &mut x);
+        assert_eq!(cold.status, QpStatus::Optimal);
+        assert_eq!(warm.status, QpStatus::Optimal);
+        assert!(
+            warm.iterations <= cold.iterations,
+            "m={m} n={n}: warm {} cold {}",
+            warm.iterations,
+            cold.iterations
+        );
+        assert!(
+            warm.iterations <= 3,
+            "warm start took {} iterations",
+            warm.iterations
+        );
+        let rel = (warm.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+        assert!(rel < 1e-10);
+        cold_total += cold.iterations;
+        warm_total += warm.iterations;
+    }
+    assert!(
+        warm_total < cold_total,
+        "warm {warm_total} cold {cold_total}"
+    );
+}
+
+#[test]
+fn interior_point_fallback_alone_reaches_the_optimum() {
+    // With no active-set iterations the interior-point method and the
+    // crossover must do all the work; compare with the normal path.
+    let mut rng = Rng::new(5);
+    let opts = DenseOptions {
+        max_active_set_iter: 0,
+        ..DenseOptions::default()
+    };
+    let mut fallback = DenseSolver::with_options(opts);
+    let mut plain = DenseSolver::new();
+    for &(m, n, z, kind) in &[
+        (30, 10, 0.0, BoxKind::Unit),
+        (20, 60, 0.3, BoxKind::Tight),
+        (10, 40, 1.0, BoxKind::Unit),
+        (42, 300, 0.0, BoxKind::Unit),
+    ] {
+        let prob = random_problem(&mut rng, m, n, z, kind);
+        let mut x1 = vec![0.0; n];
+        let mut x2 = vec![0.0; n];
+        let r1 = fallback.solve(&prob.view(), &mut x1);
+        let r2 = plain.solve(&prob.view(), &mut x2);
+        assert_eq!(r1.status, QpStatus::Optimal, "{r1:?}");
+        assert_eq!(r2.status, QpStatus::Optimal, "{r2:?}");
+        assert!(kkt_error(&prob.view(), &x1) <= 1e-9);
+        assert!(r1.iterations <= 60, "{r1:?}");
+        let rel = (r1.objective - r2.objective).abs() / r2.objective.abs().max(1.0);
+        assert!(rel < 1e-9, "{} vs {}", r1.objective, r2.objective);
+    }
+}
+
+#[test]
+fn hard_problems_converge() {
+    // Singular Hessians (d = 0, m < n, duplicate columns) and rows scaled
+    // over six orders of magnitude: PDAS gives up on many of these and
+    // the fallback must still deliver a KKT point no worse than
+    // Clarabel's.
+    let mut rng = Rng::new(77);
+    let mut dense = DenseSolver::new();
+    let mut clar = ClarabelSolver::new();
+    let mut worst = 0;
+    for rep in 0..3 {
+        for &(m, n) in &[(16, 48), (30, 30), (5, 60), (42, 300), (60, 59)] {
+            for zero_d in [0.0, 0.3, 1.0] {
+                for kind in [BoxKind::Unit, BoxKind::Tight, BoxKind::Loose] {
+                    let mut prob = random_problem(&mut rng, m, n, zero_d, kind);
+                    if rep == 1 {
+                        for i in 0..m {
+                            let s = 10f64.powf(rng.range(-3.0, 3.0));
+                            for j in 0..n {
+                                prob.a[(i, j)] *= s;
+                            }
+                            prob.b[i] *= s;
+                        }
+                    }
+                    if rep == 2 {
+                        for j in 1..n {
+                            if rng.uniform() < 0.3 {
+                                for i in 0..m {
+                                    prob.a[(i, j)] = prob.a[(i, j - 1)];
+                                }
+                            }
+                        }
+                    }
+                    let p = prob.view();
+                    let tag = format!("rep={rep} m={m} n={n} zero_d={zero_d} {kind:?}");
+                    let mut x = vec![0.0; n];
+                    let r = dense.solve(&p, &mut x);
+                    assert_eq!(r.status, QpStatus::Optimal, "{tag}: {r:?}");
+                    assert!(kkt_error(&p, &x) <= 1e-9, "{tag}: {r:?}");
+                    worst = worst.max(r.iterations);
+                    let mut xc = vec![0.0; n];
+                    let rc = clar.solve(&p, &mut xc);
+                    let scale = r.objective.abs().max(1.0);
+                    assert!(
+                        r.objective <= rc.objective + 1e-9 * scale,
+                        "{tag}: {r:?} vs {rc:?}"
+                    );
+                }
+            }
+        }
+    }
+    assert!(worst <= 400, "worst case took {worst} iterations");
+}
+
+#[test]
+fn workspace_kkt_matches_public_function() {
+    let mut rng = Rng::new(8);
+    let mut solver = DenseSolver::new();
+    for &(m, n) in &[(12, 5), (5, 12)] {
+        let prob = random_problem(&mut rng, m, n, 0.2, BoxKind::Tight);
+        let mut x = vec![0.5; n];
+        let rep = solver.solve(&prob.view(), &mut x);
+        let k = kkt_error(&prob.view(), &x);
+        assert!(
+            (rep.kkt_error - k).abs() <= 1e-13,
+            "{} vs {k}",
+            rep.kkt_error
+        );
+        assert!(
+            (rep.objective - objective(&prob.view(), &x)).abs()
+                <= 1e-12 * rep.objective.abs().max(1.0)
+        );
+    }
+}

@@ -1,0 +1,315 @@
+//! The solver's workspace: the problem copied into owned buffers, the
+//! iterate and its per-variable state, and the evaluations every stage
+//! needs (half gradient, gradient scale, KKT error, objective), plus small
+//! vector helpers.
+
+use faer::dyn_stack::MemBuffer;
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
+
+use super::interior::Ipm;
+use crate::inverse::qp::problem::{
+    inf_norm, max_abs, max_width, projected_gradient, sanitize_into_box, scaled_violation,
+};
+use crate::inverse::qp::{LsqBoxProblem, QpStatus};
+
+/// How the face systems are solved, fixed per problem by its shape.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Mode {
+    /// `n ≤ m`: `G = AᵀA` formed once.
+    Gram,
+    /// `n > m`: factorise through the `m × m` matrix `I + A D⁻¹ Aᵀ`.
+    Woodbury,
+}
+
+// Per-variable state.
+pub(super) const FREE: u8 = 0;
+pub(super) const LOWER: u8 = 1;
+pub(super) const UPPER: u8 = 2;
+pub(super) const PINNED: u8 = 3;
+
+/// Scratch data, reused between calls.
+#[derive(Default)]
+pub(super) struct Work {
+    pub(super) m: usize,
+    pub(super) n: usize,
+    pub(super) mode: Option<Mode>,
+    /// Column-major copy of `A` (`m × n`).
+    pub(super) a: Vec<f64>,
+    pub(super) b: Vec<f64>,
+    pub(super) d: Vec<f64>,
+    /// `c / 2`.
+    pub(super) ch: Vec<f64>,
+    pub(super) lo: Vec<f64>,
+    pub(super) hi: Vec<f64>,
+    /// `c/2 − Aᵀb`, the half gradient at `x = 0`.
+    pub(super) q: Vec<f64>,
+    /// `diag(H) = ‖aᵢ‖² + dᵢ`.
+    pub(super) h: Vec<f64>,
+    /// `AᵀA` (`n × n`, Gram mode only).
+    pub(super) gram: Vec<f64>,
+    /// Diagonal used by the factorisation: `d` (PDAS) or `d + Σ` (IPM).
+    pub(super) dfac: Vec<f64>,
+    /// `S/2` terms of the KKT scale that do not depend on `x`.
+    pub(super) q_norm: f64,
+    pub(super) curv_width: f64,
+
+    /// Current iterate and its half gradient.
+    pub(super) x: Vec<f64>,
+    pub(super) g: Vec<f64>,
+    /// Clipped warm start, later the interior-point starting point.
+    pub(super) x0: Vec<f64>,
+    /// `A x − b` (Woodbury mode) and a scratch vector, both of length `m`.
+    pub(super) r: Vec<f64>,
+    pub(super) tm: Vec<f64>,
+
+    pub(super) state: Vec<u8>,
+    pub(super) history: Vec<u64>,
+
+    /// Free set in solve order (`F₊` then `F₀` in Woodbury mode).
+    pub(super) free: Vec<usize>,
+    pub(super) nplus: usize,
+    /// `dfacᵢ^{-1/2}` on `F₊`.
+    pub(super) sdi: Vec<f64>,
+    /// `B = A₊ D₊^{-1/2}` (`m × |F₊|`).
+    pub(super) bmat: Vec<f64>,
+    /// Cholesky factor of `M` (Woodbury, `m × m`) or of `H_FF` (Gram).
+    pub(super) lfac: Vec<f64>,
+    /// `C = L⁻¹ A₀` (`m × |F₀|`).
+    pub(super) cmat: Vec<f64>,
+    /// Cholesky factor of `S₀` (`|F₀| × |F₀|`).
+    pub(super) s0: Vec<f64>,
+    /// Copy of a matrix being factorised (for the shifted retry).
+    pub(super) backup: Vec<f64>,
+    /// Right-hand side / solution on the free set.
+    pub(super) rhs: Vec<f64>,
+    /// Trial step of the crossover and a scratch vector (length `n`).
+    pub(super) step: Vec<f64>,
+    pub(super) dir: Vec<f64>,
+    /// Interior-point variables and directions.
+    pub(super) ipm: Ipm,
+    /// Set while the interior-point method runs.
+    pub(super) in_ipm: bool,
+
+    pub(super) stack: Option<MemBuffer>,
+    pub(super) stack_dim: usize,
+}
+
+/// Empties `v` and fills it with `len` zeros.
+pub(super) fn resize(v: &mut Vec<f64>, len: usize) {
+    v.clear();
+    v.resize(len, 0.0);
+}
+
+/// Makes `v` a copy of `src`, reusing its allocation.
+fn assign(v: &mut Vec<f64>, src: &[f64]) {
+    v.clear();
+    v.extend_from_slice(src);
+}
+
+/// FNV-1a hash of an active set.
+pub(super) fn hash_state(state: &[u8]) -> u64 {
+    state.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &s| {
+        (h ^ u64::from(s)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    // Four accumulators so that the loop vectorises.
+    let mut acc = [0.0; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+impl Work {
+    /// Copies the problem into the workspace, picks the mode, precomputes
+    /// `Aᵀb`, `diag(H)` and (Gram mode) `AᵀA`, and loads the warm start.
+    pub(super) fn setup(&mut self, p: &LsqBoxProblem<'_>, x_in: &[f64]) {
+        let (m, n) = (p.nrows(), p.nvars());
+        self.m = m;
+        self.n = n;
+        let mode = if n <= m { Mode::Gram } else { Mode::Woodbury };
+        self.mode = Some(mode);
+
+        resize(&mut self.a, m * n);
+        for j in 0..n {
+            let col = p.a.col(j);
+            for (i, v) in self.a[j * m..(j + 1) * m].iter_mut().enumerate() {
+                *v = col[i];
+            }
+        }
+        assign(&mut self.b, p.b);
+        assign(&mut self.d, p.diag);
+        self.dfac.clone_from(&self.d);
+        self.ch.clear();
+        self.ch.extend(p.linear.iter().map(|c| 0.5 * c));
+        assign(&mut self.lo, p.lower);
+        assign(&mut self.hi, p.upper);
+
+        resize(&mut self.q, n);
+        resize(&mut self.h, n);
+        for j in 0..n {
+            let col = &self.a[j * m..(j + 1) * m];
+            self.q[j] = self.ch[j] - dot(col, &self.b);
+            self.h[j] = dot(col, col) + self.d[j];
+        }
+        self.q_norm = inf_norm(&self.q);
+        let width = max_width(&self.lo, &self.hi);
+        self.curv_width = self.h.iter().fold(0.0_f64, |a, &v| a.max(v)) * width;
+
+        if mode == Mode::Gram {
+            resize(&mut self.gram, n * n);
+            let am = MatRef::from_column_major_slice(&self.a[..m * n], m, n);
+            let gm = MatMut::from_column_major_slice_mut(&mut self.gram[..n * n], n, n);
+            matmul(gm, Accum::Replace, am.transpose(), am, 1.0, Par::Seq);
+        }
+
+        resize(&mut self.g, n);
+        resize(&mut self.r, m);
+        resize(&mut self.tm, m);
+        resize(&mut self.step, n);
+
+        // Warm start, made finite and feasible; pinned variables.
+        assign(&mut self.x, x_in);
+        sanitize_into_box(p, &mut self.x);
+        self.state.clear();
+        self.state.resize(n, FREE);
+        for i in 0..n {
+            if self.lo[i] == self.hi[i] {
+                self.state[i] = PINNED;
+                self.x[i] = self.lo[i];
+            } else if self.h[i] == 0.0 {
+                self.state[i] = PINNED;
+                if self.ch[i] > 0.0 {
+                    self.x[i] = self.lo[i];
+                } else if self.ch[i] < 0.0 {
+                    self.x[i] = self.hi[i];
+                }
+            }
+        }
+        self.x0.clone_from(&self.x);
+
+        self.reserve_factor_scratch(m.max(n));
+    }
+
+    /// `ĝ = H x − Aᵀb + c/2` at `self.x` (and `r = A x − b` in Woodbury mode).
+    pub(super) fn gradient(&mut self) {
+        let (m, n) = (self.m, self.n);
+        let xv = MatRef::from_column_major_slice(&self.x[..n], n, 1);
+        if self.mode == Some(Mode::Gram) {
+            let gm = MatRef::from_column_major_slice(&self.gram[..n * n], n, n);
+            let gv = MatMut::from_column_major_slice_mut(&mut self.g[..n], n, 1);
+            matmul(gv, Accum::Replace, gm, xv, 1.0, Par::Seq);
+            for j in 0..n {
+                self.g[j] += self.d[j] * self.x[j] + self.q[j];
+            }
+        } else {
+            let am = MatRef::from_column_major_slice(&self.a[..m * n], m, n);
+            for i in 0..m {
+                self.r[i] = -self.b[i];
+            }
+            let rv = MatMut::from_column_major_slice_mut(&mut self.r[..m], m, 1);
+            matmul(rv, Accum::Add, am, xv, 1.0, Par::Seq);
+            let rv = MatRef::from_column_major_slice(&self.r[..m], m, 1);
+            let gv = MatMut::from_column_major_slice_mut(&mut self.g[..n], n, 1);
+            matmul(gv, Accum::Replace, am.transpose(), rv, 1.0, Par::Seq);
+            for j in 0..n {
+                self.g[j] += self.d[j] * self.x[j] + self.ch[j];
+            }
+        }
+    }
+
+    /// `S/2` of the KKT measure at `self.x` (uses `self.g`).
+    pub(super) fn grad_scale(&self) -> f64 {
+        let hx = max_abs((0..self.n).map(|j| self.g[j] - self.q[j]));
+        hx.max(self.q_norm).max(self.curv_width)
+    }
+
+    /// [`kkt_error`](crate::inverse::qp::kkt_error) at `self.x` (uses `self.g`).
+    pub(super) fn kkt(&self) -> f64 {
+        let viol = max_abs(
+            (0..self.n).map(|j| projected_gradient(self.g[j], self.x[j], self.lo[j], self.hi[j])),
+        );
+        scaled_violation(viol, self.grad_scale())
+    }
+
+    /// `f(self.x)` through the residual.
+    pub(super) fn objective(&mut self) -> f64 {
+        let (m, n) = (self.m, self.n);
+        for i in 0..m {
+            self.tm[i] = -self.b[i];
+        }
+        let am = MatRef::from_column_major_slice(&self.a[..m * n], m, n);
+        let xv = MatRef::from_column_major_slice(&self.x[..n], n, 1);
+        let tv = MatMut::from_column_major_slice_mut(&mut self.tm[..m], m, 1);
+        matmul(tv, Accum::Add, am, xv, 1.0, Par::Seq);
+        let mut f = dot(&self.tm, &self.tm);
+        for j in 0..n {
+            f += (self.d[j] * self.x[j] + 2.0 * self.ch[j]) * self.x[j];
+        }
+        f
+    }
+
+    /// `status` unless the KKT error at `self.x` (uses `self.g`) meets
+    /// `tol`, then [`QpStatus::Optimal`].
+    pub(super) fn kkt_status(&self, tol: f64, status: QpStatus) -> QpStatus {
+        if self.kkt() <= tol {
+            QpStatus::Optimal
+        } else {
+            status
+        }
+    }
+
+    /// Wrong-sign measure of the multiplier `μᵢ = ĝᵢ` of a variable on a
+    /// bound (`−ĝᵢ` on the lower, `ĝᵢ` on the upper bound; positive means
+    /// releasing it lowers `f`); `None` for free and pinned variables.
+    #[inline]
+    pub(super) fn multiplier_violation(&self, i: usize) -> Option<f64> {
+        match self.state[i] {
+            LOWER => Some(-self.g[i]),
+            UPPER => Some(self.g[i]),
+            _ => None,
+        }
+    }
+
+    /// Clamps `self.x` into the box.
+    pub(super) fn clip_into_box(&mut self) {
+        for i in 0..self.n {
+            self.x[i] = self.x[i].clamp(self.lo[i], self.hi[i]);
+        }
+    }
+
+    /// Puts the variables marked `LOWER` / `UPPER` onto their bound.
+    pub(super) fn snap_to_active(&mut self) {
+        for i in 0..self.n {
+            match self.state[i] {
+                LOWER => self.x[i] = self.lo[i],
+                UPPER => self.x[i] = self.hi[i],
+                _ => {}
+            }
+        }
+    }
+
+    /// Swaps `self.x0` into `self.x` if `x0_wins(f(x0), f(x))`; otherwise
+    /// both stay where they are.
+    pub(super) fn take_x0_if(&mut self, x0_wins: impl FnOnce(f64, f64) -> bool) {
+        let f_x = self.objective();
+        std::mem::swap(&mut self.x, &mut self.x0);
+        let f_x0 = self.objective();
+        if !x0_wins(f_x0, f_x) {
+            std::mem::swap(&mut self.x, &mut self.x0);
+        }
+    }
+}
