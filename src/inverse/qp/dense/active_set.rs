@@ -13,26 +13,17 @@ const BPP_BUDGET: usize = 3;
 
 impl Work {
     /// PDAS with the block-principal-pivoting safeguard (see the module
-    /// documentation). With `predict`, the initial active set is predicted
-    /// from `self.x`, otherwise `self.state` is used as it is. Returns
+    /// documentation), from the active set predicted by `self.x`. Returns
     /// `Optimal` when no variable is infeasible and the KKT check passes;
-    /// `IterationLimit` at the limit, on a cycle, or (with
-    /// `abort_singular`) at a singular face; `NumericalFailure` if the
-    /// linear algebra broke down.
-    pub(super) fn active_set(
-        &mut self,
-        max_iter: usize,
-        tol: f64,
-        predict: bool,
-        abort_singular: bool,
-    ) -> (QpStatus, usize) {
+    /// `IterationLimit` at the limit, on a cycle or at a singular face (the
+    /// interior-point fallback takes over); `NumericalFailure` if the linear
+    /// algebra broke down.
+    pub(super) fn active_set(&mut self, max_iter: usize, tol: f64) -> (QpStatus, usize) {
         let n = self.n;
-        if predict {
-            self.gradient();
-            for i in 0..n {
-                if self.state[i] != PINNED {
-                    self.state[i] = self.predict(i, self.g[i]);
-                }
+        self.gradient();
+        for i in 0..n {
+            if self.state[i] != PINNED {
+                self.state[i] = self.predict(i, self.g[i]);
             }
         }
         self.history.clear();
@@ -45,13 +36,13 @@ impl Work {
             self.gradient();
             self.collect_free();
             iterations += 1;
-            if abort_singular && self.surely_singular() {
+            if self.surely_singular() {
                 return (QpStatus::IterationLimit, iterations);
             }
             if !self.free.is_empty() {
                 match self.factor() {
                     Err(()) => return (QpStatus::NumericalFailure, iterations),
-                    Ok(true) if abort_singular => return (QpStatus::IterationLimit, iterations),
+                    Ok(true) => return (QpStatus::IterationLimit, iterations),
                     Ok(_) => {}
                 }
                 self.face_newton();

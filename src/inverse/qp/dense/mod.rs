@@ -221,8 +221,7 @@ impl QpSolver for DenseSolver {
         // 1. Copy the problem, pin variables, load the warm start.
         w.setup(p, x);
         // 2–3. Primal–dual active set from the predicted active set.
-        let (mut status, mut iterations) =
-            w.active_set(opts.max_active_set_iter, opts.tol, true, true);
+        let (mut status, mut iterations) = w.active_set(opts.max_active_set_iter, opts.tol);
         if status != QpStatus::Optimal {
             // 4. Interior-point fallback from the better of the PDAS iterate
             //    and the warm start.
