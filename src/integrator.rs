@@ -46,6 +46,9 @@ pub enum StepError {
     Diverged(String),
     /// An input was unusable (NaN activation, wrong length…).
     BadInput(String),
+    /// The requested interval needs more internal steps than allowed; nothing
+    /// was done (retry with a shorter communication step).
+    TooLong(String),
 }
 
 impl std::fmt::Display for StepError {
@@ -54,6 +57,7 @@ impl std::fmt::Display for StepError {
             StepError::Factorisation(e) => write!(f, "step failed: {e}"),
             StepError::Diverged(m) => write!(f, "step diverged: {m}"),
             StepError::BadInput(m) => write!(f, "bad input: {m}"),
+            StepError::TooLong(m) => write!(f, "step too long: {m}"),
         }
     }
 }

@@ -183,8 +183,8 @@ impl Simulation {
         let h = self.integrator.params.h;
         let n = ((duration / h) - 1e-9).ceil().max(1.0);
         if n > MAX_SUBSTEPS {
-            return Err(StepError::BadInput(format!(
-                "communication step {duration} s would take {n:.0} internal steps of {h} s (at most {MAX_SUBSTEPS:.0})"
+            return Err(StepError::TooLong(format!(
+                "{duration:e} s would take {n:.3e} internal steps of {h} s (at most {MAX_SUBSTEPS:e})"
             )));
         }
         let n = n as usize;

@@ -649,7 +649,7 @@ impl Instance {
                 }
                 Ok(Status::Ok)
             }
-            Err(e @ (StepError::Diverged(_) | StepError::Factorisation(_))) => Err(FmiError {
+            Err(e @ (StepError::Diverged(_) | StepError::Factorisation(_) | StepError::TooLong(_))) => Err(FmiError {
                 status: Status::Discard,
                 message: format!(
                     "the step from {t} s to {} s was not completed ({e}); the outputs show the last good state at t = {} s (fmi2LastSuccessfulTime); restore a saved FMU state (e.g. to retry with a smaller h) or call fmi2Reset",
