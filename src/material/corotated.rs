@@ -13,11 +13,23 @@
 //! (The variation of `R` drops out of `P` because `Rᵀ dR` is skew and `S`
 //! symmetric.)
 //!
-//! The polar factor comes from the SVD `F = U Σ Vᵀ` with the signs fixed so
-//! that `det U = det V = +1`; for an inverted `F` (`det F < 0`) the smallest
-//! singular value is negated, so `S = V Σ Vᵀ` has one negative eigenvalue and
-//! `R = U Vᵀ` stays a rotation. A rigid rotation gives `P = 0` exactly up to
-//! round-off, whatever the angle.
+//! The polar factor is the rotation of the SVD `F = U Σ Vᵀ` with the signs
+//! fixed so that `det U = det V = +1`; for an inverted `F` (`det F < 0`) the
+//! smallest singular value is negated, so `S = V Σ Vᵀ` has one negative
+//! eigenvalue and `R = U Vᵀ` stays a rotation. Equivalently, `R` is the
+//! rotation maximising `tr(Rᵀ F)` (Procrustes), which [`nearest_rotation`]
+//! computes without an SVD by Horn's quaternion method (a 4×4 symmetric
+//! eigenproblem solved in closed form: Newton on its characteristic quartic,
+//! the eigenvector from the adjugate; ~60 ns against ~600 ns for nalgebra's
+//! SVD). [`rotation`] uses it and falls back to the SVD
+//! ([`polar_decomposition_svd`]) where `R` is ill-conditioned
+//! ([`HORN_GAP_FLOOR`]). Energy, stress and the warped tangent need only
+//! `R` (and `tr S = R : F`); the exact tangent also needs `σ` and `V`, from
+//! the symmetric eigen-decomposition of `S` ([`polar_decomposition`]). A
+//! rigid rotation gives `P = 0` exactly up to round-off, whatever the angle.
+//!
+//! The warped (definite) tangent is separable (see [`super`]):
+//! `μ 𝕀 + λ R ⊗ R + μ 𝒮(R)`, i.e. `dP = μ dF + μ R dFᵀ R + λ (R : dF) R`.
 //!
 //! Exact tangent: `dP = 2μ dF + (λ (tr S − 3) − 2μ) dR + λ (R : dF) R`, with
 //! `dR = R [ω]×` and, from the skew part of `Rᵀ dF = [ω]× S + dS`
@@ -33,7 +45,7 @@
 //! kept away from zero by [`SINGULAR_SUM_FLOOR`] (relative) so the tangent
 //! stays finite.
 
-use super::{vec_index, Mat3, Material, Tangent};
+use super::{vec_index, Mat3, Material, SeparableTangent, Tangent};
 use nalgebra::{Vector3, SVD};
 
 /// Relative floor (dimensionless, × `Σ|σ_i|`) for `|σ_i + σ_j|` in the
@@ -63,10 +75,182 @@ pub struct Polar {
     pub v: Mat3,
 }
 
+/// Relative floor (dimensionless) of the spectral gap of Horn's matrix
+/// below which [`nearest_rotation`] gives up (and [`rotation`] falls back
+/// to the SVD): the largest diagonal cofactor of `B − λ I`, about
+/// `8 (σ₁+σ₂)(σ₁+σ₃)(σ₂+σ₃)`, is compared with `‖F‖³`. Horn's `R` is
+/// accurate to about `ε / g²` for a relative gap `g = min(σ_i+σ_j)/‖F‖`
+/// (the quartic's root to `ε / g`, the eigenvector to that over `g`), the
+/// SVD's to `ε / g`; with this floor Horn's stays within ~1e-12.
+pub const HORN_GAP_FLOOR: f64 = 1e-2;
+
+/// The proper rotation `R` maximising `tr(Rᵀ F)`, i.e. the rotation of the
+/// polar decomposition with signed singular values (for an inverted `F` the
+/// smallest singular value is the negative one), by Horn's quaternion
+/// method: `tr(R(q)ᵀ F) = qᵀ B q` for the unit quaternion `q = (w, x, y, z)`
+/// and a symmetric, traceless 4×4 matrix `B(F)`, so `q` is the eigenvector
+/// of the largest eigenvalue `λ = σ₁ + σ₂ + σ₃ = tr S` (signed `σ`; the other
+/// eigenvalues are `σ_i − σ_j − σ_k`).
+///
+/// `λ` is the largest root of the characteristic polynomial
+/// `p(λ) = λ⁴ − 2‖F‖² λ² − 8 det F λ + ‖F‖⁴ − 4‖cof F‖²`, found by Newton's
+/// method from the upper bound `√3 ‖F‖` (monotone for a polynomial with
+/// real roots; stopped once the error predicted after the step,
+/// `p''/(2p') step²`, is at round-off). The eigenvector is
+/// the column of `adj(B − λ I) = c q qᵀ` with the largest diagonal entry
+/// (`|c| = 8 |(σ₁+σ₂)(σ₁+σ₃)(σ₂+σ₃)|`, the product of the gaps). Returns
+/// `None` when `F` is not finite or zero, when Newton does not settle, or
+/// when `λ` is (nearly) a multiple eigenvalue (two signed singular values
+/// summing to ~0, [`HORN_GAP_FLOOR`]), where `R` is not well defined. About
+/// 200 flops: ~60 ns against ~600 ns for the SVD.
+pub fn nearest_rotation(f: &Mat3) -> Option<Mat3> {
+    let m = |i: usize, j: usize| f[(i, j)];
+    // Horn's matrix, quaternion order (w, x, y, z): b_ii on the diagonal.
+    let (b00, b11) = (m(0, 0) + m(1, 1) + m(2, 2), m(0, 0) - m(1, 1) - m(2, 2));
+    let (b22, b33) = (m(1, 1) - m(0, 0) - m(2, 2), m(2, 2) - m(0, 0) - m(1, 1));
+    let (b01, b02, b03) = (m(2, 1) - m(1, 2), m(0, 2) - m(2, 0), m(1, 0) - m(0, 1));
+    let (b12, b13, b23) = (m(0, 1) + m(1, 0), m(0, 2) + m(2, 0), m(1, 2) + m(2, 1));
+    let n2 = f.norm_squared();
+    if !(n2.is_finite() && n2 > 0.0) {
+        return None;
+    }
+    let norm = n2.sqrt();
+    let (c0, c1, c2) = (f.column(0), f.column(1), f.column(2));
+    let cof2 =
+        c1.cross(&c2).norm_squared() + c2.cross(&c0).norm_squared() + c0.cross(&c1).norm_squared();
+    let (k2, k1, k0) = (-2.0 * n2, -8.0 * f.determinant(), n2 * n2 - 4.0 * cof2);
+    let mut lambda = (3.0 * n2).sqrt();
+    let mut converged = false;
+    for _ in 0..100 {
+        let l2 = lambda * lambda;
+        let p = (l2 + k2) * l2 + k1 * lambda + k0;
+        let dp = (4.0 * l2 + 2.0 * k2) * lambda + k1;
+        let ddp = 12.0 * l2 + 2.0 * k2;
+        let step = p / dp;
+        if !step.is_finite() {
+            break;
+        }
+        lambda -= step;
+        // error left after the step ≈ (p''/2p') step² (quadratic convergence)
+        if (ddp / dp * step * step).abs() <= f64::EPSILON * norm
+            || step.abs() <= f64::EPSILON * norm
+        {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return None;
+    }
+    // A = B − λ I; its diagonal cofactors are c q_i².
+    let (a00, a11, a22, a33) = (b00 - lambda, b11 - lambda, b22 - lambda, b33 - lambda);
+    let d = [
+        det3([a11, b12, b13], [b12, a22, b23], [b13, b23, a33]),
+        det3([a00, b02, b03], [b02, a22, b23], [b03, b23, a33]),
+        det3([a00, b01, b03], [b01, a11, b13], [b03, b13, a33]),
+        det3([a00, b01, b02], [b01, a11, b12], [b02, b12, a22]),
+    ];
+    let mut k = 0;
+    for i in 1..4 {
+        if d[i].abs() > d[k].abs() {
+            k = i;
+        }
+    }
+    if d[k].is_nan() || d[k].abs() <= HORN_GAP_FLOOR * n2 * norm {
+        return None;
+    }
+    // Column k of adj(A): entry i is (−1)^(i+k) det(A without row k, column i).
+    let q = match k {
+        0 => [
+            d[0],
+            -det3([b01, b12, b13], [b02, a22, b23], [b03, b23, a33]),
+            det3([b01, a11, b13], [b02, b12, b23], [b03, b13, a33]),
+            -det3([b01, a11, b12], [b02, b12, a22], [b03, b13, b23]),
+        ],
+        1 => [
+            -det3([b01, b02, b03], [b12, a22, b23], [b13, b23, a33]),
+            d[1],
+            -det3([a00, b01, b03], [b02, b12, b23], [b03, b13, a33]),
+            det3([a00, b01, b02], [b02, b12, a22], [b03, b13, b23]),
+        ],
+        2 => [
+            det3([b01, b02, b03], [a11, b12, b13], [b13, b23, a33]),
+            -det3([a00, b02, b03], [b01, b12, b13], [b03, b23, a33]),
+            d[2],
+            -det3([a00, b01, b02], [b01, a11, b12], [b03, b13, b23]),
+        ],
+        _ => [
+            -det3([b01, b02, b03], [a11, b12, b13], [b12, a22, b23]),
+            det3([a00, b02, b03], [b01, b12, b13], [b02, a22, b23]),
+            -det3([a00, b01, b03], [b01, a11, b13], [b02, b12, b23]),
+            d[3],
+        ],
+    };
+    // R(q / |q|) = I + 2 w [v]× + 2 [v]×², v = (x, y, z)
+    let s = 2.0 / (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    let [w, x, y, z] = q;
+    let (xx, yy, zz) = (s * x * x, s * y * y, s * z * z);
+    let (xy, xz, yz) = (s * x * y, s * x * z, s * y * z);
+    let (wx, wy, wz) = (s * w * x, s * w * y, s * w * z);
+    let r = Mat3::new(
+        1.0 - (yy + zz),
+        xy - wz,
+        xz + wy,
+        xy + wz,
+        1.0 - (xx + zz),
+        yz - wx,
+        xz - wy,
+        yz + wx,
+        1.0 - (xx + yy),
+    );
+    r.iter().all(|v| v.is_finite()).then_some(r)
+}
+
+/// Determinant of the 3×3 matrix with rows `r0`, `r1`, `r2`.
+#[inline(always)]
+fn det3(r0: [f64; 3], r1: [f64; 3], r2: [f64; 3]) -> f64 {
+    r0[0] * (r1[1] * r2[2] - r1[2] * r2[1]) - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0])
+        + r0[2] * (r1[0] * r2[1] - r1[1] * r2[0])
+}
+
+/// The rotation `R` of the polar decomposition (see [`polar_decomposition`]):
+/// [`nearest_rotation`], or the SVD where that gives up. NaN for non-finite
+/// input.
+pub fn rotation(f: &Mat3) -> Mat3 {
+    match nearest_rotation(f) {
+        Some(r) => r,
+        None => polar_decomposition_svd(f).r,
+    }
+}
+
 /// The polar decomposition of `f` with `R` a proper rotation (also for
-/// inverted `f`). Non-finite input (or an SVD that fails to converge) gives
-/// NaN everywhere instead of hanging.
+/// inverted `f`): `R` from [`nearest_rotation`] (the SVD where that gives
+/// up), `S = sym(Rᵀ F)` and its symmetric eigen-decomposition for `σ`, `V`.
+/// Non-finite input gives NaN everywhere instead of hanging.
 pub fn polar_decomposition(f: &Mat3) -> Polar {
+    let Some(r) = nearest_rotation(f) else {
+        return polar_decomposition_svd(f);
+    };
+    let rtf = r.transpose() * f;
+    let s = 0.5 * (rtf + rtf.transpose());
+    let eig = nalgebra::SymmetricEigen::new(s);
+    let mut v = eig.eigenvectors;
+    if v.determinant() < 0.0 {
+        v.column_mut(2).neg_mut();
+    }
+    Polar {
+        r,
+        s,
+        sigma: eig.eigenvalues,
+        v,
+    }
+}
+
+/// The polar decomposition by the SVD `F = U Σ Vᵀ` with the signs fixed so
+/// that `det U = det V = +1` (for `det F < 0` the smallest singular value
+/// negated). Non-finite input (or an SVD that fails to converge) gives NaN
+/// everywhere instead of hanging.
+pub fn polar_decomposition_svd(f: &Mat3) -> Polar {
     let nan = Polar {
         r: Mat3::repeat(f64::NAN),
         s: Mat3::repeat(f64::NAN),
@@ -124,14 +308,29 @@ impl CorotatedLinear {
         }
     }
 
-    fn energy_from(&self, f: &Mat3, pd: &Polar) -> f64 {
-        let e = pd.s.trace() - 3.0;
-        self.mu * (f - pd.r).norm_squared() + 0.5 * self.lambda * e * e
+    /// `W` from `F` and its rotation `R` (`tr S = R : F`).
+    fn energy_from(&self, f: &Mat3, r: &Mat3) -> f64 {
+        let e = r.dot(f) - 3.0;
+        self.mu * (f - r).norm_squared() + 0.5 * self.lambda * e * e
     }
 
-    fn stress_from(&self, f: &Mat3, pd: &Polar) -> Mat3 {
-        let e = pd.s.trace() - 3.0;
-        2.0 * self.mu * (f - pd.r) + self.lambda * e * pd.r
+    /// `P` from `F` and its rotation `R`.
+    fn stress_from(&self, f: &Mat3, r: &Mat3) -> Mat3 {
+        let e = r.dot(f) - 3.0;
+        2.0 * self.mu * (f - r) + self.lambda * e * r
+    }
+
+    /// The warped tangent of [`Material::energy_stress_definite_tangent`],
+    /// `μ 𝕀 + λ R ⊗ R + μ 𝒮(R)` (`dP = μ dF + μ R dFᵀ R + λ (R : dF) R`).
+    pub fn warped_separable_tangent(&self, r: &Mat3) -> SeparableTangent {
+        SeparableTangent {
+            identity: self.mu,
+            rank: 1,
+            basis: [*r, Mat3::zeros()],
+            coefficients: [[self.lambda, 0.0], [0.0, 0.0]],
+            swap: self.mu,
+            swap_index: 0,
+        }
     }
 
     fn tangent_from(&self, pd: &Polar) -> Tangent {
@@ -173,11 +372,11 @@ impl CorotatedLinear {
 
 impl Material for CorotatedLinear {
     fn energy_density(&self, f: &Mat3) -> f64 {
-        self.energy_from(f, &polar_decomposition(f))
+        self.energy_from(f, &rotation(f))
     }
 
     fn first_piola(&self, f: &Mat3) -> Mat3 {
-        self.stress_from(f, &polar_decomposition(f))
+        self.stress_from(f, &rotation(f))
     }
 
     fn tangent(&self, f: &Mat3) -> Tangent {
@@ -186,19 +385,19 @@ impl Material for CorotatedLinear {
 
     fn stress_and_tangent(&self, f: &Mat3) -> (Mat3, Tangent) {
         let pd = polar_decomposition(f);
-        (self.stress_from(f, &pd), self.tangent_from(&pd))
+        (self.stress_from(f, &pd.r), self.tangent_from(&pd))
     }
 
     fn energy_and_stress(&self, f: &Mat3) -> (f64, Mat3) {
-        let pd = polar_decomposition(f);
-        (self.energy_from(f, &pd), self.stress_from(f, &pd))
+        let r = rotation(f);
+        (self.energy_from(f, &r), self.stress_from(f, &r))
     }
 
     fn energy_stress_tangent(&self, f: &Mat3) -> (f64, Mat3, Tangent) {
         let pd = polar_decomposition(f);
         (
-            self.energy_from(f, &pd),
-            self.stress_from(f, &pd),
+            self.energy_from(f, &pd.r),
+            self.stress_from(f, &pd.r),
             self.tangent_from(&pd),
         )
     }
@@ -207,12 +406,26 @@ impl Material for CorotatedLinear {
     /// the small-strain stiffness rotated into the element's frame (the
     /// dR/dF terms dropped). Positive semidefinite for every F, exact at F = I.
     fn energy_stress_definite_tangent(&self, f: &Mat3) -> (f64, Mat3, Tangent) {
-        let pd = polar_decomposition(f);
+        let r = rotation(f);
         (
-            self.energy_from(f, &pd),
-            self.stress_from(f, &pd),
-            self.warped_tangent(&pd.r),
+            self.energy_from(f, &r),
+            self.stress_from(f, &r),
+            self.warped_tangent(&r),
         )
+    }
+
+    /// The warped tangent in separable form,
+    /// [`CorotatedLinear::warped_separable_tangent`].
+    fn energy_stress_definite_separable_tangent(
+        &self,
+        f: &Mat3,
+    ) -> Option<(f64, Mat3, SeparableTangent)> {
+        let r = rotation(f);
+        Some((
+            self.energy_from(f, &r),
+            self.stress_from(f, &r),
+            self.warped_separable_tangent(&r),
+        ))
     }
 }
 
@@ -290,6 +503,87 @@ mod tests {
             assert!((s_eig - pd.s).norm() < 1e-12 * f.norm());
             assert_eq!(pd.sigma.iter().filter(|&&x| x < 0.0).count(), n % 2);
         }
+    }
+
+    #[test]
+    fn horn_rotation_matches_the_svd() {
+        let mut rng = Rng::new(5);
+        let mut checked = 0;
+        for n in 0..2000 {
+            let mut f = match n % 4 {
+                0 => rng.deformation(0.05, 2.5),
+                1 => {
+                    rng.rotation(std::f64::consts::PI)
+                        * (Mat3::identity() + 0.02 * rng.deformation(0.5, 1.5))
+                }
+                2 => rng.rotation(std::f64::consts::PI),
+                _ => rng.deformation(0.5, 1.5) * 1e-3,
+            };
+            if n % 3 == 1 {
+                f.column_mut(n % 3).neg_mut(); // inverted
+            }
+            let svd = polar_decomposition_svd(&f);
+            let sig = svd.sigma;
+            // R is ill-conditioned as 1 / min(σ_i + σ_j)
+            let gap = (sig.x + sig.y).min(sig.x + sig.z).min(sig.y + sig.z) / f.norm();
+            let Some(r) = nearest_rotation(&f) else {
+                assert!(gap < 0.1, "gave up at gap {gap:e}");
+                continue;
+            };
+            assert!((r.transpose() * r - Mat3::identity()).norm() < 1e-14);
+            assert!((r.determinant() - 1.0).abs() < 1e-14);
+            assert!(
+                (r - svd.r).norm() <= 1e-15 / (gap * gap) + 1e-14 / gap,
+                "F = {f}: Horn {r} vs SVD {} (gap {gap:e})",
+                svd.r
+            );
+            let rtf = r.transpose() * f;
+            assert!((rtf - rtf.transpose()).norm() <= 1e-14 * f.norm() / gap);
+            checked += 1;
+        }
+        assert!(checked > 1500, "{checked}");
+    }
+
+    #[test]
+    fn horn_rotation_gives_up_where_r_is_not_defined() {
+        // σ₂ + σ₃ = 0: a mirror, a rank-one F, and nearly so
+        for f in [
+            Mat3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0)),
+            Mat3::from_diagonal(&Vector3::new(2.0, 0.0, 0.0)),
+            Mat3::from_diagonal(&Vector3::new(1.0, 0.5, -0.499)),
+            Mat3::zeros(),
+        ] {
+            assert!(nearest_rotation(&f).is_none(), "{f}");
+            // rotation() falls back to the SVD: still a proper rotation
+            let r = rotation(&f);
+            assert!((r.transpose() * r - Mat3::identity()).norm() < 1e-12, "{f}");
+            assert!((r.determinant() - 1.0).abs() < 1e-12);
+        }
+        let mut nan = Mat3::identity();
+        nan[(1, 2)] = f64::NAN;
+        assert!(nearest_rotation(&nan).is_none());
+        assert!(rotation(&nan).iter().all(|v| v.is_nan()));
+        assert!(polar_decomposition(&nan).sigma.iter().all(|v| v.is_nan()));
+        let inf = Mat3::identity() * f64::INFINITY;
+        assert!(rotation(&inf).iter().all(|v| v.is_nan()));
+    }
+
+    #[test]
+    fn warped_separable_tangent_is_the_warped_tangent() {
+        let m = material();
+        let mut rng = Rng::new(6);
+        for _ in 0..50 {
+            let f = rng.deformation(0.3, 1.8);
+            let (w, p, t) = m.energy_stress_definite_tangent(&f);
+            let (ws, ps, ts) = m.energy_stress_definite_separable_tangent(&f).unwrap();
+            assert_eq!((w, p), (ws, ps));
+            let ts = ts.to_tangent();
+            assert!((ts - t).norm() <= 1e-12 * t.norm(), "{}", (ts - t).norm());
+        }
+        // the exact tangent has no separable form: the 9×9 path is used
+        assert!(m
+            .energy_stress_separable_tangent(&Mat3::identity())
+            .is_none());
     }
 
     #[test]

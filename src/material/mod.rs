@@ -18,6 +18,30 @@
 //! [`MaterialSpec`] is the serialisable description used in model files; it
 //! also implements [`Material`] by a `match` (no allocation), and
 //! [`MaterialSpec::build`] gives a boxed trait object.
+//!
+//! ## Separable tangents
+//!
+//! Both laws' tangents (the corotated one in its warped, definite form) are
+//! sums of a few simple 4th-order tensors of 3×3 matrices,
+//!
+//! ```text
+//! T = σ 𝕀 + Σ_{m,n<r} c_mn M_m ⊗ M_n + τ 𝒮(M_s)         r ≤ 2, c symmetric
+//! 𝕀[(i,j),(k,l)] = δ_ik δ_jl,  (A ⊗ B)[(i,j),(k,l)] = A_ij B_kl,
+//! 𝒮(N)[(i,j),(k,l)] = N_il N_kj          (𝒮(N) : dF = N dFᵀ N)
+//! ```
+//!
+//! ([`SeparableTangent`]). Contracted with two shape-function gradients, as
+//! an element stiffness block `K_ab[i,k] = Σ_jl T[(i,j),(k,l)] g_a,j g_b,l`
+//! needs, each term becomes a 3×3 outer product of 3-vectors:
+//!
+//! ```text
+//! K_ab = σ (g_a · g_b) I + Σ_mn c_mn (M_m g_a)(M_n g_b)ᵀ + τ (M_s g_b)(M_s g_a)ᵀ
+//! ```
+//!
+//! so the element never forms the 9×9 tangent (see `element::internal_force`).
+//! [`Material::energy_stress_separable_tangent`] (and its definite twin)
+//! return this form where a law has one; the default is `None`, and callers
+//! use the 9×9 [`Tangent`].
 
 #![forbid(unsafe_code)]
 
@@ -51,6 +75,56 @@ pub fn cofactor(f: &Mat3) -> Mat3 {
     cof.set_column(1, &c2.cross(&c0));
     cof.set_column(2, &c0.cross(&c1));
     cof
+}
+
+/// A tangent `∂P/∂F` in the separable form of the module docs:
+/// `T = σ 𝕀 + Σ_{m,n<rank} c_mn M_m ⊗ M_n + τ 𝒮(M_s)`. Units: `σ`, `c`, `τ`
+/// in Pa times whatever makes `c_mn M_m ⊗ M_n` and `τ 𝒮` Pa.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SeparableTangent {
+    /// `σ`, the coefficient of the identity `𝕀`.
+    pub identity: f64,
+    /// Number `r ≤ 2` of basis matrices used.
+    pub rank: usize,
+    /// The basis matrices `M_m` (entries past `rank` unused).
+    pub basis: [Mat3; 2],
+    /// The symmetric coefficients `c_mn`.
+    pub coefficients: [[f64; 2]; 2],
+    /// `τ`, the coefficient of the swap term `𝒮(M_s)`.
+    pub swap: f64,
+    /// `s < rank`, which basis matrix the swap term uses.
+    pub swap_index: usize,
+}
+
+impl SeparableTangent {
+    /// The 9×9 tangent (exactly symmetric).
+    pub fn to_tangent(&self) -> Tangent {
+        let mut t = Tangent::zeros();
+        let ns = &self.basis[self.swap_index];
+        for l in 0..3 {
+            for k in 0..3 {
+                let q = vec_index(k, l);
+                for j in 0..3 {
+                    for i in 0..3 {
+                        let p = vec_index(i, j);
+                        let mut v = self.swap * ns[(i, l)] * ns[(k, j)];
+                        for m in 0..self.rank {
+                            for n in 0..self.rank {
+                                v += self.coefficients[m][n]
+                                    * self.basis[m][(i, j)]
+                                    * self.basis[n][(k, l)];
+                            }
+                        }
+                        if p == q {
+                            v += self.identity;
+                        }
+                        t[(p, q)] = v;
+                    }
+                }
+            }
+        }
+        0.5 * (t + t.transpose())
+    }
 }
 
 /// A hyperelastic material law.
@@ -87,6 +161,28 @@ pub trait Material: Send + Sync {
     fn energy_stress_definite_tangent(&self, f: &Mat3) -> (f64, Mat3, Tangent) {
         self.energy_stress_tangent(f)
     }
+
+    /// `(W, P, T)` with `T` = the exact tangent of
+    /// [`Material::energy_stress_tangent`] in [`SeparableTangent`] form
+    /// (equal to round-off), or `None` if the law has no such form (then use
+    /// [`Material::energy_stress_tangent`]). Default: `None`.
+    fn energy_stress_separable_tangent(&self, f: &Mat3) -> Option<(f64, Mat3, SeparableTangent)> {
+        let _ = f;
+        None
+    }
+
+    /// `(W, P, T)` with `T` = the tangent of
+    /// [`Material::energy_stress_definite_tangent`] in [`SeparableTangent`]
+    /// form, or `None`. Default: `None` (not the exact separable tangent, so
+    /// that a law overriding only the definite 9×9 tangent stays correct; a
+    /// law whose definite tangent is the exact one overrides both).
+    fn energy_stress_definite_separable_tangent(
+        &self,
+        f: &Mat3,
+    ) -> Option<(f64, Mat3, SeparableTangent)> {
+        let _ = f;
+        None
+    }
 }
 
 /// A material whose tangent is its [`Material::energy_stress_definite_tangent`]
@@ -108,6 +204,15 @@ impl<M: Material + ?Sized> Material for Definite<'_, M> {
     }
     fn energy_stress_tangent(&self, f: &Mat3) -> (f64, Mat3, Tangent) {
         self.0.energy_stress_definite_tangent(f)
+    }
+    fn energy_stress_separable_tangent(&self, f: &Mat3) -> Option<(f64, Mat3, SeparableTangent)> {
+        self.0.energy_stress_definite_separable_tangent(f)
+    }
+    fn energy_stress_definite_separable_tangent(
+        &self,
+        f: &Mat3,
+    ) -> Option<(f64, Mat3, SeparableTangent)> {
+        self.0.energy_stress_definite_separable_tangent(f)
     }
 }
 
@@ -225,6 +330,15 @@ impl Material for MaterialSpec {
     }
     fn energy_stress_definite_tangent(&self, f: &Mat3) -> (f64, Mat3, Tangent) {
         dispatch!(self, m => m.energy_stress_definite_tangent(f))
+    }
+    fn energy_stress_separable_tangent(&self, f: &Mat3) -> Option<(f64, Mat3, SeparableTangent)> {
+        dispatch!(self, m => m.energy_stress_separable_tangent(f))
+    }
+    fn energy_stress_definite_separable_tangent(
+        &self,
+        f: &Mat3,
+    ) -> Option<(f64, Mat3, SeparableTangent)> {
+        dispatch!(self, m => m.energy_stress_definite_separable_tangent(f))
     }
 }
 
@@ -347,6 +461,46 @@ mod tests {
             assert!((p10 - 10.0 * p).norm() <= 1e-12 * p10.norm(), "{spec:?}");
             let w = spec.energy_density(&f);
             assert!((s.energy_density(&f) - 10.0 * w).abs() <= 1e-12 * w.abs());
+        }
+    }
+
+    #[test]
+    fn separable_tangents_dispatch_and_match_the_9x9_ones() {
+        let f = Mat3::new(1.1, 0.2, 0.0, -0.1, 0.95, 0.3, 0.0, 0.1, 1.05);
+        for spec in [
+            MaterialSpec::CorotatedLinear {
+                young: 3e4,
+                poisson: 0.4,
+            },
+            MaterialSpec::MooneyRivlin {
+                c10: 1e3,
+                c20: 1e2,
+                bulk: 1e5,
+            },
+        ] {
+            let boxed = spec.build();
+            // the definite forms, directly, through the spec and through Definite
+            let (w, p, t) = spec.energy_stress_definite_tangent(&f);
+            let def = Definite(boxed.as_ref());
+            for form in [
+                spec.energy_stress_definite_separable_tangent(&f),
+                boxed.energy_stress_definite_separable_tangent(&f),
+                def.energy_stress_separable_tangent(&f),
+                def.energy_stress_definite_separable_tangent(&f),
+            ] {
+                let (ws, ps, ts) = form.expect("both laws have a separable definite tangent");
+                assert_eq!((ws, ps), (w, p), "{spec:?}");
+                let ts = ts.to_tangent();
+                assert!((ts - t).norm() <= 1e-12 * t.norm(), "{spec:?}");
+            }
+            // the exact forms
+            let t = spec.tangent(&f);
+            match spec.energy_stress_separable_tangent(&f) {
+                Some((_, _, ts)) => {
+                    assert!((ts.to_tangent() - t).norm() <= 1e-12 * t.norm(), "{spec:?}")
+                }
+                None => assert!(matches!(spec, MaterialSpec::CorotatedLinear { .. })),
+            }
         }
     }
 

@@ -19,10 +19,22 @@
 //! using `dJ = J G : dF` and `dG = −G dFᵀ G`. In index form
 //! `∂(G dFᵀ G)_ij / ∂F_kl = G_il G_kj`.
 //!
+//! Since `F = (D + (2/3) a I1 G) / (2a)`, the tangent is separable (see the
+//! [`super`] docs) in the basis `(D, G)`:
+//!
+//! ```text
+//! T = 2 W' a 𝕀 + W'' D ⊗ D − (2/3) W' (D ⊗ G + G ⊗ D)
+//!     + (κ (2J − 1) J − (4/9) W' a I1) G ⊗ G
+//!     + ((2/3) W' a I1 − κ (J − 1) J) 𝒮(G)                      (𝒮(G) : dF = G dFᵀ G)
+//! ```
+//!
+//! [`MooneyRivlin::separable_tangent`] returns it; the 9×9 tangent is built
+//! from the expressions above independently (the tests compare them).
+//!
 //! `J^(−2/3)` is taken as `1/cbrt(J)²`, so the formulas stay real (and the
 //! derivatives consistent) for inverted `F`; at `J = 0` they are infinite.
 
-use super::{cofactor, vec_index, Mat3, Material, Tangent};
+use super::{cofactor, vec_index, Mat3, Material, SeparableTangent, Tangent};
 
 /// Mooney-Rivlin material: `c10`, `c20` (Pa) and bulk modulus `bulk` (κ, Pa).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -109,6 +121,28 @@ impl MooneyRivlin {
     }
 }
 
+impl MooneyRivlin {
+    /// The exact tangent at `F` in separable form (module docs), Pa.
+    pub fn separable_tangent(&self, f: &Mat3) -> SeparableTangent {
+        self.separable_from(&Kinematics::new(f))
+    }
+
+    fn separable_from(&self, k: &Kinematics) -> SeparableTangent {
+        let w1 = self.w1(k);
+        let w2 = 2.0 * self.c20;
+        let cross = -(2.0 / 3.0) * w1;
+        let gg = self.bulk * (2.0 * k.j - 1.0) * k.j - (4.0 / 9.0) * w1 * k.a * k.i1;
+        SeparableTangent {
+            identity: 2.0 * w1 * k.a,
+            rank: 2,
+            basis: [k.d, k.g],
+            coefficients: [[w2, cross], [cross, gg]],
+            swap: (2.0 / 3.0) * w1 * k.a * k.i1 - self.bulk * (k.j - 1.0) * k.j,
+            swap_index: 1,
+        }
+    }
+}
+
 impl Material for MooneyRivlin {
     fn energy_density(&self, f: &Mat3) -> f64 {
         let j = f.determinant();
@@ -144,6 +178,23 @@ impl Material for MooneyRivlin {
             self.tangent_from(f, &k),
         )
     }
+
+    fn energy_stress_separable_tangent(&self, f: &Mat3) -> Option<(f64, Mat3, SeparableTangent)> {
+        let k = Kinematics::new(f);
+        Some((
+            self.energy_from(&k),
+            self.stress_from(&k),
+            self.separable_from(&k),
+        ))
+    }
+
+    /// The exact tangent (the law's definite tangent is the exact one).
+    fn energy_stress_definite_separable_tangent(
+        &self,
+        f: &Mat3,
+    ) -> Option<(f64, Mat3, SeparableTangent)> {
+        self.energy_stress_separable_tangent(f)
+    }
 }
 
 #[cfg(test)]
@@ -157,6 +208,35 @@ mod tests {
             c10: 1.0e3,
             c20: 3.0e2,
             bulk: 2.0e4,
+        }
+    }
+
+    #[test]
+    fn separable_tangent_is_the_tangent() {
+        // independent expressions (module docs): to round-off, also inverted
+        let mut rng = Rng::new(15);
+        for m in [
+            material(),
+            MooneyRivlin {
+                c10: 1.0e3,
+                c20: 0.0,
+                bulk: 1.0e7,
+            },
+        ] {
+            for n in 0..100 {
+                let mut f = rng.deformation(0.4, 2.2);
+                if n % 5 == 0 {
+                    f.column_mut(1).neg_mut();
+                }
+                let (w, p, t) = m.energy_stress_tangent(&f);
+                let (ws, ps, ts) = m.energy_stress_separable_tangent(&f).unwrap();
+                assert_eq!((w, p), (ws, ps));
+                assert_eq!(ts, m.separable_tangent(&f));
+                let err = (ts.to_tangent() - t).norm() / t.norm();
+                assert!(err <= 1e-12, "rel err {err:e} at F = {f}");
+                let def = m.energy_stress_definite_separable_tangent(&f).unwrap();
+                assert_eq!(def, (ws, ps, ts));
+            }
         }
     }
 

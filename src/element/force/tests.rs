@@ -6,6 +6,7 @@ use crate::element::testing::{affine, deformed, distorted_hex, distorted_tet, un
 use crate::element::{hex8, rest_quadrature, ElementKind};
 use crate::material::testing::Rng;
 use crate::material::{CorotatedLinear, MooneyRivlin};
+use crate::material::{SeparableTangent, Tangent};
 
 fn materials() -> Vec<Box<dyn Material>> {
     vec![
@@ -322,5 +323,270 @@ fn mooney_rivlin_cube_uniaxial_face_force() {
             .map(|(fa, _)| fa.y)
             .sum();
         assert!(lateral.abs() < 1e-6 * analytic.abs());
+    }
+}
+
+/// Hides a law's separable tangent, so that `internal_force` takes the
+/// 9×9 path: the reference for the separable one.
+struct NineByNine<'a>(&'a dyn Material);
+
+impl Material for NineByNine<'_> {
+    fn energy_density(&self, f: &Matrix3<f64>) -> f64 {
+        self.0.energy_density(f)
+    }
+    fn first_piola(&self, f: &Matrix3<f64>) -> Matrix3<f64> {
+        self.0.first_piola(f)
+    }
+    fn tangent(&self, f: &Matrix3<f64>) -> Tangent {
+        self.0.tangent(f)
+    }
+    fn energy_and_stress(&self, f: &Matrix3<f64>) -> (f64, Matrix3<f64>) {
+        self.0.energy_and_stress(f)
+    }
+    fn energy_stress_tangent(&self, f: &Matrix3<f64>) -> (f64, Matrix3<f64>, Tangent) {
+        self.0.energy_stress_tangent(f)
+    }
+}
+
+/// How [`Scrambled`] rewrites a separable tangent.
+#[derive(Clone, Copy, Debug)]
+enum Scramble {
+    /// all coefficients × `1 + 0.1 sin(10³ F₀₁)` (varying between points)
+    Scale,
+    /// the basis order reversed (the swap term on `M₀`)
+    Swap,
+    /// reversed or not, or absent, pseudo-randomly per point
+    Mixed,
+}
+
+/// A law whose separable tangent is rewritten per [`Scramble`] (to reach
+/// every branch of the separable path), from the Mooney-Rivlin or warped
+/// corotated form of the base law. Its 9×9 tangent is the same tensor.
+struct Scrambled(Box<dyn Material>, Scramble);
+
+impl Scrambled {
+    fn form(&self, f: &Matrix3<f64>) -> Option<(f64, Matrix3<f64>, SeparableTangent)> {
+        let (w, p, mut t) = self.0.energy_stress_definite_separable_tangent(f)?;
+        let hash = |x: f64| (1e3 * x).sin();
+        let swap = match self.1 {
+            Scramble::Scale => {
+                let s = 1.0 + 0.1 * hash(f[(0, 1)]);
+                t.identity *= s;
+                t.swap *= s;
+                t.coefficients = t.coefficients.map(|r| r.map(|c| c * s));
+                false
+            }
+            Scramble::Swap => true,
+            Scramble::Mixed => {
+                if hash(f[(2, 0)]) > 0.6 {
+                    return None;
+                }
+                hash(f[(1, 2)]) > 0.0
+            }
+        };
+        if swap && t.rank == 2 {
+            t.basis.swap(0, 1);
+            let c = t.coefficients;
+            t.coefficients = [[c[1][1], c[1][0]], [c[0][1], c[0][0]]];
+            t.swap_index = 1 - t.swap_index;
+        }
+        Some((w, p, t))
+    }
+}
+
+impl Material for Scrambled {
+    fn energy_density(&self, f: &Matrix3<f64>) -> f64 {
+        self.0.energy_density(f)
+    }
+    fn first_piola(&self, f: &Matrix3<f64>) -> Matrix3<f64> {
+        self.0.first_piola(f)
+    }
+    fn tangent(&self, f: &Matrix3<f64>) -> Tangent {
+        self.energy_stress_tangent(f).2
+    }
+    fn energy_stress_tangent(&self, f: &Matrix3<f64>) -> (f64, Matrix3<f64>, Tangent) {
+        match self.form(f) {
+            Some((w, p, t)) => (w, p, t.to_tangent()),
+            None => self.0.energy_stress_definite_tangent(f),
+        }
+    }
+    fn energy_stress_separable_tangent(
+        &self,
+        f: &Matrix3<f64>,
+    ) -> Option<(f64, Matrix3<f64>, SeparableTangent)> {
+        self.form(f)
+    }
+}
+
+/// The laws as the integrator assembles them (definite tangents, also
+/// through `MaterialSpec` with activation scaling).
+fn definite_laws() -> Vec<(&'static str, Box<dyn Material>)> {
+    use crate::material::{Definite, MaterialSpec};
+    struct Def(MaterialSpec);
+    impl Material for Def {
+        fn energy_density(&self, f: &Matrix3<f64>) -> f64 {
+            Definite(&self.0).energy_density(f)
+        }
+        fn first_piola(&self, f: &Matrix3<f64>) -> Matrix3<f64> {
+            Definite(&self.0).first_piola(f)
+        }
+        fn tangent(&self, f: &Matrix3<f64>) -> Tangent {
+            Definite(&self.0).tangent(f)
+        }
+        fn energy_and_stress(&self, f: &Matrix3<f64>) -> (f64, Matrix3<f64>) {
+            Definite(&self.0).energy_and_stress(f)
+        }
+        fn energy_stress_tangent(&self, f: &Matrix3<f64>) -> (f64, Matrix3<f64>, Tangent) {
+            Definite(&self.0).energy_stress_tangent(f)
+        }
+        fn energy_stress_separable_tangent(
+            &self,
+            f: &Matrix3<f64>,
+        ) -> Option<(f64, Matrix3<f64>, SeparableTangent)> {
+            Definite(&self.0).energy_stress_separable_tangent(f)
+        }
+    }
+    let co = MaterialSpec::CorotatedLinear {
+        young: 2.0e4,
+        poisson: 0.45,
+    };
+    let mr = MaterialSpec::MooneyRivlin {
+        c10: 1.0e3,
+        c20: 2.0e2,
+        bulk: 3.0e4,
+    };
+    let plain: Vec<(&'static str, Box<dyn Material>)> = vec![
+        ("corotated (definite)", Box::new(Def(co.clone()))),
+        ("corotated × 4.6 (definite)", Box::new(Def(co.scaled(4.6)))),
+        ("mooney-rivlin", Box::new(Def(mr.clone()))),
+        (
+            "mooney-rivlin × 2 (definite)",
+            Box::new(Def(mr.scaled(2.0))),
+        ),
+    ];
+    plain
+        .into_iter()
+        .chain(
+            [Scramble::Scale, Scramble::Swap, Scramble::Mixed]
+                .into_iter()
+                .flat_map(|mode| {
+                    let co: Box<dyn Material> = Box::new(Scrambled(
+                        Box::new(CorotatedLinear::from_young_poisson(2.0e4, 0.45)),
+                        mode,
+                    ));
+                    let mr: Box<dyn Material> = Box::new(Scrambled(
+                        Box::new(MooneyRivlin {
+                            c10: 1.0e3,
+                            c20: 2.0e2,
+                            bulk: 3.0e4,
+                        }),
+                        mode,
+                    ));
+                    [("scrambled corotated", co), ("scrambled mooney-rivlin", mr)]
+                }),
+        )
+        .collect()
+}
+
+fn assert_same_element(qps: &[QuadPoint], x: &[Vector3<f64>], m: &dyn Material, what: &str) {
+    let (w, f, k) = eval(qps, x, m, true);
+    let (w9, f9, k9) = eval(qps, x, &NineByNine(m), true);
+    assert_eq!(w, w9, "{what}: energy");
+    assert_eq!(f, f9, "{what}: force");
+    assert_eq!(
+        k,
+        k.transpose(),
+        "{what}: stiffness must be exactly symmetric"
+    );
+    let err = (&k - &k9).amax();
+    assert!(
+        err <= 1e-12 * k9.amax(),
+        "{what}: separable vs 9×9 stiffness {err:e} (of {:e})",
+        k9.amax()
+    );
+}
+
+#[test]
+fn separable_stiffness_matches_the_generic_contraction() {
+    let mut rng = Rng::new(67);
+    for (name, m) in definite_laws() {
+        for (kind, rest) in [
+            (ElementKind::Hex8, distorted_hex(&mut rng, 0.2)),
+            (ElementKind::Hex8, unit_cube()),
+            (ElementKind::Tet4, distorted_tet(&mut rng, 0.2)),
+        ] {
+            let qps = rest_quadrature(kind, &rest).unwrap();
+            for amp in [0.0, 0.1, 0.3] {
+                let x = deformed(&mut rng, &rest, amp);
+                assert_same_element(&qps, &x, m.as_ref(), &format!("{name}, {kind:?}"));
+            }
+            // at rest
+            assert_same_element(
+                &qps,
+                &rest,
+                m.as_ref(),
+                &format!("{name}, {kind:?} at rest"),
+            );
+        }
+    }
+}
+
+#[test]
+fn separable_stiffness_without_partition_of_unity_and_with_many_points() {
+    // Arbitrary point data: Σ_a ∇N_a ≠ 0 (no translation invariance) and
+    // 11 points (a full batch of 8 and a partial one of 3).
+    let mut rng = Rng::new(68);
+    for (name, m) in definite_laws() {
+        for n in [8, 4, 3] {
+            let qps: Vec<QuadPoint> = (0..11)
+                .map(|_| QuadPoint {
+                    weight: rng.range(0.01, 0.2),
+                    shape: vec![1.0 / n as f64; n],
+                    grad: (0..n).map(|_| rng.vector(1.5)).collect(),
+                })
+                .collect();
+            let x: Vec<_> = (0..n).map(|_| rng.vector(0.3)).collect();
+            // keep F near the identity plus a rotation
+            let q = rng.rotation(1.0);
+            let x: Vec<_> = x.iter().map(|v| q * v * 0.2).collect();
+            assert_same_element(&qps, &x, m.as_ref(), &format!("{name}, {n} nodes"));
+        }
+    }
+}
+
+#[test]
+fn fused_volume_is_bit_identical_to_the_separate_passes() {
+    use crate::element::{volume, volume_gradient};
+    let mut rng = Rng::new(69);
+    for (name, m) in definite_laws() {
+        for (kind, rest) in [
+            (ElementKind::Hex8, distorted_hex(&mut rng, 0.2)),
+            (ElementKind::Tet4, distorted_tet(&mut rng, 0.2)),
+        ] {
+            let qps = rest_quadrature(kind, &rest).unwrap();
+            let x = deformed(&mut rng, &rest, 0.1);
+            let n = x.len();
+            let mut g_ref = vec![Vector3::zeros(); n];
+            volume_gradient(&qps, &x, &mut g_ref);
+            let v_ref = volume(&qps, &x);
+            for with_k in [false, true] {
+                let (w_ref, f_ref, k_ref) = eval(&qps, &x, m.as_ref(), with_k);
+                let mut f = vec![Vector3::zeros(); n];
+                let mut k = DMatrix::zeros(3 * n, 3 * n);
+                let mut g = vec![Vector3::repeat(7.0); n]; // overwritten
+                let (w, v) = internal_force_and_volume(
+                    &qps,
+                    &x,
+                    m.as_ref(),
+                    &mut f,
+                    with_k.then_some(&mut k),
+                    &mut g,
+                );
+                assert_eq!((w, v), (w_ref, v_ref), "{name}, {kind:?}");
+                assert_eq!(f, f_ref, "{name}, {kind:?}");
+                assert_eq!(g, g_ref, "{name}, {kind:?}");
+                assert_eq!(k, k_ref, "{name}, {kind:?}");
+            }
+        }
     }
 }
