@@ -22,19 +22,25 @@
 //! equilibrated system factorises to a residual near round-off with one
 //! refinement step. The scale changes μ only, never u.
 //!
+//! Attached nodes move with their frames at prescribed velocities: their
+//! coupling with the free unknowns goes to the right-hand side and the
+//! blocks that touch them are kept for the frames' reactions
+//! ([`crate::attachment`]).
+//!
 //! Each element's and fibre's local matrix is added through a scatter map
 //! computed once (local dof pair → stored entry of the upper triangle), so
 //! a step never sorts or searches.
 
 #![forbid(unsafe_code)]
 
+use crate::attachment::Attachment;
 use crate::element;
 use crate::kkt::{KktError, KktSolver};
 use crate::material::{Definite, Material};
 use crate::model::{Incompressibility, Model};
 use crate::muscle;
 use crate::state::State;
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::{DMatrix, Matrix3, Vector3};
 
 /// Marks a local entry that is not stored (an attached dof, or the lower
 /// triangle twin of a stored entry).
@@ -91,6 +97,8 @@ pub struct Assembly {
     pub elastic_energy: f64,
     /// row scale s_e of each volume constraint (kg/m², see the module doc)
     pub constraint_scale: Vec<f64>,
+    /// the attached nodes' prescribed velocities and coupling blocks
+    pub attachment: Attachment,
 }
 
 fn local_dofs(model: &Model, nodes: &[usize]) -> Vec<Option<usize>> {
@@ -189,11 +197,14 @@ impl Assembly {
             exciter_columns: Vec::new(),
             elastic_energy: 0.0,
             constraint_scale,
+            attachment: Attachment::new(model),
         })
     }
 
     /// Assembles A, G, b₀, c and Λ at the state's q_k, u_k; the fibre
     /// tangent uses `state.activation` (the previous step's activations).
+    /// The attached nodes' velocities are `self.attachment.velocity`
+    /// ([`Attachment::prescribe`]).
     pub fn assemble(&mut self, model: &Model, state: &State, p: &StepParams) {
         let h = p.h;
         let n_u = self.n_u;
@@ -261,20 +272,33 @@ impl Assembly {
             for (a, &n) in el.nodes.iter().enumerate() {
                 force[n] += f_local[a];
             }
+            let mut g = Vec::new();
             if self.n_c > 0 {
-                let mut g = vec![Vector3::zeros(); el.nodes.len()];
+                g = vec![Vector3::zeros(); el.nodes.len()];
                 element::volume_gradient(&el.quadrature, x, &mut g);
                 let scale = self.constraint_scale[e];
+                g.iter_mut().for_each(|ga| *ga *= scale);
                 for (a, ga) in g.iter().enumerate() {
                     for c in 0..3 {
                         let pos = self.constraint_maps[e][3 * a + c];
                         if pos != SKIP {
-                            values[pos as usize] += scale * ga[c];
+                            values[pos as usize] += ga[c];
                         }
                     }
                 }
                 let v = element::volume(&el.quadrature, x);
                 self.rhs0[n_u + e] = -scale * (v - el.rest_volume) / h;
+            }
+            if self.attachment.is_boundary_element(e) {
+                k_local *= k_scale;
+                let gradient = (self.n_c > 0).then_some(&g[..]);
+                let (rhs, c) = self.attachment.element(model, e, &k_local, gradient);
+                for (d, v) in rhs {
+                    self.rhs0[d] += v;
+                }
+                if self.n_c > 0 {
+                    self.rhs0[n_u + e] += c;
+                }
             }
         }
         self.elastic_energy = energy;
@@ -283,12 +307,21 @@ impl Assembly {
         let alpha_prev = muscle::fibre_activations(model, &state.activation);
         for (f, fib) in model.fibres.iter().enumerate() {
             let tension = alpha_prev[f] * fib.max_force;
+            let block = if tension == 0.0 && fib.damping == 0.0 {
+                Matrix3::zeros()
+            } else {
+                let (n, l) = muscle::direction(q, fib.nodes);
+                muscle::stiffness_block(&n, l, tension) * (h * h)
+                    + n * n.transpose() * (h * fib.damping)
+            };
+            if self.attachment.is_boundary_fibre(f) {
+                for (d, v) in self.attachment.fibre(model, f, &block) {
+                    self.rhs0[d] += v;
+                }
+            }
             if tension == 0.0 && fib.damping == 0.0 {
                 continue;
             }
-            let (n, l) = muscle::direction(q, fib.nodes);
-            let block = muscle::stiffness_block(&n, l, tension) * (h * h)
-                + n * n.transpose() * (h * fib.damping);
             let map = &self.fibre_maps[f];
             for a in 0..6 {
                 for b in 0..6 {
@@ -302,25 +335,35 @@ impl Assembly {
         }
 
         for (n, f) in force.iter().enumerate() {
-            if let Some(b) = model.dof_base[n] {
-                for c in 0..3 {
-                    self.rhs0[b + c] += h * f[c];
+            match model.dof_base[n] {
+                Some(b) => {
+                    for c in 0..3 {
+                        self.rhs0[b + c] += h * f[c];
+                    }
                 }
+                None => self
+                    .attachment
+                    .set_momentum(n, state.u[n] * model.mass[n] + f * h),
             }
         }
 
+        let mut attached_forces = Vec::new();
         self.exciter_columns = muscle::exciter_columns(model, q)
             .into_iter()
             .map(|col| {
                 let mut out = Vec::with_capacity(3 * col.len());
+                let mut attached = Vec::new();
                 for (n, f) in col {
-                    if let Some(b) = model.dof_base[n] {
-                        out.extend((0..3).map(|c| (b + c, f[c])));
+                    match model.dof_base[n] {
+                        Some(b) => out.extend((0..3).map(|c| (b + c, f[c]))),
+                        None => attached.push((n, f)),
                     }
                 }
+                attached_forces.push(attached);
                 out
             })
             .collect();
+        self.attachment.set_exciter_forces(attached_forces);
     }
 
     /// Per-element modulus factor 1 + s·max_b ᾱ_b over the bundles b that

@@ -22,14 +22,22 @@
 //! iterations with the current gradients ([`crate::projection`]).
 //! Velocities are not changed.
 //!
-//! A step is a list of stages: [`Integrator::prepare`] (assemble, factorise),
+//! **Attachments**: the nodes attached to a frame end the step exactly at
+//! their frame's pose [`Integrator::frames_end`] (default: where the frames
+//! are); their velocities over the step are prescribed and the wrench the
+//! tissue exerts on each frame is computed from the eliminated rows
+//! ([`crate::attachment`]).
+//!
+//! A step is a list of stages: [`Integrator::prepare`] (prescribe the
+//! attached nodes' motion, assemble, factorise),
 //! a solve for u_{k+1} ([`Integrator::solve_velocities`], or the inverse
 //! controller's sensitivities), [`Integrator::commit`] (positions,
-//! post-stabilisation, time).
+//! post-stabilisation, frame wrenches, time).
 
 #![forbid(unsafe_code)]
 
 use crate::assembly::{Assembly, StepParams};
+use crate::frame::{Pose, Wrench};
 use crate::kkt::KktError;
 use crate::model::{Incompressibility, Model};
 use crate::projection::VolumeProjection;
@@ -96,6 +104,11 @@ pub struct Integrator {
     /// the volume projection (hard incompressibility only)
     projection: Option<VolumeProjection>,
     pub timings: StepTimings,
+    /// The frames' poses at the end of the next step (one per model frame;
+    /// empty: the frames stay where they are). Set before each step.
+    pub frames_end: Vec<Pose>,
+    /// The wrench the tissue exerted on each frame in the last step.
+    pub wrenches: Vec<Wrench>,
 }
 
 impl Integrator {
@@ -112,6 +125,8 @@ impl Integrator {
             assembly,
             projection,
             timings: StepTimings::default(),
+            frames_end: Vec::new(),
+            wrenches: vec![Wrench::default(); model.frames.len()],
         })
     }
 
@@ -120,10 +135,30 @@ impl Integrator {
         self.assembly.kkt.dim()
     }
 
-    /// Stage 1: assemble at (q_k, u_k) and factorise.
+    /// The frames' poses at the end of the next step.
+    pub fn end_poses<'a>(&'a self, state: &'a State) -> &'a [Pose] {
+        if self.frames_end.len() == state.frames.len() {
+            &self.frames_end
+        } else {
+            &state.frames
+        }
+    }
+
+    /// Stage 1: prescribe the attached nodes' velocities, assemble at
+    /// (q_k, u_k) and factorise.
     pub fn prepare(&mut self, model: &Model, state: &State) -> Result<(), StepError> {
         self.timings = StepTimings::default();
         let t0 = Instant::now();
+        if let Some(i) = self.frames_end.iter().position(|p| !p.is_finite()) {
+            return Err(StepError::BadInput(format!(
+                "the pose of frame {:?} is not finite",
+                model.frames[i].name
+            )));
+        }
+        let end = self.end_poses(state).to_vec();
+        self.assembly
+            .attachment
+            .prescribe(model, &state.q, &end, self.params.h);
         self.assembly.assemble(model, state, &self.params);
         let t1 = Instant::now();
         self.assembly.kkt.factorise()?;
@@ -163,24 +198,33 @@ impl Integrator {
         (x, residual)
     }
 
-    /// Stage 3: q_{k+1} = q_k + h u_{k+1}, post-stabilisation, time and
-    /// activations. `u_free` holds the velocity unknowns (length ≥ n_u).
-    /// On error the state is unchanged.
+    /// Stage 3: q_{k+1} = q_k + h u_{k+1} (attached nodes: at their
+    /// frame's end pose), post-stabilisation, the frames' wrenches, time
+    /// and activations. `x` is the solution [u_{k+1}; μ] (length
+    /// [`Integrator::dim`]). On error the state is unchanged.
     pub fn commit(
         &mut self,
         model: &Model,
         state: &mut State,
-        u_free: &[f64],
+        x: &[f64],
         a: &[f64],
     ) -> Result<(), StepError> {
         let t0 = Instant::now();
         let h = self.params.h;
+        assert_eq!(x.len(), self.dim(), "commit takes [u; μ]");
+        let end = self.end_poses(state).to_vec();
         let mut q = state.q.clone();
         let mut u = state.u.clone();
         for (n, base) in model.dof_base.iter().enumerate() {
             if let Some(b) = *base {
-                u[n] = Vector3::new(u_free[b], u_free[b + 1], u_free[b + 2]);
+                u[n] = Vector3::new(x[b], x[b + 1], x[b + 2]);
                 q[n] += u[n] * h;
+            }
+        }
+        for (frame, pose) in model.frames.iter().zip(&end) {
+            for &n in &frame.nodes {
+                u[n] = self.assembly.attachment.velocity[n];
+                q[n] = pose.place(&frame.origin, &model.rest[n]);
             }
         }
         if let Some(projection) = self
@@ -197,8 +241,19 @@ impl Integrator {
                 state.time + h
             )));
         }
+        self.wrenches = self.assembly.attachment.wrenches(
+            model,
+            h,
+            self.params.rayleigh_mass,
+            &u,
+            &x[self.assembly.n_u..],
+            a,
+            &q,
+            &end,
+        );
         state.q = q;
         state.u = u;
+        state.frames = end;
         state.activation.copy_from_slice(a);
         state.steps += 1;
         state.time += h;
@@ -228,8 +283,8 @@ impl Integrator {
         }
         self.prepare(model, state)?;
         let (x, kkt_residual) = self.solve_velocities(a);
-        let u: Vec<f64> = (0..self.assembly.n_u).map(|i| x[(i, 0)]).collect();
-        self.commit(model, state, &u, a)?;
+        let x: Vec<f64> = (0..self.dim()).map(|i| x[(i, 0)]).collect();
+        self.commit(model, state, &x, a)?;
         Ok(StepReport {
             kkt_residual,
             timings: self.timings,

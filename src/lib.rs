@@ -10,15 +10,19 @@
 //!   Mooney-Rivlin);
 //! - [`muscle`]: point-to-point fibres, bundles and exciters;
 //! - [`model`]: the immutable model and its file format;
-//! - [`state`], [`assembly`], [`kkt`], [`integrator`]: one constrained
-//!   backward-Euler step;
+//! - [`frame`]: rigid attachment frames (bones): poses and wrenches;
+//! - [`state`], [`assembly`], [`attachment`], [`kkt`], [`integrator`]: one
+//!   constrained backward-Euler step with moving attachments and their
+//!   reactions;
 //! - [`inverse`]: the per-step QP controller;
 //! - [`sim`]: model + state + controller, the object the FMU drives;
 //! - `fmi`: the FMI 2.0 C ABI (the only module with `unsafe`).
 
 pub mod assembly;
+pub mod attachment;
 pub mod element;
 pub mod fmi;
+pub mod frame;
 pub mod integrator;
 pub mod inverse;
 pub mod kkt;

@@ -7,10 +7,20 @@
 //! the exciter excitations. Within an interval of several internal steps the
 //! targets are extrapolated linearly, x_t(t) = x_t(t₀) + v_t·(t − t₀); with
 //! no velocity given they are held.
+//!
+//! The attachment frames' poses are inputs the same way: a pose at t₀ and
+//! its rate; every internal step ends with the frames at the extrapolated
+//! pose ([`crate::frame`]). Targets are world coordinates, or, with
+//! [`Simulation::target_frame`], coordinates in a frame's rest coordinates
+//! (a target point that rides on the jaw): the world target is then
+//! `p + R (x_t − o)` with that frame's pose. Markers are world
+//! coordinates. [`Simulation::wrenches`] is the mean, over the last
+//! [`Simulation::advance`], of the wrench the tissue exerted on each frame.
 
 #![forbid(unsafe_code)]
 
 use crate::assembly::StepParams;
+use crate::frame::{Pose, Wrench};
 use crate::integrator::{Integrator, StepError, StepTimings};
 use crate::inverse::{qp::QpStatus, Controller, InverseParams};
 use crate::model::Model;
@@ -60,6 +70,15 @@ pub struct Simulation {
     pub target_time: f64,
     /// forward-mode excitations, one per exciter
     pub excitation: Vec<f64>,
+    /// the frames' poses at `target_time` (inputs), one per model frame
+    pub frame_poses: Vec<Pose>,
+    /// their rates (m/s, rad/s)
+    pub frame_rates: Vec<Pose>,
+    /// `None`: targets in world coordinates; `Some(f)`: in frame f's rest
+    /// coordinates
+    pub target_frame: Option<usize>,
+    /// the mean wrench on each frame over the last `advance` (N, N·m)
+    pub wrenches: Vec<Wrench>,
     pub last: StepSummary,
 }
 
@@ -84,6 +103,10 @@ impl Simulation {
             targets,
             target_time: 0.0,
             excitation: vec![0.0; model.n_exciters()],
+            frame_poses: state.frames.clone(),
+            frame_rates: vec![Pose::default(); model.frames.len()],
+            target_frame: None,
+            wrenches: vec![Wrench::default(); model.frames.len()],
             last: StepSummary {
                 qp_status: -1,
                 tracking_error: 0.0,
@@ -121,10 +144,48 @@ impl Simulation {
             .collect()
     }
 
-    /// RMS over target points of |x − x_t(now)|, m.
+    /// The frames' input poses extrapolated to time t.
+    pub fn frame_poses_at(&self, t: f64) -> Vec<Pose> {
+        let dt = t - self.target_time;
+        self.frame_poses
+            .iter()
+            .zip(&self.frame_rates)
+            .map(|(p, r)| p.advanced(r, dt))
+            .collect()
+    }
+
+    /// Moves the targets and frame poses to their extrapolated values at
+    /// `t` and makes `t` the time they refer to.
+    pub fn rebase_inputs(&mut self, t: f64) {
+        if self.target_time != t {
+            self.targets = self.targets_at(t);
+            self.frame_poses = self.frame_poses_at(t);
+            self.target_time = t;
+        }
+    }
+
+    /// Targets `local` in world coordinates with the target frame at `pose`
+    /// (`poses`: one per frame).
+    fn to_world(&self, local: Vec<Vector3<f64>>, poses: &[Pose]) -> Vec<Vector3<f64>> {
+        match self.target_frame {
+            None => local,
+            Some(f) => {
+                let o = self.model.frames[f].origin;
+                local.iter().map(|x| poses[f].place(&o, x)).collect()
+            }
+        }
+    }
+
+    /// The targets at time t in world coordinates, with the frames where
+    /// the state has them.
+    pub fn world_targets_at(&self, t: f64) -> Vec<Vector3<f64>> {
+        self.to_world(self.targets_at(t), &self.state.frames)
+    }
+
+    /// RMS over target points of |x − x_t(now)| (world), m.
     pub fn tracking_error(&self) -> f64 {
         let x = self.markers();
-        let t = self.targets_at(self.state.time);
+        let t = self.world_targets_at(self.state.time);
         let s: f64 = x.iter().zip(&t).map(|(a, b)| (a - b).norm_squared()).sum();
         (s / x.len() as f64).sqrt()
     }
@@ -133,6 +194,9 @@ impl Simulation {
     /// is unchanged.
     pub fn step(&mut self) -> Result<StepSummary, StepError> {
         let model = Arc::clone(&self.model);
+        let h = self.integrator.params.h;
+        let t = self.state.time;
+        self.integrator.frames_end = self.frame_poses_at(t + h);
         let qp_status = match self.mode {
             Mode::Forward => {
                 if let Some(j) = self.excitation.iter().position(|e| !e.is_finite()) {
@@ -147,8 +211,17 @@ impl Simulation {
                 -1
             }
             Mode::Inverse => {
-                let xt = self.targets_at(self.state.time);
-                let vt = self.target_velocities.clone();
+                let (xt, vt) = match self.target_frame {
+                    None => (self.targets_at(t), self.target_velocities.clone()),
+                    Some(_) => {
+                        // world targets at both ends of the step, the
+                        // frame's motion included
+                        let start = self.world_targets_at(t);
+                        let end = self.to_world(self.targets_at(t + h), &self.integrator.frames_end);
+                        let v = start.iter().zip(&end).map(|(a, b)| (b - a) / h).collect();
+                        (start, v)
+                    }
+                };
                 let (_, report) = self.controller.step(
                     &model,
                     self.target_set,
@@ -192,10 +265,16 @@ impl Simulation {
         self.integrator.params.h = duration / n as f64;
         let t0 = self.state.time;
         let mut result = Ok(self.last);
+        let mut impulse = vec![Wrench::default(); self.model.frames.len()];
+        let mut done = 0;
         for k in 0..n {
             result = self.step();
             if result.is_err() {
                 break;
+            }
+            done += 1;
+            for (sum, w) in impulse.iter_mut().zip(&self.integrator.wrenches) {
+                *sum += w.scaled(duration / n as f64);
             }
             // keep time exact: t0 + k·h_sub, end exactly at t_end
             self.state.time = if k + 1 == n {
@@ -205,6 +284,10 @@ impl Simulation {
             };
         }
         self.integrator.params.h = h;
+        if done > 0 {
+            let span = done as f64 * duration / n as f64;
+            self.wrenches = impulse.iter().map(|w| w.scaled(1.0 / span)).collect();
+        }
         result
     }
 }
@@ -218,6 +301,9 @@ pub struct Snapshot {
     pub target_velocities: Vec<Vector3<f64>>,
     pub target_time: f64,
     pub excitation: Vec<f64>,
+    pub frame_poses: Vec<Pose>,
+    pub frame_rates: Vec<Pose>,
+    pub wrenches: Vec<Wrench>,
     pub last: StepSummary,
 }
 
@@ -229,6 +315,9 @@ impl Simulation {
             target_velocities: self.target_velocities.clone(),
             target_time: self.target_time,
             excitation: self.excitation.clone(),
+            frame_poses: self.frame_poses.clone(),
+            frame_rates: self.frame_rates.clone(),
+            wrenches: self.wrenches.clone(),
             last: self.last,
         }
     }
@@ -240,7 +329,11 @@ impl Simulation {
             && s.state.activation.len() == self.state.activation.len()
             && s.targets.len() == self.targets.len()
             && s.target_velocities.len() == self.targets.len()
-            && s.excitation.len() == self.excitation.len();
+            && s.excitation.len() == self.excitation.len()
+            && s.state.frames.len() == self.frame_poses.len()
+            && s.frame_poses.len() == self.frame_poses.len()
+            && s.frame_rates.len() == self.frame_poses.len()
+            && s.wrenches.len() == self.frame_poses.len();
         if !ok {
             return Err("the saved state does not fit this model (sizes differ)".into());
         }
@@ -249,6 +342,9 @@ impl Simulation {
         self.target_velocities = s.target_velocities.clone();
         self.target_time = s.target_time;
         self.excitation = s.excitation.clone();
+        self.frame_poses = s.frame_poses.clone();
+        self.frame_rates = s.frame_rates.clone();
+        self.wrenches = s.wrenches.clone();
         self.last = s.last;
         Ok(())
     }
@@ -268,6 +364,7 @@ impl Snapshot {
             s.activation.len(),
             self.targets.len(),
             self.excitation.len(),
+            self.frame_poses.len(),
         ] {
             put_u(&mut out, len as u64);
         }
@@ -285,6 +382,12 @@ impl Snapshot {
             .iter()
             .chain(&self.excitation)
             .for_each(|&a| put(&mut out, a));
+        for p in s.frames.iter().chain(&self.frame_poses).chain(&self.frame_rates) {
+            p.to_array().iter().for_each(|&c| put(&mut out, c));
+        }
+        for w in &self.wrenches {
+            w.force.iter().chain(w.moment.iter()).for_each(|&c| put(&mut out, c));
+        }
         put(&mut out, self.target_time);
         put_u(&mut out, self.last.qp_status as i64 as u64);
         put(&mut out, self.last.tracking_error);
@@ -300,14 +403,14 @@ impl Snapshot {
             pos += 8;
             Ok(b.try_into().expect("8 bytes"))
         };
-        let mut counts = [0usize; 4];
+        let mut counts = [0usize; 5];
         for c in &mut counts {
             *c = usize::try_from(u64::from_le_bytes(take()?)).map_err(|_| "bad count")?;
             if *c > bytes.len() {
                 return Err("saved state has an impossible count".into());
             }
         }
-        let [nq, na, nt, ne] = counts;
+        let [nq, na, nt, ne, nf] = counts;
         let time = f64::from_le_bytes(take()?);
         let steps = u64::from_le_bytes(take()?);
         let mut vecs = |n: usize| -> Result<Vec<Vector3<f64>>, String> {
@@ -330,6 +433,21 @@ impl Snapshot {
         };
         let activation = floats(na)?;
         let excitation = floats(ne)?;
+        let mut sixes = |n: usize| -> Result<Vec<[f64; 6]>, String> {
+            (0..n)
+                .map(|_| Ok(floats(6)?.try_into().expect("six")))
+                .collect()
+        };
+        let frames: Vec<Pose> = sixes(nf)?.into_iter().map(Pose::from_array).collect();
+        let frame_poses = sixes(nf)?.into_iter().map(Pose::from_array).collect();
+        let frame_rates = sixes(nf)?.into_iter().map(Pose::from_array).collect();
+        let wrenches = sixes(nf)?
+            .into_iter()
+            .map(|v| Wrench {
+                force: Vector3::new(v[0], v[1], v[2]),
+                moment: Vector3::new(v[3], v[4], v[5]),
+            })
+            .collect();
         let rest = floats(4)?;
         if pos != bytes.len() {
             return Err("saved state has trailing bytes".into());
@@ -341,11 +459,15 @@ impl Snapshot {
                 q,
                 u,
                 activation,
+                frames,
             },
             targets,
             target_velocities,
             target_time: rest[0],
             excitation,
+            frame_poses,
+            frame_rates,
+            wrenches,
             last: StepSummary {
                 qp_status: rest[1].to_bits() as i64 as i32,
                 tracking_error: rest[2],

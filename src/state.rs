@@ -2,11 +2,13 @@
 //!
 //! Positions q and velocities u of every node (m, m/s; attached nodes
 //! included, they follow their frame), the simulated time (s), the step
-//! count, and the activations applied in the last step (they enter the next
-//! step's fibre tangent, so they are part of the state).
+//! count, the activations applied in the last step (they enter the next
+//! step's fibre tangent, so they are part of the state), and the pose of
+//! every attachment frame (see [`crate::frame`]).
 
 #![forbid(unsafe_code)]
 
+use crate::frame::Pose;
 use crate::model::Model;
 use nalgebra::Vector3;
 
@@ -21,6 +23,8 @@ pub struct State {
     pub u: Vec<Vector3<f64>>,
     /// the activations of the last step, one per exciter
     pub activation: Vec<f64>,
+    /// the pose of each frame of `model.frames` now
+    pub frames: Vec<Pose>,
 }
 
 impl State {
@@ -32,6 +36,7 @@ impl State {
             q: model.rest.clone(),
             u: vec![Vector3::zeros(); model.rest.len()],
             activation: vec![0.0; model.n_exciters()],
+            frames: model.frames.iter().map(Pose::rest).collect(),
         }
     }
 
@@ -73,5 +78,6 @@ impl State {
             .chain(&self.u)
             .all(|v| v.iter().all(|c| c.is_finite()))
             && self.activation.iter().all(|a| a.is_finite())
+            && self.frames.iter().all(Pose::is_finite)
     }
 }

@@ -79,6 +79,7 @@ fn beam(nx: usize, ny: usize) -> ModelFile {
         frames: vec![FrameSpec {
             name: "clamp".into(),
             nodes: clamp,
+            origin: None,
         }],
         target_sets: vec![],
         simulation: SimulationSpec {

@@ -225,9 +225,17 @@ fn model_descriptions_follow_the_fmi_rules() {
         let n_ex = def.model.n_exciters();
         assert_eq!(
             def.variables.variables.len(),
-            13 + 2 * 3 * def.variables.n_points + 2 * n_ex + 2,
-            "parameters, targets, markers, excitations, activations, tracking_error, qp_status"
+            14 + 2 * 3 * def.variables.n_points + 2 * n_ex + 2 + 12 * def.model.frames.len(),
+            "parameters, targets, markers, excitations, activations, tracking_error, qp_status, frame ports"
         );
+        for frame in &def.model.frames {
+            for q in ["position", "rotation", "force", "moment"] {
+                for c in ["x", "y", "z"] {
+                    let name = format!("{}.{q}.{c}", frame.name);
+                    assert!(def.variables.by_name(&name).is_some(), "{name}");
+                }
+            }
+        }
     }
 }
 

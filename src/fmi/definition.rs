@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 /// Version of the variable layout and FMU semantics; part of the GUID, so
 /// a change of layout gives a new GUID.
-pub const LAYOUT_VERSION: u32 = 1;
+pub const LAYOUT_VERSION: u32 = 2;
 
 pub struct FmuDefinition {
     pub config: FmuConfig,

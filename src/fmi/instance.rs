@@ -20,6 +20,9 @@
 //! within the next step (the controller also uses it as the target
 //! velocity); an input set without a derivative is held over the step.
 //! Inputs not set again keep their last value and velocity (extrapolated).
+//! The frames' pose inputs work the same way, except that a pose set
+//! without a derivative moves with the difference of the last two poses
+//! set (see [`super::ports`]).
 
 #![forbid(unsafe_code)]
 
@@ -30,7 +33,7 @@ use super::resources;
 use super::saved_state::SavedState;
 use super::state_machine::{Function, MachineState};
 use super::types::{Status, StatusKind};
-use super::variables::{Binding, Causality, Settings, Value, VarType, Variability, Variable};
+use super::variables::{Binding, Causality, Param, Settings, Value, VarType, Variability, Variable};
 use crate::integrator::StepError;
 use crate::sim::{Mode, Simulation};
 use nalgebra::Vector3;
@@ -92,9 +95,12 @@ pub struct Instance {
     sim: Simulation,
     settings: Settings,
     defaults: Settings,
-    /// per target coordinate, since the last step
+    /// per target coordinate, then per frame pose component, since the
+    /// last step
     value_set: Vec<bool>,
     derivative_set: Vec<bool>,
+    /// per frame pose component: (time, value) of the last value set
+    pose_history: Vec<Option<(f64, f64)>>,
     start_time: f64,
     stop_time: Option<f64>,
     last_successful_time: f64,
@@ -147,7 +153,8 @@ impl Instance {
             Ok(s) => s,
             Err(e) => return Err((e, logger)),
         };
-        let n = 3 * def.variables.n_points;
+        let n_pose = 6 * def.model.frames.len();
+        let n = 3 * def.variables.n_points + n_pose;
         let inst = Instance {
             name: name.to_string(),
             logger,
@@ -157,6 +164,7 @@ impl Instance {
             defaults,
             value_set: vec![false; n],
             derivative_set: vec![false; n],
+            pose_history: vec![None; n_pose],
             start_time: 0.0,
             stop_time: None,
             last_successful_time: 0.0,
@@ -324,6 +332,7 @@ impl Instance {
         self.settings = self.defaults.clone();
         self.value_set.iter_mut().for_each(|b| *b = false);
         self.derivative_set.iter_mut().for_each(|b| *b = false);
+        self.pose_history.iter_mut().for_each(|h| *h = None);
         self.start_time = 0.0;
         self.stop_time = None;
         self.last_successful_time = 0.0;
@@ -371,6 +380,33 @@ impl Instance {
                 self.sim.last.tracking_error
             }),
             Binding::QpStatus => Value::Integer(self.sim.last.qp_status),
+            Binding::FramePose { frame, k } => {
+                Value::Real(self.sim.frame_poses[frame].to_array()[k])
+            }
+            Binding::FrameWrench { frame, k } => {
+                let w = &self.sim.wrenches[frame];
+                Value::Real(if k < 3 { w.force[k] } else { w.moment[k - 3] })
+            }
+        }
+    }
+
+    /// Index of a frame pose component in `value_set` / `derivative_set`.
+    fn pose_flag(&self, frame: usize, k: usize) -> usize {
+        3 * self.def.variables.n_points + 6 * frame + k
+    }
+
+    fn set_pose_component(&mut self, frame: usize, k: usize, x: f64, rate: bool) {
+        let mut a = if rate {
+            self.sim.frame_rates[frame].to_array()
+        } else {
+            self.sim.frame_poses[frame].to_array()
+        };
+        a[k] = x;
+        let pose = crate::frame::Pose::from_array(a);
+        if rate {
+            self.sim.frame_rates[frame] = pose;
+        } else {
+            self.sim.frame_poses[frame] = pose;
         }
     }
 
@@ -446,10 +482,7 @@ impl Instance {
     /// Moves all targets to their extrapolated values at `t` and makes `t`
     /// the time they refer to.
     fn rebase_targets(&mut self, t: f64) {
-        if self.sim.target_time != t {
-            self.sim.targets = self.sim.targets_at(t);
-            self.sim.target_time = t;
-        }
+        self.sim.rebase_inputs(t);
     }
 
     fn set_values(&mut self, vrs: &[u32], values: Vec<Value>) -> FmiResult<Status> {
@@ -464,6 +497,16 @@ impl Instance {
                     return Err(FmiError::rejected(format!(
                         "{} = {x} is not finite: the value was not set",
                         v.name
+                    )));
+                }
+                (Binding::Param(Param::TargetFrame), Value::Integer(f))
+                    if f as usize > self.def.model.frames.len() =>
+                {
+                    let names: Vec<_> = self.def.model.frames.iter().map(|f| f.name.as_str()).collect();
+                    return Err(FmiError::rejected(format!(
+                        "target_frame = {f} is invalid: 0 (world) or 1..{} ({})",
+                        names.len(),
+                        names.join(", ")
                     )));
                 }
                 (Binding::Param(p), val) => Settings::check(p, val).map_err(FmiError::rejected)?,
@@ -485,6 +528,12 @@ impl Instance {
                     self.value_set[3 * point + axis] = true;
                 }
                 (Binding::Excitation(j), Value::Real(x)) => self.sim.excitation[j] = x,
+                (Binding::FramePose { frame, k }, Value::Real(x)) => {
+                    self.rebase_targets(now);
+                    self.set_pose_component(frame, k, x, false);
+                    let i = self.pose_flag(frame, k);
+                    self.value_set[i] = true;
+                }
                 _ => unreachable!("only inputs and parameters pass settable()"),
             }
         }
@@ -509,8 +558,9 @@ impl Instance {
     }
 
     /// `fmi2SetRealInputDerivatives`: order 1 on a target input is its
-    /// velocity (m/s). Derivatives of the excitation inputs and orders above
-    /// 1 are ignored (fmi2Warning).
+    /// velocity (m/s), on a frame pose input its rate (m/s, rad/s).
+    /// Derivatives of the excitation inputs and orders above 1 are ignored
+    /// (fmi2Warning).
     pub fn set_real_input_derivatives(
         &mut self,
         vrs: &[u32],
@@ -540,7 +590,7 @@ impl Instance {
                 )));
             }
             match (v.binding, order) {
-                (Binding::Target { point, axis }, 1) => plan.push((point, axis, x)),
+                (b @ (Binding::Target { .. } | Binding::FramePose { .. }), 1) => plan.push((b, x)),
                 _ => ignored.push(format!("{} (order {order})", v.name)),
             }
         }
@@ -548,9 +598,19 @@ impl Instance {
         if !plan.is_empty() {
             self.rebase_targets(now);
         }
-        for (point, axis, x) in plan {
-            self.sim.target_velocities[point][axis] = x;
-            self.derivative_set[3 * point + axis] = true;
+        for (binding, x) in plan {
+            match binding {
+                Binding::Target { point, axis } => {
+                    self.sim.target_velocities[point][axis] = x;
+                    self.derivative_set[3 * point + axis] = true;
+                }
+                Binding::FramePose { frame, k } => {
+                    self.set_pose_component(frame, k, x, true);
+                    let i = self.pose_flag(frame, k);
+                    self.derivative_set[i] = true;
+                }
+                _ => unreachable!("planned above"),
+            }
         }
         if ignored.is_empty() {
             Ok(Status::Ok)
@@ -589,7 +649,7 @@ impl Instance {
         // the targets over the step, extrapolated with the velocities the
         // step will use, must stay finite
         let t_end = t + step;
-        for k in 0..self.value_set.len() {
+        for k in 0..3 * self.def.variables.n_points {
             let held = self.value_set[k] && !self.derivative_set[k];
             let (p, c) = (k / 3, k % 3);
             let v = if held {
@@ -606,13 +666,25 @@ impl Instance {
                 )));
             }
         }
+        let rates = self.pose_rates(t)?;
         // master's clock; inputs referenced to it
         self.rebase_targets(now);
         self.sim.state.time = t;
         self.sim.target_time = t;
-        for k in 0..self.value_set.len() {
+        for k in 0..3 * self.def.variables.n_points {
             if self.value_set[k] && !self.derivative_set[k] {
                 self.sim.target_velocities[k / 3][k % 3] = 0.0;
+            }
+        }
+        for (f, rate) in rates.into_iter().enumerate() {
+            for (k, r) in rate.into_iter().enumerate() {
+                let i = self.pose_flag(f, k);
+                if self.value_set[i] {
+                    self.pose_history[6 * f + k] = Some((t, self.sim.frame_poses[f].to_array()[k]));
+                }
+                if let Some(r) = r {
+                    self.set_pose_component(f, k, r, true);
+                }
             }
         }
         self.value_set.iter_mut().for_each(|b| *b = false);
@@ -665,6 +737,35 @@ impl Instance {
         }
     }
 
+    /// The pose rates a step from `t` uses for the components set without a
+    /// derivative: the difference of the last two poses set (0 for the
+    /// first); `None` keeps the rate. Refuses a pose that would not stay
+    /// finite over the step.
+    fn pose_rates(&self, t: f64) -> FmiResult<Vec<[Option<f64>; 6]>> {
+        let mut rates = Vec::new();
+        for (f, frame) in self.def.model.frames.iter().enumerate() {
+            let pose = self.sim.frame_poses_at(t).remove(f).to_array();
+            let mut r = [None; 6];
+            for (k, rk) in r.iter_mut().enumerate() {
+                let i = self.pose_flag(f, k);
+                if self.value_set[i] && !self.derivative_set[i] {
+                    *rk = Some(match self.pose_history[6 * f + k] {
+                        Some((t0, x0)) if t - t0 > 0.0 => (pose[k] - x0) / (t - t0),
+                        _ => 0.0,
+                    });
+                }
+                if !rk.unwrap_or(self.sim.frame_rates[f].to_array()[k]).is_finite() {
+                    return Err(FmiError::rejected(format!(
+                        "the rate of the pose of frame {:?} (component {k}) is not finite",
+                        frame.name
+                    )));
+                }
+            }
+            rates.push(r);
+        }
+        Ok(rates)
+    }
+
     pub fn get_status(&mut self, kind: StatusKind) -> FmiResult<Status> {
         Err(FmiError::discard(format!(
             "{} is not available: this FMU steps synchronously (fmi2GetStatus)",
@@ -701,6 +802,7 @@ impl Instance {
             settings: self.settings.clone(),
             value_set: self.value_set.clone(),
             derivative_set: self.derivative_set.clone(),
+            pose_history: self.pose_history.clone(),
             start_time: self.start_time,
             stop_time: self.stop_time,
             last_successful_time: self.last_successful_time,
@@ -714,6 +816,7 @@ impl Instance {
         }
         if s.value_set.len() != self.value_set.len()
             || s.derivative_set.len() != self.derivative_set.len()
+            || s.pose_history.len() != self.pose_history.len()
         {
             return Err(FmiError::rejected(
                 "the FMU state does not fit this model (target counts differ)",
@@ -726,6 +829,7 @@ impl Instance {
         self.settings = s.settings.clone();
         self.value_set.clone_from(&s.value_set);
         self.derivative_set.clone_from(&s.derivative_set);
+        self.pose_history.clone_from(&s.pose_history);
         self.start_time = s.start_time;
         self.stop_time = s.stop_time;
         self.last_successful_time = s.last_successful_time;
@@ -749,7 +853,9 @@ impl Instance {
             && snap.excitation.len() == model.n_exciters()
             && snap.targets.len() == self.def.variables.n_points
             && snap.target_velocities.len() == self.def.variables.n_points
-            && s.value_set.len() == self.value_set.len();
+            && s.value_set.len() == self.value_set.len()
+            && s.pose_history.len() == self.pose_history.len()
+            && snap.state.frames.len() == model.frames.len();
         if !fits {
             return Err(FmiError::rejected(
                 "the saved state's sizes do not fit this model",

@@ -8,6 +8,7 @@
 //! | [`state_machine`] | allowed states per function |
 //! | [`instance`] | one instance: the simulation, parameters, inputs, stepping, FMU states |
 //! | [`variables`] | the variable table (single source of truth) and the parameter values |
+//! | [`ports`] | the frames' pose inputs and wrench outputs (coupling with bones) |
 //! | [`model_description`] | `modelDescription.xml` generated from the table |
 //! | [`definition`] | an FMU's configuration, model, variable table and GUID |
 //! | [`config`] | `resources/fmu.json` and the catalogue of FMUs |
@@ -27,6 +28,7 @@ pub mod ffi;
 pub mod instance;
 pub mod logger;
 pub mod model_description;
+pub mod ports;
 pub mod resources;
 pub mod saved_state;
 pub mod state_machine;

@@ -33,7 +33,7 @@ use crate::model::fnv1a;
 use crate::sim::Snapshot;
 
 pub const MAGIC: &[u8; 8] = b"HSTATFMU";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER: usize = 40;
 
 /// A saved FMU state.
@@ -42,9 +42,12 @@ pub struct SavedState {
     pub model_hash: u64,
     pub machine: MachineState,
     pub settings: Settings,
-    /// per target coordinate: set since the last step / its derivative set
+    /// per target coordinate, then per frame pose component: set since the
+    /// last step / its derivative set
     pub value_set: Vec<bool>,
     pub derivative_set: Vec<bool>,
+    /// per frame pose component: (time, value) of the last value set
+    pub pose_history: Vec<Option<(f64, f64)>>,
     pub start_time: f64,
     pub stop_time: Option<f64>,
     pub last_successful_time: f64,
@@ -68,6 +71,13 @@ impl SavedState {
         p.extend_from_slice(&(self.value_set.len() as u64).to_le_bytes());
         p.extend(self.value_set.iter().map(|&b| b as u8));
         p.extend(self.derivative_set.iter().map(|&b| b as u8));
+        p.extend_from_slice(&(self.pose_history.len() as u64).to_le_bytes());
+        for h in &self.pose_history {
+            p.push(h.is_some() as u8);
+            let (t, v) = h.unwrap_or((0.0, 0.0));
+            p.extend_from_slice(&t.to_le_bytes());
+            p.extend_from_slice(&v.to_le_bytes());
+        }
         p.extend_from_slice(&self.snapshot.to_bytes());
 
         let mut out = Vec::with_capacity(HEADER + p.len());
@@ -159,6 +169,17 @@ fn parse_payload(p: &[u8], model_hash: u64, defaults: &Settings) -> Result<Saved
         .ok_or("impossible flag count")?;
     let value_set = take(n)?.iter().map(|&b| b != 0).collect();
     let derivative_set = take(n)?.iter().map(|&b| b != 0).collect();
+    let n = u64::from_le_bytes(take(8)?.try_into().expect("8"));
+    let n = usize::try_from(n)
+        .ok()
+        .filter(|&n| n <= p.len())
+        .ok_or("impossible pose count")?;
+    let mut pose_history = Vec::with_capacity(n);
+    for _ in 0..n {
+        let set = take(1)?[0] != 0;
+        let (t, v) = (f(take(8)?), f(take(8)?));
+        pose_history.push(set.then_some((t, v)));
+    }
     let snapshot = Snapshot::from_bytes(&p[pos..])?;
     Ok(SavedState {
         model_hash,
@@ -166,6 +187,7 @@ fn parse_payload(p: &[u8], model_hash: u64, defaults: &Settings) -> Result<Saved
         settings,
         value_set,
         derivative_set,
+        pose_history,
         start_time,
         stop_time: stop_defined.then_some(stop),
         last_successful_time,

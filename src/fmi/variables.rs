@@ -15,6 +15,9 @@
 //! | 2 000 000 + 3(i − 1) + c | `marker[i].x|y|z` (m) | output | Real |
 //! | 3 000 000 + j | `excitation.<exciter>` | input | Real |
 //! | 4 000 000 + j | `activation.<exciter>` | output | Real |
+//! | 5 000 000 + 16 f + k | `<frame>.position|rotation|force|moment.x|y|z` | input (pose), output (wrench) | Real |
+//!
+//! The frame ports (pose in, wrench out) are documented in [`super::ports`].
 //!
 //! Exciter names become structured-name components: a name made of
 //! identifiers separated by dots stays as it is (`long_sa`); a purely
@@ -29,6 +32,9 @@
 //! the target velocity and extrapolates the target linearly within the
 //! step; an input set without a derivative is held over the step. The
 //! excitation inputs are used in forward mode only (clamped to [0, 1]).
+//! With `target_frame` = f > 0 the targets are coordinates in the rest
+//! coordinates of the model's f-th frame (they ride on it); markers are
+//! always world coordinates.
 //! `tracking_error` is the RMS over the target points of |marker − target|
 //! at the end of the last internal step (before the first step: against the
 //! current inputs); `qp_status` is 0 optimal, 1 iteration limit, 2
@@ -54,7 +60,14 @@ pub const VR_BLOCK: u32 = 1_000_000;
 
 /// Units used by the variables (each is declared in `<UnitDefinitions>`),
 /// with their SI base-unit exponents (kg, m, s).
-pub const UNITS: [(&str, [i32; 3]); 3] = [("m", [0, 1, 0]), ("s", [0, 0, 1]), ("1/s", [0, 0, -1])];
+pub const UNITS: [(&str, [i32; 3]); 6] = [
+    ("m", [0, 1, 0]),
+    ("s", [0, 0, 1]),
+    ("1/s", [0, 0, -1]),
+    ("rad", [0, 0, 0]),
+    ("N", [1, 1, -2]),
+    ("N.m", [1, 2, -2]),
+];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum VarType {
@@ -184,6 +197,7 @@ pub enum Param {
     RayleighMass,
     RayleighStiffness,
     ActivationStiffening,
+    TargetFrame,
 }
 
 /// Static facts about a parameter.
@@ -199,7 +213,7 @@ pub struct ParamInfo {
 }
 
 impl Param {
-    pub const ALL: [Param; 13] = [
+    pub const ALL: [Param; 14] = [
         Param::Mode,
         Param::H,
         Param::WMotion,
@@ -213,6 +227,7 @@ impl Param {
         Param::RayleighMass,
         Param::RayleighStiffness,
         Param::ActivationStiffening,
+        Param::TargetFrame,
     ];
 
     pub fn info(self) -> ParamInfo {
@@ -260,6 +275,16 @@ impl Param {
             Param::RayleighMass => ("rayleigh_mass", 11, Real, Tunable, Some("1/s"), zero, None, "Rayleigh mass damping coefficient alpha"),
             Param::RayleighStiffness => ("rayleigh_stiffness", 12, Real, Tunable, Some("s"), zero, None, "Rayleigh stiffness damping coefficient beta"),
             Param::ActivationStiffening => ("activation_stiffening", 13, Real, Tunable, None, zero, None, "Activation stiffening s: element moduli scale by 1 + s*a"),
+            Param::TargetFrame => (
+                "target_frame",
+                14,
+                Integer,
+                Tunable,
+                None,
+                Some(Value::Integer(0)),
+                None,
+                "0 = the target inputs are world coordinates; f > 0 = they are coordinates in the rest coordinates of the f-th attachment frame (1 = the first, e.g. the tongue's jaw), so the targets ride on that frame",
+            ),
         };
         ParamInfo {
             name,
@@ -294,6 +319,8 @@ pub struct Settings {
     /// s
     pub rayleigh_stiffness: f64,
     pub activation_stiffening: f64,
+    /// 0 world, f > 0 the f-th frame (see [`Param::TargetFrame`])
+    pub target_frame: i32,
 }
 
 impl Settings {
@@ -319,6 +346,7 @@ impl Settings {
             rayleigh_mass: s.rayleigh_mass,
             rayleigh_stiffness: s.rayleigh_stiffness,
             activation_stiffening: s.activation_stiffening,
+            target_frame: 0,
         }
     }
 
@@ -340,6 +368,7 @@ impl Settings {
             Param::RayleighMass => Value::Real(self.rayleigh_mass),
             Param::RayleighStiffness => Value::Real(self.rayleigh_stiffness),
             Param::ActivationStiffening => Value::Real(self.activation_stiffening),
+            Param::TargetFrame => Value::Integer(self.target_frame),
         }
     }
 
@@ -361,6 +390,9 @@ impl Settings {
             }
             (Param::QpBackend, Value::Integer(c)) if QpBackend::from_code(c).is_none() => {
                 bad("0 (dense) or 1 (clarabel)")
+            }
+            (Param::TargetFrame, Value::Integer(f)) if f < 0 => {
+                bad("0 (world) or the 1-based index of a frame")
             }
             (Param::H | Param::ChaseTime, Value::Real(x)) if !(x.is_finite() && x > 0.0) => {
                 bad("it must be positive and finite")
@@ -393,6 +425,7 @@ impl Settings {
             (Param::RayleighMass, Value::Real(x)) => self.rayleigh_mass = x,
             (Param::RayleighStiffness, Value::Real(x)) => self.rayleigh_stiffness = x,
             (Param::ActivationStiffening, Value::Real(x)) => self.activation_stiffening = x,
+            (Param::TargetFrame, Value::Integer(f)) => self.target_frame = f,
             _ => unreachable!("types checked"),
         }
         Ok(())
@@ -402,6 +435,17 @@ impl Settings {
     /// rebuilds its sparsity pattern).
     pub fn apply(&self, sim: &mut Simulation) -> Result<(), String> {
         sim.mode = self.mode;
+        let n_frames = sim.model.frames.len();
+        sim.target_frame = match usize::try_from(self.target_frame) {
+            Ok(0) => None,
+            Ok(f) if f <= n_frames => Some(f - 1),
+            _ => {
+                return Err(format!(
+                    "target_frame = {} but the model has {n_frames} frames",
+                    self.target_frame
+                ))
+            }
+        };
         let c = &mut sim.controller.params;
         c.w_motion = self.w_motion;
         c.w_l2 = self.w_l2;
@@ -465,6 +509,16 @@ pub enum Binding {
     },
     TrackingError,
     QpStatus,
+    /// frame index, k = 0..3 position, 3..6 rotation vector
+    FramePose {
+        frame: usize,
+        k: usize,
+    },
+    /// frame index, k = 0..3 force, 3..6 moment
+    FrameWrench {
+        frame: usize,
+        k: usize,
+    },
 }
 
 /// One scalar variable.
@@ -662,6 +716,10 @@ impl VariableTable {
             description: "Status of the last QP: 0 optimal, 1 iteration limit, 2 numerical failure, -1 forward mode or no step yet".into(),
             binding: Binding::QpStatus,
         });
+        if model.frames.len() as u64 * super::ports::VR_FRAME_STRIDE as u64 >= VR_BLOCK as u64 {
+            return Err(format!("{} frames are too many for the value reference layout", model.frames.len()));
+        }
+        v.extend(super::ports::port_variables(model));
         let mut by_vr = HashMap::new();
         for (k, var) in v.iter().enumerate() {
             if by_vr.insert(var.value_reference, k).is_some() {

@@ -239,7 +239,7 @@ impl Controller {
             }
             None => {
                 let (x, r) = integrator.solve_velocities(&a);
-                ((0..integrator.assembly.n_u).map(|i| x[(i, 0)]).collect(), r)
+                ((0..integrator.dim()).map(|i| x[(i, 0)]).collect(), r)
             }
         };
         integrator.timings.solve += t2.elapsed().as_secs_f64();
@@ -332,16 +332,20 @@ fn sensitivities(
 ) -> (Mat<f64>, Vec<f64>, Option<(Vec<f64>, Mat<f64>)>) {
     let h = integrator.params.h;
     let dim = integrator.dim();
-    let n_u = integrator.assembly.n_u;
     let points = &model.target_sets[set].points;
     let m = 3 * points.len();
-    // J_m as (row, dof, weight)
+    // J_m as (row, dof, weight); attached nodes move at their prescribed
+    // velocity whatever the activations
     let mut jm = Vec::new();
+    let mut v_attached = vec![0.0; m];
     for (p, pt) in points.iter().enumerate() {
         for &(node, w) in &pt.nodes {
-            if let Some(b) = model.dof_base[node] {
-                for c in 0..3 {
-                    jm.push((3 * p + c, b + c, w));
+            for c in 0..3 {
+                match model.dof_base[node] {
+                    Some(b) => jm.push((3 * p + c, b + c, w)),
+                    None => {
+                        v_attached[3 * p + c] += w * integrator.assembly.attachment.velocity[node][c]
+                    }
                 }
             }
         }
@@ -358,7 +362,7 @@ fn sensitivities(
             h * cols[j].iter().map(|&(d, f)| y[(d, i)] * f).sum::<f64>()
         });
         let v0 = (0..m)
-            .map(|i| (0..dim).map(|d| y[(d, i)] * rhs0[d]).sum())
+            .map(|i| v_attached[i] + (0..dim).map(|d| y[(d, i)] * rhs0[d]).sum::<f64>())
             .collect();
         (hv, v0, None)
     } else {
@@ -373,15 +377,16 @@ fn sensitivities(
         }
         integrator.solve_in_place(x.as_mut());
         let mut hv = Mat::zeros(m, n_ex);
-        let mut v0 = vec![0.0; m];
+        let mut v0 = v_attached;
         for &(r, d, w) in &jm {
             v0[r] += w * x[(d, 0)];
             for j in 0..n_ex {
                 hv[(r, j)] += w * x[(d, j + 1)];
             }
         }
-        let u0 = (0..n_u).map(|d| x[(d, 0)]).collect();
-        let hu = Mat::from_fn(n_u, n_ex, |d, j| x[(d, j + 1)]);
+        // [u; μ] rows: the step commits μ too (for the frames' reactions)
+        let u0 = (0..dim).map(|d| x[(d, 0)]).collect();
+        let hu = Mat::from_fn(dim, n_ex, |d, j| x[(d, j + 1)]);
         (hv, v0, Some((u0, hu)))
     }
 }

@@ -14,7 +14,7 @@
 //!   "bundles": [{"name": "long_rp", "elements": []}, …],      // elements: the muscle's volume (optional)
 //!   "fibres": [{"nodes": [i, j], "max_force": 1.0, "bundle": "long_rp", "damping": 0.0}, …],
 //!   "exciters": [{"name": "long_rp", "bundles": ["long_rp"], "fibres": [], "weight": 1.0}, …],
-//!   "frames": [{"name": "base", "nodes": [...]}],             // nodes rigidly attached to a frame
+//!   "frames": [{"name": "base", "nodes": [...], "origin": [x, y, z]}], // nodes rigidly attached to a frame
 //!   "target_sets": [{"name": "tip", "points": [{"node": 3}, {"element": 5, "natural": [0, 0, 1]}]}],
 //!   "simulation": {…}                                         // see SimulationSpec
 //! }
@@ -122,8 +122,14 @@ fn one() -> f64 {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrameSpec {
+    /// An identifier (letters, digits, `_`): it prefixes the FMU's
+    /// `<name>.position.x` … variables.
     pub name: String,
     pub nodes: Vec<usize>,
+    /// m, the frame's origin at rest (the point its pose's position is of
+    /// and its rotation turns about); default: the centroid of its nodes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<[f64; 3]>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -103,6 +103,8 @@ pub struct Exciter {
 pub struct Frame {
     pub name: String,
     pub nodes: Vec<usize>,
+    /// m, the origin at rest (see [`crate::frame`])
+    pub origin: Vector3<f64>,
 }
 
 /// A target point as a weighted combination of nodes.
@@ -345,6 +347,15 @@ impl Model {
             if !names.insert(fr.name.clone()) {
                 return err(item(), "duplicate frame name");
             }
+            let mut chars = fr.name.chars();
+            let identifier = matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+                && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
+            if !identifier {
+                return err(item(), "a frame name must be an identifier (letters, digits, _)");
+            }
+            if fr.nodes.is_empty() {
+                return err(item(), "a frame needs at least one node");
+            }
             for &n in &fr.nodes {
                 check_node(&item, n)?;
                 if attached[n] {
@@ -352,9 +363,17 @@ impl Model {
                 }
                 attached[n] = true;
             }
+            let origin = match fr.origin {
+                Some(o) if o.iter().all(|c| c.is_finite()) => Vector3::from(o),
+                Some(_) => return err(item(), "origin is not finite"),
+                None => {
+                    fr.nodes.iter().map(|&n| rest[n]).sum::<Vector3<f64>>() / fr.nodes.len() as f64
+                }
+            };
             frames.push(Frame {
                 name: fr.name.clone(),
                 nodes: fr.nodes.clone(),
+                origin,
             });
         }
         let mut dof_base = vec![None; n_nodes];

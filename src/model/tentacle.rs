@@ -205,7 +205,7 @@ pub fn tentacle() -> ModelFile {
         bundles,
         fibres,
         exciters,
-        frames: vec![FrameSpec { name: "base".into(), nodes: base }],
+        frames: vec![FrameSpec { name: "base".into(), nodes: base, origin: None }],
         target_sets: vec![TargetSetSpec { name: "tip".into(), points: tip }],
         simulation: SimulationSpec {
             step: 0.01,

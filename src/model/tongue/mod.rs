@@ -25,6 +25,10 @@
 //! - **Fixed nodes** (frames): `jaw` (59 nodes of `jawAttachments.txt`),
 //!   `hyoid` (56 of `hyoidAttachments.txt`), `styloid` (the 2 styloid
 //!   points): 117 fixed, 831 free nodes, 2493 degrees of freedom.
+//!   The `jaw` frame's origin is [`JAW_ORIGIN`], the temporomandibular
+//!   hinge of `models/jaw/jaw.json` (so the jaw's rotation inputs turn the
+//!   mandible about its condyles); `hyoid` and `styloid` have their nodes'
+//!   centroids as origins.
 //! - **Muscles**: 21 bundles (`GGP_L`, `GGP_R`, …, `IL_R`, `SL`) with their
 //!   elements of `CreateMuscles.mac`; 1574 fibre segments of the 308
 //!   polylines of `Fibers.mac`, force a·F_s (N), F_s by [`ForceScaling`]
@@ -84,6 +88,10 @@ pub const RAYLEIGH_STIFFNESS: f64 = 0.03;
 pub const ACTIVATION_STIFFENING: f64 = 9.0;
 /// The name of the tissue material.
 pub const MATERIAL: &str = "tongue";
+/// m, the origin of the `jaw` frame: the midpoint of the temporomandibular
+/// hinge axis of `models/jaw/jaw.json` (where it is sourced; a test checks
+/// they agree).
+pub const JAW_ORIGIN: [f64; 3] = [0.132658, 0.0, 0.133275];
 
 /// One converted model: its exciters and its fibre force scaling.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -291,9 +299,9 @@ impl Tongue {
             fibres,
             exciters: muscles::exciters(src, variant.exciters),
             frames: vec![
-                FrameSpec { name: "jaw".into(), nodes: src.jaw.clone() },
-                FrameSpec { name: "hyoid".into(), nodes: src.hyoid.clone() },
-                FrameSpec { name: "styloid".into(), nodes: (mesh::MESH_NODES..self.nodes.len()).collect() },
+                FrameSpec { name: "jaw".into(), nodes: src.jaw.clone(), origin: Some(JAW_ORIGIN) },
+                FrameSpec { name: "hyoid".into(), nodes: src.hyoid.clone(), origin: None },
+                FrameSpec { name: "styloid".into(), nodes: (mesh::MESH_NODES..self.nodes.len()).collect(), origin: None },
             ],
             target_sets: vec![
                 TargetSetSpec { name: "tip14".into(), points: nodes_of(&self.tip14) },

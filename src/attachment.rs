@@ -1,0 +1,256 @@
+//! Moving attachments: the coupling of the free unknowns with the
+//! prescribed velocities of attached nodes, and the reaction the tissue
+//! exerts on each frame.
+//!
+//! The attached nodes (index set `a`) follow their frames, so their
+//! velocities `u_a = (x_a(t + h) − q_a)/h` over a step are known (m/s) and
+//! the step's system (see [`crate::assembly`]) is solved for the free ones
+//! `f` only, with the known part moved to the right-hand side:
+//!
+//! ```text
+//!   A_ff u_f + G_fᵀ μ = b₀_f + hΛ_f a − A_fa u_a          (kg·m/s)
+//!   G_f  u_f          = c − G_a u_a                         (m³/s, scaled)
+//! ```
+//!
+//! The rows of `a` that the elimination drops say what the frames must
+//! supply: the impulse `h R_a` the frame applies to its nodes over the step
+//! is the residual of those rows,
+//!
+//! ```text
+//!   h R_a = A_aa u_a + A_af u_f + G_aᵀ μ − b₀_a − hΛ_a a    (N·s)
+//! ```
+//!
+//! with `A_aa` including the lumped mass `(1 + hα) m_a` of the attached
+//! nodes (they belong to the tissue and move with the bone). The tissue
+//! exerts `−R_a` on the frame; summed over a frame's nodes, with the
+//! moment about the frame's origin `p` at the end of the step,
+//! `F = −Σ R_a`, `M = −Σ (x_a − p) × R_a` ([`crate::frame::Wrench`]). In a
+//! static equilibrium the internal, pressure and fibre forces sum to zero
+//! over all nodes, so the wrenches of all frames balance the tissue's
+//! weight exactly.
+//!
+//! Only elements and fibres with an attached node take part: their scaled
+//! local blocks are kept from the assembly for the reaction.
+
+#![forbid(unsafe_code)]
+
+use crate::frame::{Pose, Wrench};
+use crate::model::Model;
+use nalgebra::{DMatrix, Matrix3, Vector3};
+
+/// The attached-node parts of one step's system.
+pub struct Attachment {
+    /// per element: its slot in `elements` when it has an attached node
+    element_slot: Vec<Option<usize>>,
+    /// per fibre: its slot in `fibres` when an end is attached
+    fibre_slot: Vec<Option<usize>>,
+    /// per boundary element: its index and its scaled `(hβ + h²) K_e`
+    elements: Vec<(usize, DMatrix<f64>)>,
+    /// per boundary element with volume constraints: the scaled `s_e ∂V/∂x`
+    gradients: Vec<Vec<Vector3<f64>>>,
+    /// per boundary fibre: its index and `B` (the 6×6 block is `[B −B; −B B]`)
+    fibres: Vec<(usize, Matrix3<f64>)>,
+    /// per node (attached ones only): `b₀ = m u_k + h (f_e + m g)`
+    momentum: Vec<Vector3<f64>>,
+    /// per exciter: Λ at unit activation on attached nodes (node, N)
+    exciter_forces: Vec<Vec<(usize, Vector3<f64>)>>,
+    /// per node: the prescribed velocity of the step (attached nodes), m/s
+    pub velocity: Vec<Vector3<f64>>,
+}
+
+impl Attachment {
+    pub fn new(model: &Model) -> Attachment {
+        let attached = |n: &usize| model.dof_base[*n].is_none();
+        let mut elements = Vec::new();
+        let element_slot = model
+            .elements
+            .iter()
+            .enumerate()
+            .map(|(e, el)| {
+                el.nodes.iter().any(attached).then(|| {
+                    elements.push((e, DMatrix::zeros(0, 0)));
+                    elements.len() - 1
+                })
+            })
+            .collect();
+        let mut fibres = Vec::new();
+        let fibre_slot = model
+            .fibres
+            .iter()
+            .enumerate()
+            .map(|(f, fib)| {
+                fib.nodes.iter().any(attached).then(|| {
+                    fibres.push((f, Matrix3::zeros()));
+                    fibres.len() - 1
+                })
+            })
+            .collect();
+        let n = model.rest.len();
+        Attachment {
+            element_slot,
+            fibre_slot,
+            gradients: vec![Vec::new(); elements.len()],
+            elements,
+            fibres,
+            momentum: vec![Vector3::zeros(); n],
+            exciter_forces: Vec::new(),
+            velocity: vec![Vector3::zeros(); n],
+        }
+    }
+
+    /// Sets the prescribed velocities of the attached nodes for a step of
+    /// `h` s that ends with the frames at `end`.
+    pub fn prescribe(&mut self, model: &Model, q: &[Vector3<f64>], end: &[Pose], h: f64) {
+        for (frame, pose) in model.frames.iter().zip(end) {
+            for &n in &frame.nodes {
+                self.velocity[n] = (pose.place(&frame.origin, &model.rest[n]) - q[n]) / h;
+            }
+        }
+    }
+
+    pub fn is_boundary_element(&self, e: usize) -> bool {
+        self.element_slot[e].is_some()
+    }
+
+    /// Keeps a boundary element's scaled stiffness `k` and, with volume
+    /// constraints, its scaled gradient; returns the coupling terms
+    /// `−(A_fa u_a)` of its free local dofs (added by the caller) and
+    /// `−G_a u_a` of its constraint row.
+    pub fn element(
+        &mut self,
+        model: &Model,
+        e: usize,
+        k: &DMatrix<f64>,
+        gradient: Option<&[Vector3<f64>]>,
+    ) -> (Vec<(usize, f64)>, f64) {
+        let slot = self.element_slot[e].expect("a boundary element");
+        let nodes = &model.elements[e].nodes;
+        let mut rhs = Vec::new();
+        for (a, &na) in nodes.iter().enumerate() {
+            let Some(base) = model.dof_base[na] else { continue };
+            for i in 0..3 {
+                let mut s = 0.0;
+                for (b, &nb) in nodes.iter().enumerate() {
+                    if model.dof_base[nb].is_none() {
+                        let u = self.velocity[nb];
+                        s += (0..3).map(|j| k[(3 * a + i, 3 * b + j)] * u[j]).sum::<f64>();
+                    }
+                }
+                rhs.push((base + i, -s));
+            }
+        }
+        let mut c = 0.0;
+        if let Some(g) = gradient {
+            for (b, &nb) in nodes.iter().enumerate() {
+                if model.dof_base[nb].is_none() {
+                    c -= g[b].dot(&self.velocity[nb]);
+                }
+            }
+            self.gradients[slot] = g.to_vec();
+        }
+        self.elements[slot].1.clone_from(k);
+        (rhs, c)
+    }
+
+    /// Keeps a boundary fibre's block `B`; returns the coupling terms of its
+    /// free ends.
+    pub fn fibre(&mut self, model: &Model, f: usize, block: &Matrix3<f64>) -> Vec<(usize, f64)> {
+        let slot = self.fibre_slot[f].expect("a boundary fibre");
+        self.fibres[slot].1 = *block;
+        let ends = model.fibres[f].nodes;
+        let mut rhs = Vec::new();
+        for (i, &ni) in ends.iter().enumerate() {
+            let Some(base) = model.dof_base[ni] else { continue };
+            // the other end is attached: row i gets −(−B) u_other
+            let u = self.velocity[ends[1 - i]];
+            let v = block * u;
+            rhs.extend((0..3).map(|c| (base + c, v[c])));
+        }
+        rhs
+    }
+
+    pub fn is_boundary_fibre(&self, f: usize) -> bool {
+        self.fibre_slot[f].is_some()
+    }
+
+    /// Keeps `b₀` of an attached node.
+    pub fn set_momentum(&mut self, n: usize, b0: Vector3<f64>) {
+        self.momentum[n] = b0;
+    }
+
+    /// Keeps the attached-node parts of the exciter columns.
+    pub fn set_exciter_forces(&mut self, forces: Vec<Vec<(usize, Vector3<f64>)>>) {
+        self.exciter_forces = forces;
+    }
+
+    /// The wrench the tissue exerts on each frame over the step, from the
+    /// velocities `u` of every node at the end of the step (m/s), the
+    /// scaled multipliers `mu`, the activations `a`, the node positions `q`
+    /// and frame poses `end` at the end of the step.
+    #[allow(clippy::too_many_arguments)]
+    pub fn wrenches(
+        &self,
+        model: &Model,
+        h: f64,
+        rayleigh_mass: f64,
+        u: &[Vector3<f64>],
+        mu: &[f64],
+        a: &[f64],
+        q: &[Vector3<f64>],
+        end: &[Pose],
+    ) -> Vec<Wrench> {
+        // h R for every node (only attached entries are filled)
+        let mut impulse = vec![Vector3::zeros(); q.len()];
+        for frame in &model.frames {
+            for &n in &frame.nodes {
+                impulse[n] = (1.0 + h * rayleigh_mass) * model.mass[n] * u[n] - self.momentum[n];
+            }
+        }
+        for (slot, (e, k)) in self.elements.iter().enumerate() {
+            let nodes = &model.elements[*e].nodes;
+            for (a, &na) in nodes.iter().enumerate() {
+                if model.dof_base[na].is_some() {
+                    continue;
+                }
+                for (b, &nb) in nodes.iter().enumerate() {
+                    let m = k.fixed_view::<3, 3>(3 * a, 3 * b);
+                    impulse[na] += m * u[nb];
+                }
+                if let (Some(g), Some(&m)) = (self.gradients[slot].get(a), mu.get(*e)) {
+                    impulse[na] += g * m;
+                }
+            }
+        }
+        for (f, block) in &self.fibres {
+            let [n0, n1] = model.fibres[*f].nodes;
+            let stretch = block * (u[n0] - u[n1]);
+            if model.dof_base[n0].is_none() {
+                impulse[n0] += stretch;
+            }
+            if model.dof_base[n1].is_none() {
+                impulse[n1] -= stretch;
+            }
+        }
+        for (col, &aj) in self.exciter_forces.iter().zip(a) {
+            if aj != 0.0 {
+                for (n, f) in col {
+                    impulse[*n] -= f * (h * aj);
+                }
+            }
+        }
+        model
+            .frames
+            .iter()
+            .zip(end)
+            .map(|(frame, pose)| {
+                let mut w = Wrench::default();
+                for &n in &frame.nodes {
+                    let r = impulse[n] / h;
+                    w.force -= r;
+                    w.moment -= (q[n] - pose.position).cross(&r);
+                }
+                w
+            })
+            .collect()
+    }
+}

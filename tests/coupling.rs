@@ -1,0 +1,237 @@
+//! Moving attachments and reactions (issue #7): attached nodes follow
+//! their frames exactly, the frames' reactions balance the tissue's weight
+//! at rest, a jaw rotation drags a passive tongue along, and the inverse
+//! controller holds world-fixed tip targets while the jaw opens.
+
+use hydrostat_fmu::frame::{Pose, Wrench};
+use hydrostat_fmu::model::tongue::{models_dir, JAW_ORIGIN};
+use hydrostat_fmu::model::{ExciterMode, Model};
+use hydrostat_fmu::sim::{Mode, Simulation};
+use nalgebra::Vector3;
+use std::sync::Arc;
+
+fn tongue() -> Arc<Model> {
+    let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
+    Arc::new(Model::from_json(&text, ExciterMode::File).unwrap())
+}
+
+/// The jaw's hinge point and opening axis from `models/jaw/jaw.json`.
+fn hinge() -> (Vector3<f64>, Vector3<f64>) {
+    let path = models_dir().join("../jaw/jaw.json");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let vec = |x: &serde_json::Value| {
+        Vector3::new(x[0].as_f64().unwrap(), x[1].as_f64().unwrap(), x[2].as_f64().unwrap())
+    };
+    (vec(&v["hinge"]["point"]), vec(&v["hinge"]["axis"]))
+}
+
+/// The jaw pose opened by `angle` rad about the hinge.
+fn jaw_open(angle: f64) -> Pose {
+    let (point, axis) = hinge();
+    Pose {
+        position: point,
+        rotation: axis * angle,
+    }
+}
+
+/// Steps `sim` once with frame `f` moving to `end` over the step.
+fn step_to(sim: &mut Simulation, f: usize, end: Pose) {
+    let t = sim.state.time;
+    let h = sim.integrator.params.h;
+    sim.rebase_inputs(t);
+    let start = sim.state.frames[f];
+    sim.frame_poses[f] = start;
+    sim.frame_rates[f] = Pose {
+        position: (end.position - start.position) / h,
+        rotation: (end.rotation - start.rotation) / h,
+    };
+    sim.advance(h).unwrap();
+}
+
+fn attachment_error(sim: &Simulation) -> f64 {
+    let m = &sim.model;
+    let mut worst: f64 = 0.0;
+    for (frame, pose) in m.frames.iter().zip(&sim.state.frames) {
+        for &n in &frame.nodes {
+            let x = pose.place(&frame.origin, &m.rest[n]);
+            worst = worst.max((sim.state.q[n] - x).norm());
+        }
+    }
+    worst
+}
+
+#[test]
+fn jaw_frame_origin_is_the_hinge_of_the_jaw_model() {
+    let (point, axis) = hinge();
+    assert_eq!(Vector3::from(JAW_ORIGIN), point);
+    assert!((axis.norm() - 1.0).abs() < 1e-12);
+    assert_eq!(tongue().frames[0].origin, point);
+}
+
+#[test]
+fn attached_nodes_follow_any_prescribed_pose_sequence() {
+    let model = tongue();
+    let mut sim = Simulation::new(model.clone(), "tip14").unwrap();
+    sim.mode = Mode::Forward;
+    let mut worst: f64 = 0.0;
+    for k in 1..=20 {
+        let s = k as f64 / 20.0;
+        // jaw: opening with a wobble and a translation; hyoid: a lift
+        let mut jaw = jaw_open(0.15 * s + 0.02 * (7.0 * s).sin());
+        jaw.position += Vector3::new(0.002 * s, -0.001 * s, 0.001 * (5.0 * s).sin());
+        step_to(&mut sim, 0, jaw);
+        worst = worst.max(attachment_error(&sim));
+        let hyoid = Pose {
+            position: model.frames[1].origin + Vector3::new(0.0, 0.0, 0.003 * s),
+            rotation: Vector3::new(0.05 * s, 0.0, 0.0),
+        };
+        step_to(&mut sim, 1, hyoid);
+        worst = worst.max(attachment_error(&sim));
+    }
+    println!("attachment: max |x - (p + R(X - o))| = {worst:.2e} m over 40 steps");
+    assert!(worst <= 1e-12, "{worst}");
+    assert!(sim.state.max_volume_error(&model) <= 1e-6);
+}
+
+/// Settles under gravity with the frames fixed; returns the simulation.
+fn settled(model: Arc<Model>, set: &str, steps: usize) -> Simulation {
+    let mut sim = Simulation::new(model, set).unwrap();
+    sim.mode = Mode::Forward;
+    let mut p = sim.integrator.params.clone();
+    p.gravity = Vector3::new(0.0, 0.0, -9.81);
+    sim.set_step_params(p).unwrap();
+    for _ in 0..steps {
+        sim.advance(sim.integrator.params.h).unwrap();
+    }
+    sim
+}
+
+/// Relative imbalance of the force and of the moment about `c` between the
+/// frames' reactions and gravity.
+fn imbalance(sim: &Simulation, c: &Vector3<f64>) -> (f64, f64, Vector3<f64>) {
+    let m = &sim.model;
+    let g = sim.integrator.params.gravity;
+    let weight: Vector3<f64> = m.mass.iter().map(|&mi| g * mi).sum();
+    let gravity_moment: Vector3<f64> =
+        m.mass.iter().zip(&sim.state.q).map(|(&mi, x)| (x - c).cross(&(g * mi))).sum();
+    let mut total = Wrench::default();
+    for (w, pose) in sim.wrenches.iter().zip(&sim.state.frames) {
+        total.force += w.force;
+        total.moment += w.moment_about(&pose.position, c);
+    }
+    (
+        (total.force - weight).norm() / weight.norm(),
+        (total.moment - gravity_moment).norm() / gravity_moment.norm(),
+        total.force,
+    )
+}
+
+#[test]
+fn reactions_balance_the_weight_at_rest() {
+    // the tentacle hangs from its base
+    let tentacle = Arc::new(Model::build(&hydrostat_fmu::model::tentacle::tentacle(), ExciterMode::File).unwrap());
+    let sim = settled(tentacle.clone(), "tip", 400);
+    let mut worst = (0.0f64, 0.0f64);
+    for c in [Vector3::zeros(), Vector3::new(0.1, -0.3, 0.2)] {
+        let (f, m, total) = imbalance(&sim, &c);
+        println!("tentacle after 4 s: force {total:?} N, force imbalance {f:.2e}, moment imbalance {m:.2e}");
+        worst = (worst.0.max(f), worst.1.max(m));
+    }
+    assert!(worst.0 <= 1e-6 && worst.1 <= 1e-6, "{worst:?}");
+
+    // the tongue rests on its jaw, hyoid and styloid attachments
+    let sim = settled(tongue(), "tip14", 150);
+    for c in [Vector3::from(JAW_ORIGIN), Vector3::new(0.0, 0.05, -0.1)] {
+        let (f, m, total) = imbalance(&sim, &c);
+        println!(
+            "tongue after 1.5 s: total force {total:?} N (jaw {:?}, hyoid {:?}), imbalance force {f:.2e}, moment {m:.2e}",
+            sim.wrenches[0].force, sim.wrenches[1].force
+        );
+        assert!(f <= 1e-6 && m <= 1e-6, "force {f:e}, moment {m:e}");
+    }
+}
+
+/// Opens the jaw by `angle` over `steps` steps (smoothly), then holds it
+/// for `hold` steps.
+fn open_jaw(sim: &mut Simulation, angle: f64, steps: usize, hold: usize) {
+    for k in 1..=steps + hold {
+        let s = (k.min(steps) as f64 / steps as f64).min(1.0);
+        let smooth = s * s * (3.0 - 2.0 * s);
+        step_to(sim, 0, jaw_open(angle * smooth));
+    }
+}
+
+#[test]
+fn an_opening_jaw_drags_the_passive_tongue_along() {
+    let model = tongue();
+    let mut sim = Simulation::new(model.clone(), "tip14").unwrap();
+    sim.mode = Mode::Forward;
+    let rest = sim.markers();
+    let angle = 10f64.to_radians();
+    open_jaw(&mut sim, angle, 50, 30);
+    let jaw = jaw_open(angle);
+    let o = model.frames[0].origin;
+    let moved = sim.markers();
+    // the tip follows a good part of the jaw's rigid motion, downward
+    let rigid: Vec<_> = rest.iter().map(|x| jaw.place(&o, x)).collect();
+    let mean = |v: &[Vector3<f64>]| v.iter().sum::<Vector3<f64>>() / v.len() as f64;
+    let (d, r) = (mean(&moved) - mean(&rest), mean(&rigid) - mean(&rest));
+    println!(
+        "jaw open 10°: tip centroid moved {:.2} mm (rigid with the jaw: {:.2} mm), z {:.2} mm; jaw force {:?} N, volume error {:.1e}",
+        d.norm() * 1e3,
+        r.norm() * 1e3,
+        d.z * 1e3,
+        sim.wrenches[0].force,
+        sim.state.max_volume_error(&model)
+    );
+    assert!(sim.state.activation.iter().all(|&a| a == 0.0));
+    assert!(d.dot(&r) > 0.3 * r.norm_squared(), "the tip does not follow the jaw");
+    assert!(d.z < 0.0);
+    assert!(sim.state.max_volume_error(&model) <= 1e-6);
+}
+
+#[test]
+fn inverse_control_holds_world_tip_targets_while_the_jaw_opens() {
+    let model = tongue();
+    let mut sim = Simulation::new(model.clone(), "tip14").unwrap();
+    let rest = sim.markers();
+    open_jaw(&mut sim, 10f64.to_radians(), 50, 20);
+    let err = sim
+        .markers()
+        .iter()
+        .zip(&rest)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    let active: Vec<String> = model
+        .exciters
+        .iter()
+        .zip(&sim.state.activation)
+        .filter(|(_, &a)| a > 0.05)
+        .map(|(e, a)| format!("{} {a:.2}", e.name))
+        .collect();
+    println!(
+        "jaw open 10° with world-fixed tip targets: final RMS {:.3} mm, max {:.3} mm; active: {}",
+        sim.last.tracking_error * 1e3,
+        err * 1e3,
+        active.join(", ")
+    );
+    assert!(sim.last.tracking_error <= 1e-3, "RMS {}", sim.last.tracking_error);
+    // and the same targets riding on the jaw (target_frame) move with it
+    let mut riding = Simulation::new(model.clone(), "tip14").unwrap();
+    riding.target_frame = Some(0);
+    open_jaw(&mut riding, 10f64.to_radians(), 50, 20);
+    let o = model.frames[0].origin;
+    let pose = riding.state.frames[0];
+    let dev = riding
+        .markers()
+        .iter()
+        .zip(&rest)
+        .map(|(a, b)| (a - pose.place(&o, b)).norm())
+        .fold(0.0, f64::max);
+    println!(
+        "targets riding on the jaw: RMS {:.3} mm, max deviation from the rigid tip {:.3} mm",
+        riding.last.tracking_error * 1e3,
+        dev * 1e3
+    );
+    assert!(riding.last.tracking_error <= 1e-3);
+}
