@@ -8,6 +8,11 @@
 //! ratio = step / (factorisation + sensitivity solves + velocity solve), the
 //! part of the step that is not the irreducible sparse work; and the peak
 //! resident memory of the process so far (VmHWM).
+//!
+//! `cargo bench --bench step memory` (not in the default run: about a
+//! minute) steps the tentacle inverse (16 exciters, elongation-plus-bending
+//! repeated) 10⁵ times and prints the resident memory (VmRSS) at 10³, 10⁴
+//! and 10⁵ steps: a leak shows as growth between the lines.
 
 use hydrostat_fmu::assembly::StepParams;
 use hydrostat_fmu::inverse::qp::QpBackend;
@@ -27,10 +32,15 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn peak_memory_mb() -> f64 {
+    memory_mb("VmHWM:")
+}
+
+/// A `/proc/self/status` memory line (kB) in MB.
+fn memory_mb(key: &str) -> f64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
     status
         .lines()
-        .find(|l| l.starts_with("VmHWM:"))
+        .find(|l| l.starts_with(key))
         .and_then(|l| l.split_whitespace().nth(1))
         .and_then(|kb| kb.parse::<f64>().ok())
         .map_or(f64::NAN, |kb| kb / 1024.0)
@@ -168,6 +178,31 @@ fn tongue_cases() {
     }
 }
 
+/// 10⁵ tentacle inverse steps, the resident memory at decades.
+fn memory_case() {
+    let model = Arc::new(Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap());
+    let mut sim = Simulation::new(model.clone(), "tip").unwrap();
+    let traj = Trajectory::tentacle("elongation_bend", sim.markers()).unwrap();
+    let t0 = Instant::now();
+    for k in 1..=100_000u32 {
+        // the 1 s scenario, repeated: the state keeps its time
+        let t = sim.state.time % 1.0;
+        sim.targets = traj.position(t);
+        sim.target_velocities = traj.velocity(t);
+        sim.target_time = sim.state.time;
+        sim.step().unwrap();
+        if [1_000, 10_000, 100_000].contains(&k) {
+            println!(
+                "{:<44} after {k:6} steps: resident memory {:6.1} MB, peak {:6.1} MB, {:.1} s",
+                "tentacle inverse 16 exciters memory",
+                memory_mb("VmRSS:"),
+                peak_memory_mb(),
+                t0.elapsed().as_secs_f64()
+            );
+        }
+    }
+}
+
 fn main() {
     let only: Vec<String> = std::env::args()
         .skip(1)
@@ -180,5 +215,8 @@ fn main() {
     }
     if run("tongue") {
         tongue_cases();
+    }
+    if only.iter().any(|o| o == "memory") {
+        memory_case();
     }
 }

@@ -241,7 +241,8 @@ impl Assembly {
             let mut f_buf = [Vector3::zeros(); element::MAX_NODES];
             let f_local = &mut f_buf[..nn];
             if k_local.nrows() == nd {
-                k_local.fill(0.0);
+                // (a slice fill: DMatrix::fill was 0.4 ms per tongue step)
+                k_local.as_mut_slice().fill(0.0);
             } else {
                 k_local = DMatrix::zeros(nd, nd);
             }
@@ -253,13 +254,30 @@ impl Assembly {
             } else {
                 law
             };
-            energy += element::internal_force(
-                &el.quadrature,
-                x,
-                &Definite(material),
-                f_local,
-                Some(&mut k_local),
-            );
+            // with volume constraints, V and ∂V/∂x from the same pass
+            let mut g = Vec::new();
+            let volume = if self.n_c > 0 {
+                g = vec![Vector3::zeros(); nn];
+                let (w, v) = element::internal_force_and_volume(
+                    &el.quadrature,
+                    x,
+                    &Definite(material),
+                    f_local,
+                    Some(&mut k_local),
+                    &mut g,
+                );
+                energy += w;
+                v
+            } else {
+                energy += element::internal_force(
+                    &el.quadrature,
+                    x,
+                    &Definite(material),
+                    f_local,
+                    Some(&mut k_local),
+                );
+                0.0
+            };
             let map = &self.element_maps[e];
             for a in 0..nd {
                 for b in 0..nd {
@@ -272,10 +290,7 @@ impl Assembly {
             for (a, &n) in el.nodes.iter().enumerate() {
                 force[n] += f_local[a];
             }
-            let mut g = Vec::new();
             if self.n_c > 0 {
-                g = vec![Vector3::zeros(); el.nodes.len()];
-                element::volume_gradient(&el.quadrature, x, &mut g);
                 let scale = self.constraint_scale[e];
                 g.iter_mut().for_each(|ga| *ga *= scale);
                 for (a, ga) in g.iter().enumerate() {
@@ -286,8 +301,7 @@ impl Assembly {
                         }
                     }
                 }
-                let v = element::volume(&el.quadrature, x);
-                self.rhs0[n_u + e] = -scale * (v - el.rest_volume) / h;
+                self.rhs0[n_u + e] = -scale * (volume - el.rest_volume) / h;
             }
             if self.attachment.is_boundary_element(e) {
                 k_local *= k_scale;

@@ -46,6 +46,7 @@ use faer::Mat;
 use nalgebra::Vector3;
 use std::time::Instant;
 
+
 /// Why a step failed. The state is left as it was before the step.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StepError {
@@ -181,9 +182,15 @@ impl Integrator {
         rhs
     }
 
-    /// Solves the factorised system in place (one column per right-hand side).
-    pub fn solve_in_place(&mut self, rhs: faer::MatMut<'_, f64>) {
-        self.assembly.kkt.solve_in_place(rhs);
+    /// Solves the system in place (one column per right-hand side), with
+    /// iterative refinement, or, with `refine` false, by one
+    /// back-substitution (relative error ≈ 1e-9, see [`crate::kkt`]).
+    pub fn solve_in_place_with(&mut self, rhs: faer::MatMut<'_, f64>, refine: bool) {
+        if refine {
+            self.assembly.kkt.solve_in_place(rhs);
+        } else {
+            self.assembly.kkt.back_substitute(rhs);
+        }
     }
 
     /// Stage 2 (forward): [u_{k+1}; μ] for activations a, and the solve's
@@ -192,7 +199,7 @@ impl Integrator {
         let t0 = Instant::now();
         let b = self.rhs(a);
         let mut x = b.clone();
-        self.solve_in_place(x.as_mut());
+        self.assembly.kkt.solve_in_place(x.as_mut());
         let residual = self.assembly.kkt.relative_residual(x.as_ref(), b.as_ref());
         self.timings.solve += t0.elapsed().as_secs_f64();
         (x, residual)

@@ -142,10 +142,14 @@ impl VolumeProjection {
         for iteration in 0..=MAX_ITERATIONS {
             let mut worst: f64 = 0.0;
             for (e, el) in model.elements.iter().enumerate() {
-                let x: Vec<Vector3<f64>> = el.nodes.iter().map(|&n| q[n]).collect();
-                g[e] = element::volume(&el.quadrature, &x) - el.rest_volume;
+                let nn = el.nodes.len();
+                let mut x = [Vector3::zeros(); element::MAX_NODES];
+                for (xa, &n) in x.iter_mut().zip(&el.nodes) {
+                    *xa = q[n];
+                }
+                let v = element::volume_and_gradient(&el.quadrature, &x[..nn], &mut grads[e][..nn]);
+                g[e] = v - el.rest_volume;
                 worst = worst.max((g[e] / el.rest_volume).abs());
-                element::volume_gradient(&el.quadrature, &x, &mut grads[e][..x.len()]);
             }
             if worst <= TOLERANCE || iteration == MAX_ITERATIONS || !worst.is_finite() {
                 return worst;

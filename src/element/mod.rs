@@ -33,7 +33,7 @@ mod volume;
 pub use embedding::natural_coordinates;
 pub use force::{internal_force, internal_force_and_volume};
 pub use quadrature::{rest_quadrature, DEGENERATE_RELATIVE_VOLUME};
-pub use volume::{volume, volume_gradient};
+pub use volume::{volume, volume_and_gradient, volume_gradient};
 
 use nalgebra::{Matrix3, Vector3};
 

@@ -19,6 +19,27 @@ pub fn volume(qps: &[QuadPoint], x: &[Vector3<f64>]) -> f64 {
 }
 
 /// `∂V/∂x_a` (m^2) written into `grad` (overwritten, length = node count).
+/// [`volume`] and [`volume_gradient`] (written into `grad`) from one pass
+/// over the points: V (m³).
+pub fn volume_and_gradient(
+    qps: &[QuadPoint],
+    x: &[Vector3<f64>],
+    grad: &mut [Vector3<f64>],
+) -> f64 {
+    assert_eq!(grad.len(), x.len(), "volume_and_gradient: grad length");
+    grad.fill(Vector3::zeros());
+    let mut v = 0.0;
+    for qp in qps {
+        let f = deformation_gradient(qp, x);
+        v += qp.weight * f.determinant();
+        let c = qp.weight * cofactor(&f);
+        for (g, ga) in grad.iter_mut().zip(&qp.grad) {
+            *g += c * ga;
+        }
+    }
+    v
+}
+
 pub fn volume_gradient(qps: &[QuadPoint], x: &[Vector3<f64>], grad: &mut [Vector3<f64>]) {
     assert_eq!(grad.len(), x.len(), "volume_gradient: grad length");
     grad.fill(Vector3::zeros());
@@ -114,6 +135,11 @@ mod tests {
             assert!(err <= 1e-7 * norm, "{kind:?}: {err:e} vs {norm:e}");
             // translation invariance
             assert!(grad.iter().sum::<Vector3<f64>>().norm() < 1e-12 * norm);
+            // the one-pass form agrees bit for bit
+            let mut fused = vec![Vector3::zeros(); x.len()];
+            let v = volume_and_gradient(&qps, &x, &mut fused);
+            assert_eq!(fused, grad);
+            assert!((v - volume(&qps, &x)).abs() <= 1e-15 * v.abs());
         }
     }
 }

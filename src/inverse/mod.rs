@@ -92,6 +92,12 @@ pub struct InverseParams {
     pub upper: Vec<f64>,
     /// Per-target-point weights; empty = 1 for every point.
     pub target_weights: Vec<f64>,
+    /// Refine the sensitivity solves like the velocity solve. false: they
+    /// are single back-substitutions (half the cost), whose relative error
+    /// (≈ 1e-9, from the factorisation's pivot regularisation) only enters
+    /// the QP's H_v and v₀, never the step: the step is always a refined
+    /// forward solve with the chosen activations.
+    pub refine_sensitivities: bool,
 }
 
 impl Default for InverseParams {
@@ -107,6 +113,7 @@ impl Default for InverseParams {
             lower: Vec::new(),
             upper: Vec::new(),
             target_weights: Vec::new(),
+            refine_sensitivities: false,
         }
     }
 }
@@ -213,7 +220,14 @@ impl Controller {
             Sensitivity::Direct => false,
             Sensitivity::Adjoint => true,
         };
-        let (hv, v0, hu) = sensitivities(model, set, integrator, n_ex, adjoint);
+        let (hv, v0) = sensitivities(
+            model,
+            set,
+            integrator,
+            n_ex,
+            adjoint,
+            self.params.refine_sensitivities,
+        );
         integrator.timings.sensitivities = t0.elapsed().as_secs_f64();
 
         // QP
@@ -223,26 +237,9 @@ impl Controller {
         let (a, qp_report) = a;
         integrator.timings.qp = t1.elapsed().as_secs_f64();
 
-        // the step with the chosen activations
-        let t2 = Instant::now();
-        let (u, kkt_residual) = match hu {
-            Some((u0, hu)) => {
-                let mut u = u0;
-                for j in 0..n_ex {
-                    if a[j] != 0.0 {
-                        for i in 0..u.len() {
-                            u[i] += hu[(i, j)] * a[j];
-                        }
-                    }
-                }
-                (u, f64::NAN)
-            }
-            None => {
-                let (x, r) = integrator.solve_velocities(&a);
-                ((0..integrator.dim()).map(|i| x[(i, 0)]).collect(), r)
-            }
-        };
-        integrator.timings.solve += t2.elapsed().as_secs_f64();
+        // the step with the chosen activations: a refined forward solve
+        let (x, kkt_residual) = integrator.solve_velocities(&a);
+        let u: Vec<f64> = (0..integrator.dim()).map(|i| x[(i, 0)]).collect();
         let mut velocity_residual = 0.0;
         for i in 0..m {
             let v = v0[i] + (0..n_ex).map(|j| hv[(i, j)] * a[j]).sum::<f64>();
@@ -321,15 +318,15 @@ impl Controller {
     }
 }
 
-/// H_v (m × n), v₀ (m) and, on the direct path, (u₀, H_u).
-#[allow(clippy::type_complexity)]
+/// H_v (m × n) and v₀ (m), by m adjoint solves or n + 1 direct ones.
 fn sensitivities(
     model: &Model,
     set: usize,
     integrator: &mut Integrator,
     n_ex: usize,
     adjoint: bool,
-) -> (Mat<f64>, Vec<f64>, Option<(Vec<f64>, Mat<f64>)>) {
+    refine: bool,
+) -> (Mat<f64>, Vec<f64>) {
     let h = integrator.params.h;
     let dim = integrator.dim();
     let points = &model.target_sets[set].points;
@@ -355,7 +352,7 @@ fn sensitivities(
         for &(r, d, w) in &jm {
             y[(d, r)] += w;
         }
-        integrator.solve_in_place(y.as_mut());
+        integrator.solve_in_place_with(y.as_mut(), refine);
         let rhs0 = &integrator.assembly.rhs0;
         let cols = &integrator.assembly.exciter_columns;
         let hv = Mat::from_fn(m, n_ex, |i, j| {
@@ -364,7 +361,7 @@ fn sensitivities(
         let v0 = (0..m)
             .map(|i| v_attached[i] + (0..dim).map(|d| y[(d, i)] * rhs0[d]).sum::<f64>())
             .collect();
-        (hv, v0, None)
+        (hv, v0)
     } else {
         let mut x = Mat::zeros(dim, n_ex + 1);
         for (d, &b) in integrator.assembly.rhs0.iter().enumerate() {
@@ -375,7 +372,7 @@ fn sensitivities(
                 x[(d, j + 1)] += h * f;
             }
         }
-        integrator.solve_in_place(x.as_mut());
+        integrator.solve_in_place_with(x.as_mut(), refine);
         let mut hv = Mat::zeros(m, n_ex);
         let mut v0 = v_attached;
         for &(r, d, w) in &jm {
@@ -384,9 +381,6 @@ fn sensitivities(
                 hv[(r, j)] += w * x[(d, j + 1)];
             }
         }
-        // [u; μ] rows: the step commits μ too (for the frames' reactions)
-        let u0 = (0..dim).map(|d| x[(d, 0)]).collect();
-        let hu = Mat::from_fn(dim, n_ex, |d, j| x[(d, j + 1)]);
-        (hv, v0, Some((u0, hu)))
+        (hv, v0)
     }
 }
