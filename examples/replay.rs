@@ -10,7 +10,12 @@
 //! exciter (as written by fmpy from the FMU outputs); row k > 0 holds the
 //! activations of the step that ended at its time. The forward replay with
 //! the same activations is exact (the inverse step *is* a forward step).
+//! When the CSV also has `<frame>.position.x|y|z` and
+//! `<frame>.rotation.x|y|z` columns for a frame of the model (a coupled
+//! run's bone poses), that frame moves linearly from row to row, reaching
+//! each row's pose at its time.
 
+use hydrostat_fmu::frame::Pose;
 use hydrostat_fmu::model::{tentacle, ExciterMode, Model};
 use hydrostat_fmu::muscle::fibre_activations;
 use hydrostat_fmu::sim::{Mode, Simulation};
@@ -51,6 +56,20 @@ fn main() -> Result<(), String> {
         .iter()
         .map(|e| col(&format!("activation.{}", e.name)))
         .collect::<Result<_, _>>()?;
+    // per model frame with all six pose columns: their indices
+    let pose_cols: Vec<Option<[usize; 6]>> = model
+        .frames
+        .iter()
+        .map(|f| {
+            let mut c = [0; 6];
+            for (k, q) in ["position", "rotation"].iter().enumerate() {
+                for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+                    c[3 * k + i] = col(&format!("{}.{q}.{axis}", f.name)).ok()?;
+                }
+            }
+            Some(c)
+        })
+        .collect();
     let rows: Vec<Vec<f64>> = lines
         .map(|l| {
             l.split(',')
@@ -80,6 +99,17 @@ fn main() -> Result<(), String> {
         if k > 0 {
             let dt = row[time_col] - rows[k - 1][time_col];
             sim.excitation = act_cols.iter().map(|&c| row[c]).collect();
+            sim.rebase_inputs(sim.state.time);
+            for (f, cols) in pose_cols.iter().enumerate() {
+                if let Some(c) = cols {
+                    let pose = |r: &[f64]| Pose::from_array(c.map(|i| r[i]));
+                    let (start, end) = (sim.state.frames[f], pose(row));
+                    sim.frame_poses[f] = start;
+                    sim.frame_rates[f] = Pose::from_array(
+                        std::array::from_fn(|i| (end.to_array()[i] - start.to_array()[i]) / dt),
+                    );
+                }
+            }
             sim.advance(dt).map_err(|e| e.to_string())?;
         }
         if times.iter().any(|t| (t - row[time_col]).abs() < 1e-9)

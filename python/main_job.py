@@ -12,6 +12,14 @@ tongue-tip elevation through ``dist/tongue.fmu``, files ``tongue_r*``):
 - ``<scenario>_deformed.png``: the deformed tentacle at t = 0.5 s and 1 s
   with fibres coloured by activation (white 0% → red 100%), from an exact
   forward replay of the recorded activations (``examples/replay.rs``).
+
+Then the tongue on an OpenSim mandible (``python/cosim_opensim.py``, a
+Gauss–Seidel co-simulation at H = 5 ms, and at 2.5 and 10 ms for the
+convergence table): ``jaw_cosim.png`` (jaw angle with and without the
+tongue, the tongue's reaction, the tongue on the opened jaw),
+``jaw_cosim_<run>_H<ms>.csv``, ``jaw_cosim_convergence.md`` and
+``jaw_cosim_{passive,r_jaw}_deformed.png`` (the deformed tongue at the end
+of the opening, replayed with the recorded jaw poses and activations).
 """
 
 import argparse
@@ -28,6 +36,7 @@ from fmpy import read_model_description, simulate_fmu  # noqa: E402
 from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
 
+import cosim_opensim  # noqa: E402
 from fmpy_compat import input_derivatives_fix  # noqa: E402
 from tentacle_scenarios import trajectory  # noqa: E402
 from tongue_scenarios import sample as tongue_sample  # noqa: E402
@@ -245,6 +254,21 @@ def main():
     plot_deformed(out / "tongue_r_deformed.png", geometry, "/r/ at the peak of the arc",
                   [(0, 0, -90, "sagittal (from the left)"), (0, 25, -125, "oblique")])
     report("tongue /r/", result)
+
+    # the tongue on an OpenSim jaw (coupling ports jaw.position/rotation in,
+    # jaw.force/moment out)
+    H = 0.005
+    summary = cosim_opensim.main(out, fmu=pathlib.Path(tongue_fmu), H=H)
+    for name, title in [("passive", "Passive tongue on the opening jaw"),
+                        ("r_jaw", "/r/ targets riding on the opening jaw")]:
+        if name not in summary:
+            continue
+        csv = out / f"jaw_cosim_{name}_H{H * 1e3:g}ms.csv"
+        geometry = replay(csv, out / f"jaw_cosim_{name}_geometry.json", [1.0],
+                          model=ROOT / "models" / "tongue" / "tongue.json")
+        plot_deformed(out / f"jaw_cosim_{name}_deformed.png", geometry,
+                      f"{title} (jaw at {summary[name]['q_end_deg']:.1f}°)",
+                      [(0, 0, -90, "sagittal (from the left)"), (0, 25, -125, "oblique")])
 
 
 def report(name, result):

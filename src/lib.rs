@@ -16,6 +16,7 @@
 //!   reactions;
 //! - [`inverse`]: the per-step QP controller;
 //! - [`sim`]: model + state + controller, the object the FMU drives;
+//! - [`hinge`]: a rigid body on a hinge (the mandible of `jaw.fmu`);
 //! - `fmi`: the FMI 2.0 C ABI (the only module with `unsafe`).
 
 pub mod assembly;
@@ -23,6 +24,7 @@ pub mod attachment;
 pub mod element;
 pub mod fmi;
 pub mod frame;
+pub mod hinge;
 pub mod integrator;
 pub mod inverse;
 pub mod kkt;

@@ -256,3 +256,26 @@ fn tentacle_variants_have_16_and_276_exciters() {
     assert_ne!(by_name["tentacle"].guid, by_name["tentacle_fibres"].guid);
     assert_eq!(by_name["tentacle"].variables.n_points, 16);
 }
+
+/// The hinge FMUs (`hinges` of the catalogue, `jaw.fmu`): the checked-in
+/// `modelDescription/<name>/modelDescription.xml` is what the hinge's
+/// variable table generates.
+#[test]
+fn checked_in_hinge_model_descriptions_are_up_to_date() {
+    let text = std::fs::read_to_string(root().join("fmu-build/fmus.json")).unwrap();
+    let cat = Catalogue::from_json(&text).unwrap();
+    assert!(cat.hinges.iter().any(|h| h.name == "jaw"), "the jaw FMU is in the catalogue");
+    for e in &cat.hinges {
+        let model = std::fs::read_to_string(root().join(&e.model_source)).unwrap();
+        let def = hydrostat_fmu::fmi::HingeDefinition::from_json(e.config(), &model).unwrap();
+        let expected = def.model_description();
+        let actual = std::fs::read_to_string(checked_in(&e.name)).unwrap_or_default();
+        assert!(
+            actual == expected,
+            "{} is stale: regenerate it with `cargo run -p fmu-build -- write-model-descriptions`",
+            checked_in(&e.name).display()
+        );
+        let els = elements(&expected);
+        assert_eq!(els[0].1["guid"], def.guid);
+    }
+}

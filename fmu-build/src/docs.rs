@@ -126,3 +126,53 @@ and change nothing.</li>\n</ul>\n",
     h.push_str("</table>\n</body>\n</html>\n");
     h
 }
+
+/// `documentation/index.html` of a hinge FMU (`jaw.fmu`).
+pub fn hinge_index_html(def: &hydrostat_fmu::fmi::HingeDefinition) -> String {
+    let h = &def.hinge;
+    let name = esc(&def.config.name);
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{name}</title>\n\
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}}\
+table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left;vertical-align:top}}\
+code{{background:#f4f4f4}}</style>\n</head>\n<body>\n<h1>{name}</h1>\n\
+<p>FMI 2.0 co-simulation FMU of a rigid body (<b>{}</b>, {} kg) on a hinge: axis ({}, {}, {}) through ({}, {}, {}) m, \
+hinge inertia J = {:.6e} kg m². GUID <code>{}</code>.</p>\n\
+<pre>J q'' = tau_drive(t, q, q') + tau_w(q) + axis . (M + (p - o) x F)\n\
+tau_w(q)    = axis . ((R(q) (c - o)) x m g)\n\
+tau_drive   = kp (q_ref - q) + kd (q_ref' - q') + J q_ref'' - tau_w(q_ref)      (drive_on = true)\n\
+q_ref(t)    = A s^2 (3 - 2 s),  s = clamp((t - start)/duration, 0, 1)</pre>\n\
+<p>q &gt; 0 opens the jaw. Inputs <code>{name}.force</code> / <code>{name}.moment</code>: the force the tissue exerts on the bone \
+and its moment about <code>{name}.position</code> (the hinge point, so p = o), as the tongue FMU's <code>jaw</code> frame outputs them; \
+they are held over each communication step. Outputs: the pose (<code>{name}.position</code> constant, <code>{name}.rotation</code> = q·axis, \
+<code>{name}.rotation_rate</code> = q'·axis) at the end of the step. Integration: RK4 with equal internal steps no longer than <code>h</code> \
+(≤ 1 ms). FMU states can be saved, restored and serialised (magic <code>HSTATHNG</code>, version, model hash, checksum).</p>\n",
+        esc(&h.name),
+        h.mass,
+        h.axis.x,
+        h.axis.y,
+        h.axis.z,
+        h.point.x,
+        h.point.y,
+        h.point.z,
+        h.inertia_about_axis(),
+        esc(&def.guid)
+    );
+    s.push_str("<h2>Variables</h2>\n<table>\n<tr><th>name</th><th>value reference</th><th>causality</th><th>unit</th><th>start</th><th>description</th></tr>\n");
+    for v in &def.variables.variables {
+        let _ = writeln!(
+            s,
+            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            esc(&v.name),
+            v.value_reference,
+            v.causality.name(),
+            v.unit.unwrap_or(""),
+            v.start.map(|x| x.xml()).unwrap_or_default(),
+            esc(&v.description)
+        );
+    }
+    s.push_str("</table>\n</body>\n</html>\n");
+    s
+}

@@ -22,14 +22,24 @@
 //! documentation/index.html        the model, its variables and how to drive it
 //! ```
 //!
+//! The catalogue's `hinges` (rigid bodies on a hinge: `jaw.fmu`) are
+//! packaged the same way, with `resources/fmu.json` = `{"kind": "hinge",
+//! …}` and the hinge file as `resources/model.json`; its `systems` become
+//! `dist/<name>.ssp` (`SystemStructure.ssd` plus the two FMUs under
+//! `resources/`, see `ssp.rs`).
+//!
 //! Options of `build`: `--out DIR`, `--only NAME` (repeatable), `--lib PATH`
 //! (package this library instead of building one), `--root DIR` (the
 //! repository root; default: the one this binary was built from).
 
 mod custom;
 mod docs;
+mod ssp;
 
-use hydrostat_fmu::fmi::{model_description, Catalogue, CatalogueEntry, FmuDefinition};
+use hydrostat_fmu::fmi::{
+    model_description, Catalogue, CatalogueEntry, FmuDefinition, HingeDefinition, HingeEntry,
+    SystemEntry,
+};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -132,13 +142,41 @@ fn generate_tongue(o: &Options) -> Result<(), String> {
 
 /// The catalogue's entries (all, or those of `--only`), each with its
 /// model text and built definition. Any invalid model is an error.
-fn load_all(o: &Options) -> Result<Vec<(CatalogueEntry, String, FmuDefinition)>, String> {
+fn catalogue(o: &Options) -> Result<Catalogue, String> {
     let cat_path = o.root.join(CATALOGUE);
     let text = std::fs::read_to_string(&cat_path)
         .map_err(|e| format!("cannot read {}: {e}", cat_path.display()))?;
-    let cat = Catalogue::from_json(&text).map_err(|e| format!("{}: {e}", cat_path.display()))?;
+    Catalogue::from_json(&text).map_err(|e| format!("{}: {e}", cat_path.display()))
+}
+
+/// The catalogue's hinge FMUs (all, or those of `--only`), each with its
+/// hinge file text and definition.
+fn load_hinges(o: &Options) -> Result<Vec<(HingeEntry, String, HingeDefinition)>, String> {
+    let mut out = Vec::new();
+    for entry in catalogue(o)?.hinges {
+        if !o.only.is_empty() && !o.only.contains(&entry.name) {
+            continue;
+        }
+        let path = o.root.join(&entry.model_source);
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            format!("FMU {:?}: cannot read the hinge file {}: {e}", entry.name, path.display())
+        })?;
+        let def = HingeDefinition::from_json(entry.config(), &text).map_err(|e| {
+            format!("FMU {:?}: the hinge file {} is invalid: {e}", entry.name, path.display())
+        })?;
+        out.push((entry, text, def));
+    }
+    Ok(out)
+}
+
+fn load_all(o: &Options) -> Result<Vec<(CatalogueEntry, String, FmuDefinition)>, String> {
+    let cat_path = o.root.join(CATALOGUE);
+    let cat = catalogue(o)?;
     for name in &o.only {
-        if !cat.fmus.iter().any(|e| &e.name == name) {
+        if !cat.fmus.iter().any(|e| &e.name == name)
+            && !cat.hinges.iter().any(|e| &e.name == name)
+            && !cat.systems.iter().any(|e| &e.name == name)
+        {
             return Err(format!(
                 "--only {name:?}: no such FMU in {}",
                 cat_path.display()
@@ -189,6 +227,11 @@ fn write_model_descriptions(o: &Options) -> Result<(), String> {
     for (entry, _, def) in load_all(o)? {
         let path = description_path(&o.root, &entry.name);
         write_file(&path, model_description(&def).as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    for (entry, _, def) in load_hinges(o)? {
+        let path = description_path(&o.root, &entry.name);
+        write_file(&path, def.model_description().as_bytes())?;
         println!("wrote {}", path.display());
     }
     Ok(())
@@ -249,6 +292,25 @@ fn build_library(root: &Path) -> Result<PathBuf, String> {
 fn build(o: &Options) -> Result<(), String> {
     // validate every model before spending time on the build
     let fmus = load_all(o)?;
+    let hinges = load_hinges(o)?;
+    let systems: Vec<SystemEntry> = catalogue(o)?
+        .systems
+        .into_iter()
+        .filter(|s| o.only.is_empty() || o.only.contains(&s.name))
+        .collect();
+    for sys in &systems {
+        let h = hinges.iter().find(|h| h.0.name == sys.hinge);
+        let t = fmus.iter().find(|t| t.0.name == sys.tissue);
+        match (h, t) {
+            (Some(h), Some(t)) => ssp::check(sys, &h.2, &t.2)?,
+            _ => {
+                return Err(format!(
+                    "system {:?} needs the FMUs {:?} and {:?} in the same build (add them to --only)",
+                    sys.name, sys.hinge, sys.tissue
+                ))
+            }
+        }
+    }
     let binary = library(o)?;
     let out_dir = o.out.clone().unwrap_or_else(|| o.root.join("dist"));
     for (entry, model_text, def) in &fmus {
@@ -274,6 +336,57 @@ fn build(o: &Options) -> Result<(), String> {
             extra_docs.push((doc_file_name(&p), text));
         }
         package(&out_dir, def, model_text, &binary, &extra_docs)?;
+    }
+    for (entry, text, def) in &hinges {
+        let checked_in = description_path(&o.root, &entry.name);
+        if std::fs::read_to_string(&checked_in).ok().as_deref()
+            != Some(def.model_description().as_str())
+        {
+            eprintln!(
+                "fmu-build: warning: {} is missing or stale; run `cargo run -p fmu-build -- write-model-descriptions`",
+                checked_in.display()
+            );
+        }
+        let mut files: Vec<(String, Vec<u8>, u32)> = vec![
+            ("modelDescription.xml".into(), def.model_description().into_bytes(), 0o644),
+            (
+                format!("binaries/{}/{}.{}", platform().0, entry.name, platform().2),
+                binary.clone(),
+                0o755,
+            ),
+            ("resources/fmu.json".into(), def.config.to_json().into_bytes(), 0o644),
+            ("resources/model.json".into(), text.clone().into_bytes(), 0o644),
+            ("documentation/index.html".into(), docs::hinge_index_html(def).into_bytes(), 0o644),
+        ];
+        if let Some(doc) = &entry.documentation {
+            let p = o.root.join(doc);
+            let bytes = std::fs::read(&p).map_err(|e| {
+                format!("FMU {:?}: cannot read documentation {}: {e}", entry.name, p.display())
+            })?;
+            files.push((format!("documentation/{}", doc_file_name(&p)), bytes, 0o644));
+        }
+        std::fs::create_dir_all(&out_dir)
+            .map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
+        let path = out_dir.join(format!("{}.fmu", entry.name));
+        write_zip(&path, &files)?;
+        println!(
+            "wrote {} (hinge {:?}, {} variables, GUID {})",
+            path.display(),
+            def.hinge.name,
+            def.variables.variables.len(),
+            def.guid
+        );
+    }
+    for sys in &systems {
+        let mut files = vec![("SystemStructure.ssd".to_string(), ssp::ssd(sys).into_bytes(), 0o644)];
+        for comp in [&sys.hinge, &sys.tissue] {
+            let p = out_dir.join(format!("{comp}.fmu"));
+            let bytes = std::fs::read(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+            files.push((format!("resources/{comp}.fmu"), bytes, 0o644));
+        }
+        let path = out_dir.join(format!("{}.ssp", sys.name));
+        write_zip(&path, &files)?;
+        println!("wrote {} ({} + {})", path.display(), sys.hinge, sys.tissue);
     }
     Ok(())
 }
@@ -356,7 +469,7 @@ fn package(
 /// same inputs give the same archive).
 fn write_zip(path: &Path, files: &[(String, Vec<u8>, u32)]) -> Result<(), String> {
     use zip::write::SimpleFileOptions;
-    let tmp = path.with_extension("fmu.part");
+    let tmp = path.with_extension("part");
     let f =
         std::fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
     let mut z = zip::ZipWriter::new(f);

@@ -12,6 +12,18 @@
 //! per fibre segment). The list of FMUs that `fmu-build` packages is a
 //! [`Catalogue`] (`fmu-build/fmus.json`): the same fields plus the model's
 //! path in the repository. A new FMU (the tongue, say) is one more entry.
+//!
+//! One library serves every FMU: `fmu.json`'s optional `kind` says which
+//! model an FMU is. `"tissue"` (the default, so the files above stay valid)
+//! is the FEM tissue ([`FmuConfig`]); `"hinge"` is a rigid body on a hinge
+//! ([`HingeConfig`], `jaw.fmu`):
+//!
+//! ```json
+//! {"kind": "hinge", "name": "jaw", "model": "model.json"}
+//! ```
+//!
+//! The catalogue lists the hinge FMUs under `hinges` and the SSP systems
+//! that couple a hinge FMU with a tissue FMU under `systems`.
 
 #![forbid(unsafe_code)]
 
@@ -45,7 +57,80 @@ impl Exciters {
     }
 }
 
-/// `resources/fmu.json`.
+/// Which model an FMU is (`fmu.json`'s `kind`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// the FEM tissue with its controller ([`FmuConfig`])
+    #[default]
+    Tissue,
+    /// a rigid body on a hinge ([`HingeConfig`])
+    Hinge,
+}
+
+/// The `kind` of an `fmu.json` text (absent: [`Kind::Tissue`]).
+pub fn kind_of(text: &str) -> Result<Kind, String> {
+    #[derive(Deserialize)]
+    struct Probe {
+        #[serde(default)]
+        kind: Kind,
+    }
+    let p: Probe = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    Ok(p.kind)
+}
+
+fn c_identifier(name: &str) -> Result<(), String> {
+    let mut chars = name.chars();
+    let ok = matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "FMU name {name:?} is not a C identifier (letters, digits, _)"
+        ))
+    }
+}
+
+/// `resources/fmu.json` of a hinge FMU.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HingeConfig {
+    /// always [`Kind::Hinge`]
+    pub kind: Kind,
+    /// the FMU's name and `modelIdentifier` (a C identifier)
+    pub name: String,
+    /// the hinge file (`models/jaw/jaw.json` format), relative to `resources/`
+    pub model: String,
+}
+
+impl HingeConfig {
+    pub fn from_json(text: &str) -> Result<HingeConfig, String> {
+        let c: HingeConfig = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("config serialises");
+        s.push('\n');
+        s
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        if self.kind != Kind::Hinge {
+            return Err("a hinge FMU configuration needs \"kind\": \"hinge\"".into());
+        }
+        c_identifier(&self.name)?;
+        if self.model.is_empty() {
+            return Err("the model file name is empty".into());
+        }
+        Ok(())
+    }
+}
+
+/// `resources/fmu.json` of a tissue FMU (an explicit `"kind": "tissue"`
+/// is accepted and not written).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FmuConfig {
@@ -59,7 +144,22 @@ pub struct FmuConfig {
 
 impl FmuConfig {
     pub fn from_json(text: &str) -> Result<FmuConfig, String> {
-        let c: FmuConfig = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        let mut v: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        if let Some(obj) = v.as_object_mut() {
+            match obj.get("kind").and_then(|k| k.as_str()) {
+                None if !obj.contains_key("kind") => {}
+                Some("tissue") => {
+                    obj.remove("kind");
+                }
+                _ => {
+                    return Err(format!(
+                        "kind {} is not \"tissue\": this is not a tissue FMU configuration",
+                        obj["kind"]
+                    ))
+                }
+            }
+        }
+        let c: FmuConfig = serde_json::from_value(v).map_err(|e| e.to_string())?;
         c.validate()?;
         Ok(c)
     }
@@ -73,15 +173,7 @@ impl FmuConfig {
     /// The name must be a C identifier (it names the shared library and,
     /// for source FMUs, prefixes the functions).
     pub fn validate(&self) -> Result<(), String> {
-        let mut chars = self.name.chars();
-        let ok = matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
-            && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
-        if !ok {
-            return Err(format!(
-                "FMU name {:?} is not a C identifier (letters, digits, _)",
-                self.name
-            ));
-        }
+        c_identifier(&self.name)?;
         if self.model.is_empty() {
             return Err("the model file name is empty".into());
         }
@@ -119,11 +211,59 @@ impl CatalogueEntry {
     }
 }
 
+/// One hinge FMU of the catalogue (`hinges`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HingeEntry {
+    pub name: String,
+    /// the hinge file, relative to the repository root
+    pub model_source: String,
+    /// optional extra documentation (Markdown, relative to the repository root)
+    #[serde(default)]
+    pub documentation: Option<String>,
+}
+
+impl HingeEntry {
+    /// The configuration written into the FMU (`model.json` beside it).
+    pub fn config(&self) -> HingeConfig {
+        HingeConfig {
+            kind: Kind::Hinge,
+            name: self.name.clone(),
+            model: "model.json".into(),
+        }
+    }
+}
+
+/// An SSP system of the catalogue (`systems`): a hinge FMU and a tissue FMU
+/// coupled through one attachment frame of the tissue (the hinge's pose
+/// drives the frame, the frame's wrench loads the hinge).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SystemEntry {
+    /// the `.ssp` file's name
+    pub name: String,
+    /// the hinge FMU (a name of `hinges`), also the component's name
+    pub hinge: String,
+    /// the tissue FMU (a name of `fmus`), also the component's name
+    pub tissue: String,
+    /// the tissue's attachment frame the hinge moves (e.g. `jaw`)
+    pub frame: String,
+    /// the tissue's `mode` in the system (0 inverse, 1 forward)
+    pub tissue_mode: i32,
+    /// the default experiment: stop time and communication step (s)
+    pub stop_time: f64,
+    pub step_size: f64,
+}
+
 /// The FMUs to build (`fmu-build/fmus.json`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Catalogue {
     pub fmus: Vec<CatalogueEntry>,
+    #[serde(default)]
+    pub hinges: Vec<HingeEntry>,
+    #[serde(default)]
+    pub systems: Vec<SystemEntry>,
 }
 
 impl Catalogue {
@@ -134,6 +274,27 @@ impl Catalogue {
             e.config().validate()?;
             if !names.insert(e.name.clone()) {
                 return Err(format!("FMU {:?} is listed twice", e.name));
+            }
+        }
+        for e in &c.hinges {
+            e.config().validate()?;
+            if !names.insert(e.name.clone()) {
+                return Err(format!("FMU {:?} is listed twice", e.name));
+            }
+        }
+        for s in &c.systems {
+            c_identifier(&s.name).map_err(|e| format!("system: {e}"))?;
+            if !c.hinges.iter().any(|h| h.name == s.hinge) {
+                return Err(format!("system {:?}: {:?} is not a hinge FMU of the catalogue", s.name, s.hinge));
+            }
+            if !c.fmus.iter().any(|f| f.name == s.tissue) {
+                return Err(format!("system {:?}: {:?} is not a tissue FMU of the catalogue", s.name, s.tissue));
+            }
+            if !(0..=1).contains(&s.tissue_mode) {
+                return Err(format!("system {:?}: tissue_mode {} is not 0 or 1", s.name, s.tissue_mode));
+            }
+            if !(s.step_size > 0.0 && s.stop_time > s.step_size) {
+                return Err(format!("system {:?}: step_size and stop_time must be positive, stop > step", s.name));
             }
         }
         Ok(c)
@@ -158,5 +319,20 @@ mod tests {
             r#"{"name": "x", "model": "m", "exciters": "all", "target_set": "t"}"#
         )
         .is_err());
+    }
+
+    #[test]
+    fn kinds() {
+        assert_eq!(kind_of(r#"{"name": "t"}"#).unwrap(), Kind::Tissue);
+        assert_eq!(kind_of(r#"{"kind": "hinge"}"#).unwrap(), Kind::Hinge);
+        assert!(kind_of(r#"{"kind": "bone"}"#).is_err());
+        let t = r#"{"kind": "tissue", "name": "t", "model": "m", "exciters": "file", "target_set": "tip"}"#;
+        assert_eq!(FmuConfig::from_json(t).unwrap().name, "t");
+        let h = r#"{"kind": "hinge", "name": "jaw", "model": "model.json"}"#;
+        assert!(FmuConfig::from_json(h).is_err());
+        let c = HingeConfig::from_json(h).unwrap();
+        assert_eq!(HingeConfig::from_json(&c.to_json()).unwrap(), c);
+        assert!(HingeConfig::from_json(r#"{"kind": "tissue", "name": "jaw", "model": "m"}"#).is_err());
+        assert!(HingeConfig::from_json(r#"{"kind": "hinge", "name": "1jaw", "model": "m"}"#).is_err());
     }
 }

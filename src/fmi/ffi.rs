@@ -10,11 +10,14 @@
 //!   state pointer that does not carry this library's magic number is
 //!   refused;
 //! - turns the C arguments into slices and strings and calls the safe
-//!   [`Instance`] through [`Instance::call`] (state machine first).
+//!   [`Component`] (a tissue [`super::instance::Instance`] or a hinge
+//!   [`super::hinge_instance::HingeInstance`], chosen at `fmi2Instantiate`
+//!   by `resources/fmu.json`'s `kind`) through [`Component::call`] (state
+//!   machine first).
 //!
 //! An instance is a `Box<InstanceBox>` (a magic number and a mutex around
-//! the [`Instance`]); the mutex only serialises a master that calls one
-//! instance from several threads at once. Instances share nothing.
+//! the `Box<dyn Component>`); the mutex only serialises a master that calls
+//! one instance from several threads at once. Instances share nothing.
 //!
 //! # Safety
 //! The functions are `unsafe extern "C"`: the master must pass the pointers
@@ -26,9 +29,9 @@
 #![allow(non_snake_case)]
 #![allow(clippy::missing_safety_doc)]
 
-use super::instance::{FmiError, FmiResult, Instance};
+use super::component::{Component, ComponentState};
+use super::instance::{FmiError, FmiResult};
 use super::logger::LogSink;
-use super::saved_state::SavedState;
 use super::state_machine::Function;
 use super::types::*;
 use std::ffi::{c_char, c_int, CStr, CString};
@@ -40,12 +43,12 @@ const STATE_MAGIC: u64 = 0x4853_5441_5453_4156; // "HSTATSAV"
 
 struct InstanceBox {
     magic: u64,
-    inner: Mutex<Instance>,
+    inner: Mutex<Box<dyn Component>>,
 }
 
 struct StateBox {
     magic: u64,
-    state: SavedState,
+    state: ComponentState,
 }
 
 /// The master's logger with its environment and our instance name.
@@ -100,7 +103,7 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 unsafe fn with_instance(
     c: Fmi2Component,
     f: Function,
-    body: impl FnOnce(&mut Instance) -> FmiResult<Status>,
+    body: impl FnOnce(&mut dyn Component) -> FmiResult<Status>,
 ) -> Status {
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         if c.is_null() {
@@ -117,8 +120,13 @@ unsafe fn with_instance(
                 poisoned.into_inner()
             }
         };
-        let inst: &mut Instance = &mut guard;
-        match catch_unwind(AssertUnwindSafe(|| inst.call(f, body))) {
+        let inst: &mut dyn Component = &mut **guard;
+        let mut body = Some(body);
+        let mut once = |c: &mut dyn Component| match body.take() {
+            Some(b) => b(c),
+            None => Err(FmiError::failed("internal error: a call body ran twice")),
+        };
+        match catch_unwind(AssertUnwindSafe(|| inst.call(f, &mut once))) {
             Ok(s) => s,
             Err(payload) => {
                 inst.on_panic(f, &panic_message(payload.as_ref()));
@@ -181,7 +189,7 @@ unsafe fn saved<'a>(s: Fmi2FmuState) -> FmiResult<&'a mut StateBox> {
 }
 
 /// Stores a state into `*out`: a new one when `*out` is NULL, else in place.
-unsafe fn put_state(out: *mut Fmi2FmuState, state: SavedState) -> FmiResult<()> {
+unsafe fn put_state(out: *mut Fmi2FmuState, state: ComponentState) -> FmiResult<()> {
     if (*out).is_null() {
         *out = Box::into_raw(Box::new(StateBox {
             magic: STATE_MAGIC,
@@ -268,7 +276,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 name: c_string(&name),
             }) as Box<dyn LogSink>
         });
-        match Instance::instantiate(&name, &guid, &location, sink, logging_on != FMI2_FALSE) {
+        match super::component::instantiate(&name, &guid, &location, sink, logging_on != FMI2_FALSE) {
             Ok(inst) => Box::into_raw(Box::new(InstanceBox {
                 magic: INSTANCE_MAGIC,
                 inner: Mutex::new(inst),

@@ -931,6 +931,57 @@ mod tests {
         assert_eq!(inst.state(), MachineState::Instantiated);
     }
 
+    /// The base frame's pose inputs: the rate from the last two poses set
+    /// (zero for the first), from the input derivative when given; the
+    /// attached nodes end each step exactly at the extrapolated pose; the
+    /// wrench outputs are finite; a saved state keeps the pose history.
+    #[test]
+    fn frame_pose_inputs_extrapolate_and_survive_a_saved_state() {
+        use crate::fmi::ports::VR_FRAME_BASE;
+        let (mut inst, _) = instance();
+        inst.enter_initialization_mode().unwrap();
+        inst.exit_initialization_mode().unwrap();
+        let o = inst.def.model.frames[0].origin;
+        let (vr_x, vr_ry, vr_fz) = (VR_FRAME_BASE, VR_FRAME_BASE + 4, VR_FRAME_BASE + 8);
+        let h = 0.01;
+        let step = |inst: &mut Instance, k: usize, x: f64| {
+            let t = k as f64 * h;
+            inst.set_real(&[vr_x], &[x]).unwrap();
+            inst.do_step(t, h).unwrap();
+        };
+        // a linear motion of 0.1 m/s set as values only
+        step(&mut inst, 0, o.x);
+        assert_eq!(inst.sim.state.frames[0].position.x, o.x, "first pose: no rate yet");
+        step(&mut inst, 1, o.x + 0.001);
+        let end = inst.sim.state.frames[0];
+        assert!((end.position.x - (o.x + 0.002)).abs() < 1e-15, "{}", end.position.x);
+        let saved = inst.save();
+        step(&mut inst, 2, o.x + 0.002);
+        let frame = &inst.def.model.frames[0];
+        let pose = inst.sim.state.frames[0];
+        assert!((pose.position.x - (o.x + 0.003)).abs() < 1e-15);
+        for &n in &frame.nodes {
+            let x = pose.place(&frame.origin, &inst.def.model.rest[n]);
+            assert!((inst.sim.state.q[n] - x).norm() < 1e-15);
+        }
+        let mut f = [0.0; 3];
+        inst.get_real(&[vr_fz - 2, vr_fz - 1, vr_fz], &mut f).unwrap();
+        assert!(f.iter().all(|v| v.is_finite()) && f[0] != 0.0, "{f:?}");
+        let after = inst.sim.state.q.clone();
+        // restored, the same inputs give the same state bit for bit
+        inst.restore(&saved).unwrap();
+        step(&mut inst, 2, o.x + 0.002);
+        assert_eq!(inst.sim.state.q, after);
+        // a rotation rate from the input derivative
+        inst.set_real_input_derivatives(&[vr_ry], &[1], &[0.5]).unwrap();
+        inst.do_step(3.0 * h, h).unwrap();
+        let r = inst.sim.state.frames[0].rotation.y;
+        assert!((r - 0.5 * h).abs() < 1e-15, "{r}");
+        // a non-finite pose is refused, the instance stays usable
+        assert!(inst.set_real(&[vr_x], &[f64::NAN]).is_err());
+        assert!(inst.do_step(4.0 * h, h).is_ok());
+    }
+
     #[test]
     fn panic_moves_to_the_error_state() {
         let (mut inst, cap) = instance();

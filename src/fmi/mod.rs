@@ -6,7 +6,9 @@
 //! | [`ffi`] | the 34 exported `fmi2…` functions (the only `unsafe` code) |
 //! | [`types`] | the C types of the standard |
 //! | [`state_machine`] | allowed states per function |
+//! | [`component`] | the [`component::Component`] trait `ffi` calls, and the choice of instance by `fmu.json`'s `kind` |
 //! | [`instance`] | one instance: the simulation, parameters, inputs, stepping, FMU states |
+//! | [`hinge_instance`] | the instance of a hinge FMU (`jaw.fmu`): a rigid body on a hinge |
 //! | [`variables`] | the variable table (single source of truth) and the parameter values |
 //! | [`ports`] | the frames' pose inputs and wrench outputs (coupling with bones) |
 //! | [`model_description`] | `modelDescription.xml` generated from the table |
@@ -22,9 +24,11 @@
 
 #![deny(unsafe_code)]
 
+pub mod component;
 pub mod config;
 pub mod definition;
 pub mod ffi;
+pub mod hinge_instance;
 pub mod instance;
 pub mod logger;
 pub mod model_description;
@@ -35,6 +39,7 @@ pub mod state_machine;
 pub mod types;
 pub mod variables;
 
-pub use config::{Catalogue, CatalogueEntry, Exciters, FmuConfig};
+pub use config::{Catalogue, CatalogueEntry, Exciters, FmuConfig, HingeConfig, HingeEntry, Kind, SystemEntry};
+pub use hinge_instance::HingeDefinition;
 pub use definition::FmuDefinition;
 pub use model_description::model_description;

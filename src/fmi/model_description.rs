@@ -14,12 +14,17 @@
 //! feedthrough from inputs to outputs) and in `<InitialUnknowns>`; there
 //! only `tracking_error` depends on the target inputs (before the first
 //! step it compares the markers with the current inputs).
+//!
+//! The writer itself ([`write_model_description`]) takes an identity, the
+//! units and a list of [`VariableXml`]: the tissue FMUs pass their
+//! [`super::variables::VariableTable`], the hinge FMU
+//! (`super::hinge_instance`) its own table.
 
 #![forbid(unsafe_code)]
 
 use super::definition::FmuDefinition;
 use super::logger::Category;
-use super::variables::{Binding, Causality, Variable, UNITS};
+use super::variables::{Binding, Causality, Initial, Value, VarType, Variability, Variable, UNITS};
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, BytesText, Event};
 use quick_xml::Writer;
 
@@ -66,14 +71,58 @@ fn a(k: &'static str, v: impl ToString) -> (&'static str, String) {
     (k, v.to_string())
 }
 
-/// The `modelDescription.xml` text of an FMU.
+/// What `<fmiModelDescription>` and `<CoSimulation>` say about an FMU.
+pub struct Identity<'a> {
+    /// `modelName` and `modelIdentifier`
+    pub name: &'a str,
+    pub guid: &'a str,
+    pub description: &'a str,
+    /// `canInterpolateInputs` (the FMU uses order-1 input derivatives)
+    pub can_interpolate_inputs: bool,
+}
+
+/// One `<ScalarVariable>` and its `<InitialUnknowns>` dependencies.
+pub struct VariableXml<'a> {
+    pub name: &'a str,
+    pub value_reference: u32,
+    pub ty: VarType,
+    pub causality: Causality,
+    pub variability: Variability,
+    pub initial: Option<Initial>,
+    pub start: Option<Value>,
+    pub unit: Option<&'a str>,
+    pub min: Option<Value>,
+    pub max: Option<Value>,
+    pub description: &'a str,
+    /// for an output: the 1-based indices of the variables its initial
+    /// value depends on (`<InitialUnknowns>`)
+    pub initial_dependencies: Vec<usize>,
+}
+
+impl<'a> VariableXml<'a> {
+    /// The XML facts of a tissue variable (no initial dependencies).
+    pub fn of(v: &'a Variable) -> VariableXml<'a> {
+        VariableXml {
+            name: &v.name,
+            value_reference: v.value_reference,
+            ty: v.ty,
+            causality: v.causality,
+            variability: v.variability,
+            initial: v.initial,
+            start: v.start,
+            unit: v.unit,
+            min: v.min,
+            max: v.max,
+            description: &v.description,
+            initial_dependencies: Vec::new(),
+        }
+    }
+}
+
+/// The `modelDescription.xml` text of a tissue FMU.
 pub fn model_description(def: &FmuDefinition) -> String {
     let model = &def.model;
     let table = &def.variables;
-    let mut x = Xml {
-        w: Writer::new_with_indent(Vec::new(), b' ', 2),
-    };
-    x.ev(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)));
     let exciters = match def.config.exciters {
         super::config::Exciters::File => {
             format!("{} exciters of the model file", model.n_exciters())
@@ -88,13 +137,53 @@ pub fn model_description(def: &FmuDefinition) -> String {
         table.n_points,
         def.config.target_set
     );
+    let targets: Vec<usize> = table
+        .variables
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| matches!(v.binding, Binding::Target { .. }))
+        .map(|(k, _)| k + 1)
+        .collect();
+    let vars: Vec<VariableXml> = table
+        .variables
+        .iter()
+        .map(|v| {
+            let mut x = VariableXml::of(v);
+            if v.binding == Binding::TrackingError {
+                x.initial_dependencies = targets.clone();
+            }
+            x
+        })
+        .collect();
+    write_model_description(
+        &Identity {
+            name: &def.config.name,
+            guid: &def.guid,
+            description: description.trim(),
+            can_interpolate_inputs: true,
+        },
+        &UNITS,
+        &vars,
+    )
+}
+
+/// The `modelDescription.xml` text of any FMU of this library.
+pub fn write_model_description(
+    id: &Identity,
+    units: &[(&str, [i32; 3])],
+    vars: &[VariableXml],
+) -> String {
+    let mut x = Xml {
+        w: Writer::new_with_indent(Vec::new(), b' ', 2),
+    };
+    x.ev(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)));
     x.start(
         "fmiModelDescription",
         &[
             a("fmiVersion", "2.0"),
-            a("modelName", &def.config.name),
-            a("guid", &def.guid),
-            a("description", description.trim()),
+            a("modelName", id.name),
+            a("guid", id.guid),
+            a("description", id.description),
             a(
                 "generationTool",
                 concat!("hydrostat-fmu ", env!("CARGO_PKG_VERSION")),
@@ -107,10 +196,10 @@ pub fn model_description(def: &FmuDefinition) -> String {
     x.empty(
         "CoSimulation",
         &[
-            a("modelIdentifier", &def.config.name),
+            a("modelIdentifier", id.name),
             a("needsExecutionTool", false),
             a("canHandleVariableCommunicationStepSize", true),
-            a("canInterpolateInputs", true),
+            a("canInterpolateInputs", id.can_interpolate_inputs),
             a("maxOutputDerivativeOrder", 0),
             a("canBeInstantiatedOnlyOncePerProcess", false),
             a("canNotUseMemoryManagementFunctions", true),
@@ -120,11 +209,11 @@ pub fn model_description(def: &FmuDefinition) -> String {
         ],
     );
     x.start("UnitDefinitions", &[]);
-    for (name, [kg, m, s]) in UNITS {
+    for (name, [kg, m, s]) in units {
         x.start("Unit", &[a("name", name)]);
         let mut attrs = Vec::new();
         for (k, e) in [("kg", kg), ("m", m), ("s", s)] {
-            if e != 0 {
+            if *e != 0 {
                 attrs.push(a(k, e));
             }
         }
@@ -157,14 +246,13 @@ pub fn model_description(def: &FmuDefinition) -> String {
         ],
     );
     x.start("ModelVariables", &[]);
-    for (k, v) in table.variables.iter().enumerate() {
+    for (k, v) in vars.iter().enumerate() {
         x.comment(&format!(" {} ", k + 1));
         scalar_variable(&mut x, v);
     }
     x.end("ModelVariables");
     x.start("ModelStructure", &[]);
-    let outputs: Vec<(usize, &Variable)> = table
-        .variables
+    let outputs: Vec<(usize, &VariableXml)> = vars
         .iter()
         .enumerate()
         .filter(|(_, v)| v.causality == Causality::Output)
@@ -175,21 +263,13 @@ pub fn model_description(def: &FmuDefinition) -> String {
         x.empty("Unknown", &[a("index", index), a("dependencies", "")]);
     }
     x.end("Outputs");
-    let targets: Vec<String> = table
-        .variables
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| matches!(v.binding, Binding::Target { .. }))
-        .map(|(k, _)| (k + 1).to_string())
-        .collect();
     x.start("InitialUnknowns", &[]);
     for (index, v) in &outputs {
-        let deps = if v.binding == Binding::TrackingError {
-            targets.join(" ")
-        } else {
-            String::new()
-        };
-        x.empty("Unknown", &[a("index", index), a("dependencies", deps)]);
+        let deps: Vec<String> = v.initial_dependencies.iter().map(|i| i.to_string()).collect();
+        x.empty(
+            "Unknown",
+            &[a("index", index), a("dependencies", deps.join(" "))],
+        );
     }
     x.end("InitialUnknowns");
     x.end("ModelStructure");
@@ -199,11 +279,11 @@ pub fn model_description(def: &FmuDefinition) -> String {
     text
 }
 
-fn scalar_variable(x: &mut Xml, v: &Variable) {
+fn scalar_variable(x: &mut Xml, v: &VariableXml) {
     let mut attrs = vec![
-        a("name", &v.name),
+        a("name", v.name),
         a("valueReference", v.value_reference),
-        a("description", &v.description),
+        a("description", v.description),
     ];
     attrs.push(a("causality", v.causality.name()));
     attrs.push(a("variability", v.variability.name()));
