@@ -151,6 +151,38 @@ fn reactions_balance_the_weight_at_rest() {
     }
 }
 
+/// Newton's second law for the whole tongue over each step of a jaw
+/// opening: the momentum change equals the impulse of gravity, of the
+/// Rayleigh mass damping (the only external damping) and of the frames'
+/// reactions (−wrench: the wrench is the tongue's action on the bones).
+#[test]
+fn the_reactions_close_the_momentum_balance_while_the_jaw_moves() {
+    let model = tongue();
+    let mut sim = Simulation::new(model.clone(), "tip14").unwrap();
+    let mut p = sim.integrator.params.clone();
+    p.gravity = Vector3::new(0.0, 0.0, -9.81);
+    sim.set_step_params(p).unwrap();
+    let (h, alpha, g) = (sim.integrator.params.h, sim.integrator.params.rayleigh_mass, sim.integrator.params.gravity);
+    let momentum = |s: &Simulation| -> Vector3<f64> {
+        model.mass.iter().zip(&s.state.u).map(|(&m, u)| u * m).sum()
+    };
+    let mut worst: f64 = 0.0;
+    let mut scale: f64 = 0.0;
+    for k in 1..=30 {
+        let s = k as f64 / 30.0;
+        let before = momentum(&sim);
+        step_to(&mut sim, 0, jaw_open(0.1 * s * s));
+        let after = momentum(&sim);
+        let reaction: Vector3<f64> = sim.wrenches.iter().map(|w| -w.force).sum();
+        let external = g * model.mass.iter().sum::<f64>() - after * alpha + reaction;
+        let rate = (after - before) / h;
+        worst = worst.max((rate - external).norm());
+        scale = scale.max(reaction.norm());
+    }
+    println!("momentum balance over a jaw opening: max residual {worst:.2e} N against reactions up to {scale:.3} N");
+    assert!(worst <= 1e-8 * scale, "{worst:e} vs {scale:e}");
+}
+
 /// Opens the jaw by `angle` over `steps` steps (smoothly), then holds it
 /// for `hold` steps.
 fn open_jaw(sim: &mut Simulation, angle: f64, steps: usize, hold: usize) {

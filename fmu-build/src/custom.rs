@@ -890,32 +890,12 @@ mod tests {
         .map(String::from)
         .to_vec();
         crate::run(&args).unwrap();
-        let f = std::fs::File::open(dir.join("out/t_custom.fmu")).unwrap();
-        let mut z = zip::ZipArchive::new(f).unwrap();
-        let mut names: Vec<String> = (0..z.len())
-            .map(|i| z.by_index(i).unwrap().name().unwrap().to_string())
-            .collect();
-        names.sort();
-        let so = format!(
-            "binaries/{}/t_custom.{}",
-            crate::platform().0,
-            crate::platform().2
+        let mut z = crate::tests::open_fmu(
+            &dir.join("out/t_custom.fmu"),
+            "t_custom",
+            &["documentation/README.md"],
         );
-        let mut expected = vec![
-            "documentation/README.md".to_string(),
-            "documentation/index.html".into(),
-            "modelDescription.xml".into(),
-            "resources/fmu.json".into(),
-            "resources/model.json".into(),
-            so,
-        ];
-        expected.sort();
-        assert_eq!(names, expected);
-        let read = |z: &mut zip::ZipArchive<std::fs::File>, name: &str| {
-            let mut text = String::new();
-            std::io::Read::read_to_string(&mut z.by_name(name).unwrap(), &mut text).unwrap();
-            text
-        };
+        let read = crate::tests::read_entry;
         let config = FmuConfig::from_json(&read(&mut z, "resources/fmu.json")).unwrap();
         assert_eq!(config.target_set, TARGET_SET);
         let def = FmuDefinition::from_json(config, &read(&mut z, "resources/model.json")).unwrap();

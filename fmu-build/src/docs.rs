@@ -51,6 +51,13 @@ uses them as the target velocity and extrapolates the target linearly within the
 over the step. Higher orders are ignored (fmi2Warning).</li>\n\
 <li><b>Forward mode</b> (<code>mode = 1</code>): the activations are the <code>excitation.*</code> inputs, clamped to [0, 1]; \
 replaying recorded activations reproduces the motion.</li>\n\
+<li><b>Bones</b>: every attachment frame <code>F</code> of the model has inputs <code>F.position.x|y|z</code> (m, the frame origin) \
+and <code>F.rotation.x|y|z</code> (rad, rotation vector about it, world axes; start values = the rest pose): the attached nodes follow \
+the frame exactly, moving within a step with the pose's input derivatives or, without them, with the difference of the last two poses set. \
+Outputs <code>F.force.x|y|z</code> (N) and <code>F.moment.x|y|z</code> (N·m): <b>the force the tissue exerts on the bone</b> and its \
+moment about the frame's current origin, world axes, averaged over the last communication step (at rest under gravity the forces of \
+all frames add up to the tissue's weight). <code>target_frame = f</code> &gt; 0 makes the targets coordinates in the f-th frame's \
+rest coordinates (they ride on the bone); markers stay world coordinates.</li>\n\
 <li>A communication step may span several internal steps of at most <code>h</code> and may vary from call to call.</li>\n\
 <li>A step that diverges returns fmi2Discard; the outputs keep the last good state and \
 <code>fmi2GetRealStatus(fmi2LastSuccessfulTime)</code> says when it was. Restore a saved FMU state or reset.</li>\n\

@@ -498,8 +498,39 @@ fn write_file(path: &Path, data: &[u8]) -> Result<(), String> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// Opens a built FMU; checks that its entries are exactly the standard
+    /// ones of FMU `name` plus `extra`; returns the archive.
+    pub(crate) fn open_fmu(path: &Path, name: &str, extra: &[&str]) -> zip::ZipArchive<std::fs::File> {
+        let mut z = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
+        let mut names: Vec<String> = (0..z.len())
+            .map(|i| z.by_index(i).unwrap().name().unwrap().to_string())
+            .collect();
+        names.sort();
+        let mut expected: Vec<String> = [
+            "documentation/index.html",
+            "modelDescription.xml",
+            "resources/fmu.json",
+            "resources/model.json",
+        ]
+        .iter()
+        .chain(extra)
+        .map(|s| s.to_string())
+        .collect();
+        expected.push(format!("binaries/{}/{name}.{}", platform().0, platform().2));
+        expected.sort();
+        assert_eq!(names, expected);
+        z
+    }
+
+    /// The text of an entry.
+    pub(crate) fn read_entry(z: &mut zip::ZipArchive<std::fs::File>, entry: &str) -> String {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut z.by_name(entry).unwrap(), &mut text).unwrap();
+        text
+    }
 
     fn temp_root(tag: &str) -> PathBuf {
         let root =
@@ -563,25 +594,8 @@ mod tests {
         let mut o = options(&root);
         o.lib = Some(lib);
         build(&o).unwrap();
-        let f = std::fs::File::open(root.join("dist/t.fmu")).unwrap();
-        let mut z = zip::ZipArchive::new(f).unwrap();
-        let mut names: Vec<String> = (0..z.len())
-            .map(|i| z.by_index(i).unwrap().name().unwrap().to_string())
-            .collect();
-        names.sort();
-        let so = format!("binaries/{}/t.{}", platform().0, platform().2);
-        let mut expected = vec![
-            "documentation/index.html".to_string(),
-            "modelDescription.xml".into(),
-            "resources/fmu.json".into(),
-            "resources/model.json".into(),
-            so,
-        ];
-        expected.sort();
-        assert_eq!(names, expected);
-        let mut text = String::new();
-        std::io::Read::read_to_string(&mut z.by_name("resources/fmu.json").unwrap(), &mut text)
-            .unwrap();
+        let mut z = open_fmu(&root.join("dist/t.fmu"), "t", &[]);
+        let text = read_entry(&mut z, "resources/fmu.json");
         assert!(text.contains("\"model\": \"model.json\""), "{text}");
         let _ = std::fs::remove_dir_all(&root);
     }

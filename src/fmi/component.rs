@@ -6,24 +6,27 @@
 //! | kind | instance | model |
 //! |---|---|---|
 //! | `tissue` (default) | [`super::instance::Instance`] | the FEM tissue and its controller |
-//! | `hinge` | [`super::hinge_instance::HingeInstance`] | a rigid body on a hinge (`jaw.fmu`) |
+//! | `hinge` | [`super::hinge::HingeInstance`] | a rigid body on a hinge (`jaw.fmu`) |
 //!
 //! The shared glue stays in one place: `ffi` (pointers, panics, FMU state
-//! boxes), the state machine, the logger, [`FmiError`] and the variable
-//! types. The methods mirror the FMI functions; [`Component::call`] runs a
-//! body after the state-machine check and applies the outcome of an error
-//! (log, next state), as `Instance::call` does.
+//! boxes), the state machine, the logger, the [`Session`] (name, logger,
+//! state, clock, and the model-independent logic) and the variable types.
+//! The methods mirror the FMI functions. An instance writes its model's
+//! part (the required methods: its session, time, values, stepping and FMU
+//! states); the default methods do the rest through its [`Session`].
 
 #![forbid(unsafe_code)]
 
 use super::config::{kind_of, Kind, CONFIG_FILE};
-use super::hinge_instance::{HingeInstance, HingeSavedState};
-use super::instance::{FmiError, FmiResult, Instance};
+use super::hinge::{HingeInstance, HingeSavedState};
+use super::instance::Instance;
 use super::logger::{LogSink, Logger};
 use super::resources;
 use super::saved_state::SavedState;
+use super::session::{FmiResult, Session};
 use super::state_machine::{Function, MachineState};
 use super::types::{Status, StatusKind};
+use super::variables::{Value, VarType};
 
 /// A saved FMU state of either kind of instance.
 #[derive(Clone, Debug, PartialEq)]
@@ -34,7 +37,7 @@ pub enum ComponentState {
 
 impl ComponentState {
     /// The serialised form (each kind has its own magic, version, model
-    /// hash and checksum, see `saved_state` and `hinge_instance`).
+    /// hash and checksum, see `saved_state`).
     pub fn to_bytes(&self) -> Vec<u8> {
         match self {
             ComponentState::Tissue(s) => s.to_bytes(),
@@ -48,31 +51,31 @@ pub type Body<'a> = &'a mut dyn FnMut(&mut dyn Component) -> FmiResult<Status>;
 
 /// An FMU instance as `ffi` sees it.
 pub trait Component: Send {
-    /// The current state of the FMI state machine.
-    fn machine_state(&self) -> MachineState;
+    // ----- what each model writes ---------------------------------------
+
+    fn session(&self) -> &Session;
+    fn session_mut(&mut self) -> &mut Session;
     /// Runs `body` if `f` is allowed in the current state; logs and applies
-    /// the outcome of an error.
+    /// the outcome of an error (through [`super::session::call`]).
     fn call(&mut self, f: Function, body: Body<'_>) -> Status;
-    /// After a panic inside a call: error state and a message.
-    fn on_panic(&mut self, f: Function, message: &str);
-    /// Logs an error found before the instance could act on it.
-    fn log_error(&self, message: &str);
 
-    fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> FmiResult<Status>;
-    fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> FmiResult<Status>;
-    fn enter_initialization_mode(&mut self) -> FmiResult<Status>;
-    fn exit_initialization_mode(&mut self) -> FmiResult<Status>;
-    fn terminate(&mut self) -> FmiResult<Status>;
-    fn reset(&mut self) -> FmiResult<Status>;
+    /// The model's time (s).
+    fn time(&self) -> f64;
+    /// Internal steps taken since the start.
+    fn internal_steps(&self) -> u64;
+    /// `fmi2SetupExperiment` after the checks: the model's clock to `start`.
+    fn start_clock(&mut self, start: f64);
+    /// The settings in force, for the log of `fmi2ExitInitializationMode`.
+    fn settings_summary(&self) -> String;
+    /// `fmi2Reset`: the model back to its start values (the session follows).
+    fn reset_model(&mut self) -> FmiResult<()>;
 
-    fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> FmiResult<Status>;
-    fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> FmiResult<Status>;
-    fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> FmiResult<Status>;
+    /// The values of variables of type `ty`, refusing any other.
+    fn get_values(&self, vrs: &[u32], ty: VarType) -> FmiResult<Vec<Value>>;
+    /// Sets variables (all of the values' type), all or none.
+    fn set_values(&mut self, vrs: &[u32], values: Vec<Value>) -> FmiResult<Status>;
     /// There are no String variables: refuses any value reference.
     fn no_strings(&mut self, vrs: &[u32]) -> FmiResult<Status>;
-    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmiResult<Status>;
-    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> FmiResult<Status>;
-    fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> FmiResult<Status>;
     fn set_real_input_derivatives(
         &mut self,
         vrs: &[u32],
@@ -81,13 +84,96 @@ pub trait Component: Send {
     ) -> FmiResult<Status>;
 
     fn do_step(&mut self, t: f64, step: f64) -> FmiResult<Status>;
-    fn get_status(&mut self, kind: StatusKind) -> FmiResult<Status>;
-    fn get_real_status(&mut self, kind: StatusKind) -> FmiResult<f64>;
-    fn get_boolean_status(&mut self, kind: StatusKind) -> FmiResult<bool>;
 
     fn save(&self) -> ComponentState;
     fn restore(&mut self, s: &ComponentState) -> FmiResult<Status>;
     fn deserialize(&self, bytes: &[u8]) -> FmiResult<ComponentState>;
+
+    // ----- shared (the session) -----------------------------------------
+
+    /// The current state of the FMI state machine.
+    fn machine_state(&self) -> MachineState {
+        self.session().machine
+    }
+    /// After a panic inside a call: error state and a message.
+    fn on_panic(&mut self, f: Function, message: &str) {
+        self.session_mut().on_panic(f, message)
+    }
+    /// Logs an error found before the instance could act on it.
+    fn log_error(&self, message: &str) {
+        self.session().log_error(message)
+    }
+    fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> FmiResult<Status> {
+        self.session_mut().set_debug_logging(on, categories, true)
+    }
+    fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> FmiResult<Status> {
+        self.session_mut().setup_experiment(start, stop)?;
+        self.start_clock(start);
+        Ok(Status::Ok)
+    }
+    fn enter_initialization_mode(&mut self) -> FmiResult<Status> {
+        self.session_mut().enter_initialization_mode();
+        Ok(Status::Ok)
+    }
+    fn exit_initialization_mode(&mut self) -> FmiResult<Status> {
+        let (t, summary) = (self.time(), self.settings_summary());
+        self.session_mut().exit_initialization_mode(t, &summary);
+        Ok(Status::Ok)
+    }
+    fn terminate(&mut self) -> FmiResult<Status> {
+        let (t, steps) = (self.time(), self.internal_steps());
+        self.session_mut().terminate(t, steps);
+        Ok(Status::Ok)
+    }
+    fn reset(&mut self) -> FmiResult<Status> {
+        self.reset_model()?;
+        self.session_mut().reset();
+        Ok(Status::Ok)
+    }
+
+    fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> FmiResult<Status> {
+        for (o, v) in out.iter_mut().zip(self.get_values(vrs, VarType::Real)?) {
+            if let Value::Real(x) = v {
+                *o = x;
+            }
+        }
+        Ok(Status::Ok)
+    }
+    fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> FmiResult<Status> {
+        for (o, v) in out.iter_mut().zip(self.get_values(vrs, VarType::Integer)?) {
+            if let Value::Integer(x) = v {
+                *o = x;
+            }
+        }
+        Ok(Status::Ok)
+    }
+    fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> FmiResult<Status> {
+        for (o, v) in out.iter_mut().zip(self.get_values(vrs, VarType::Boolean)?) {
+            if let Value::Boolean(x) = v {
+                *o = x;
+            }
+        }
+        Ok(Status::Ok)
+    }
+    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmiResult<Status> {
+        self.set_values(vrs, values.iter().map(|&x| Value::Real(x)).collect())
+    }
+    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> FmiResult<Status> {
+        self.set_values(vrs, values.iter().map(|&x| Value::Integer(x)).collect())
+    }
+    fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> FmiResult<Status> {
+        self.set_values(vrs, values.iter().map(|&x| Value::Boolean(x)).collect())
+    }
+
+    fn get_status(&mut self, kind: StatusKind) -> FmiResult<Status> {
+        self.session().get_status(kind)
+    }
+    fn get_real_status(&mut self, kind: StatusKind) -> FmiResult<f64> {
+        self.session().get_real_status(kind)
+    }
+    fn get_boolean_status(&mut self, kind: StatusKind) -> FmiResult<bool> {
+        self.session().get_boolean_status(kind)
+    }
 }
 
 /// `fmi2Instantiate` after the pointer checks: the instance of the kind
@@ -107,104 +193,12 @@ pub fn instantiate(
             format!("{} is not a valid FMU configuration: {e}", path.display())
         })
     });
+    let logger = Logger::new(sink, logging_on);
     match kind {
         // a missing or unreadable fmu.json is reported by the tissue loader
-        Ok(Kind::Tissue) | Err(_) => {
-            Instance::instantiate(name, guid, resource_location, sink, logging_on)
-                .map(|i| Box::new(i) as Box<dyn Component>)
-        }
-        Ok(Kind::Hinge) => {
-            HingeInstance::instantiate(name, guid, resource_location, sink, logging_on)
-                .map(|i| Box::new(i) as Box<dyn Component>)
-        }
-    }
-}
-
-/// The tissue instance, by forwarding to its own methods.
-impl Component for Instance {
-    fn machine_state(&self) -> MachineState {
-        Instance::state(self)
-    }
-    fn call(&mut self, f: Function, body: Body<'_>) -> Status {
-        Instance::call(self, f, |i| body(i))
-    }
-    fn on_panic(&mut self, f: Function, message: &str) {
-        Instance::on_panic(self, f, message)
-    }
-    fn log_error(&self, message: &str) {
-        Instance::log_error(self, message)
-    }
-    fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> FmiResult<Status> {
-        Instance::set_debug_logging(self, on, categories)
-    }
-    fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> FmiResult<Status> {
-        Instance::setup_experiment(self, start, stop)
-    }
-    fn enter_initialization_mode(&mut self) -> FmiResult<Status> {
-        Instance::enter_initialization_mode(self)
-    }
-    fn exit_initialization_mode(&mut self) -> FmiResult<Status> {
-        Instance::exit_initialization_mode(self)
-    }
-    fn terminate(&mut self) -> FmiResult<Status> {
-        Instance::terminate(self)
-    }
-    fn reset(&mut self) -> FmiResult<Status> {
-        Instance::reset(self)
-    }
-    fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> FmiResult<Status> {
-        Instance::get_real(self, vrs, out)
-    }
-    fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> FmiResult<Status> {
-        Instance::get_integer(self, vrs, out)
-    }
-    fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> FmiResult<Status> {
-        Instance::get_boolean(self, vrs, out)
-    }
-    fn no_strings(&mut self, vrs: &[u32]) -> FmiResult<Status> {
-        Instance::no_strings(self, vrs)
-    }
-    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmiResult<Status> {
-        Instance::set_real(self, vrs, values)
-    }
-    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> FmiResult<Status> {
-        Instance::set_integer(self, vrs, values)
-    }
-    fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> FmiResult<Status> {
-        Instance::set_boolean(self, vrs, values)
-    }
-    fn set_real_input_derivatives(
-        &mut self,
-        vrs: &[u32],
-        orders: &[i32],
-        values: &[f64],
-    ) -> FmiResult<Status> {
-        Instance::set_real_input_derivatives(self, vrs, orders, values)
-    }
-    fn do_step(&mut self, t: f64, step: f64) -> FmiResult<Status> {
-        Instance::do_step(self, t, step)
-    }
-    fn get_status(&mut self, kind: StatusKind) -> FmiResult<Status> {
-        Instance::get_status(self, kind)
-    }
-    fn get_real_status(&mut self, kind: StatusKind) -> FmiResult<f64> {
-        Instance::get_real_status(self, kind)
-    }
-    fn get_boolean_status(&mut self, kind: StatusKind) -> FmiResult<bool> {
-        Instance::get_boolean_status(self, kind)
-    }
-    fn save(&self) -> ComponentState {
-        ComponentState::Tissue(Instance::save(self))
-    }
-    fn restore(&mut self, s: &ComponentState) -> FmiResult<Status> {
-        match s {
-            ComponentState::Tissue(s) => Instance::restore(self, s),
-            ComponentState::Hinge(_) => Err(FmiError::rejected(
-                "the FMU state belongs to another model (a hinge FMU's state given to a tissue FMU)",
-            )),
-        }
-    }
-    fn deserialize(&self, bytes: &[u8]) -> FmiResult<ComponentState> {
-        Instance::deserialize(self, bytes).map(ComponentState::Tissue)
+        Ok(Kind::Tissue) | Err(_) => Instance::instantiate(name, guid, resource_location, logger)
+            .map(|i| Box::new(i) as Box<dyn Component>),
+        Ok(Kind::Hinge) => HingeInstance::instantiate(name, guid, resource_location, logger)
+            .map(|i| Box::new(i) as Box<dyn Component>),
     }
 }

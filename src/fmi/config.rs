@@ -92,6 +92,22 @@ fn c_identifier(name: &str) -> Result<(), String> {
     }
 }
 
+/// The text of a configuration: pretty JSON and a final newline.
+fn pretty_json(c: &impl Serialize) -> String {
+    let mut s = serde_json::to_string_pretty(c).expect("config serialises");
+    s.push('\n');
+    s
+}
+
+/// Every configuration's checks: the name a C identifier, a model file.
+fn name_and_model(name: &str, model: &str) -> Result<(), String> {
+    c_identifier(name)?;
+    if model.is_empty() {
+        return Err("the model file name is empty".into());
+    }
+    Ok(())
+}
+
 /// `resources/fmu.json` of a hinge FMU.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -112,20 +128,14 @@ impl HingeConfig {
     }
 
     pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).expect("config serialises");
-        s.push('\n');
-        s
+        pretty_json(self)
     }
 
     pub fn validate(&self) -> Result<(), String> {
         if self.kind != Kind::Hinge {
             return Err("a hinge FMU configuration needs \"kind\": \"hinge\"".into());
         }
-        c_identifier(&self.name)?;
-        if self.model.is_empty() {
-            return Err("the model file name is empty".into());
-        }
-        Ok(())
+        name_and_model(&self.name, &self.model)
     }
 }
 
@@ -165,18 +175,13 @@ impl FmuConfig {
     }
 
     pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).expect("config serialises");
-        s.push('\n');
-        s
+        pretty_json(self)
     }
 
     /// The name must be a C identifier (it names the shared library and,
     /// for source FMUs, prefixes the functions).
     pub fn validate(&self) -> Result<(), String> {
-        c_identifier(&self.name)?;
-        if self.model.is_empty() {
-            return Err("the model file name is empty".into());
-        }
+        name_and_model(&self.name, &self.model)?;
         if self.target_set.is_empty() {
             return Err("the target set name is empty".into());
         }

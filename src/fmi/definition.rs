@@ -71,6 +71,12 @@ pub fn guid(config: &FmuConfig, model: &Model) -> String {
         config.target_set,
         model.hash
     );
+    guid_of_key(&key)
+}
+
+/// `{8-4-4-4-12}` hex digits from two FNV-1a hashes of `key` (every kind
+/// of FMU makes its key of its layout version, configuration and model).
+pub fn guid_of_key(key: &str) -> String {
     let a = fnv1a(key.as_bytes());
     let b = fnv1a(format!("{key}|second half").as_bytes());
     let hex = format!("{a:016x}{b:016x}");

@@ -11,7 +11,7 @@
 //!   refused;
 //! - turns the C arguments into slices and strings and calls the safe
 //!   [`Component`] (a tissue [`super::instance::Instance`] or a hinge
-//!   [`super::hinge_instance::HingeInstance`], chosen at `fmi2Instantiate`
+//!   [`super::hinge::HingeInstance`], chosen at `fmi2Instantiate`
 //!   by `resources/fmu.json`'s `kind`) through [`Component::call`] (state
 //!   machine first).
 //!
@@ -30,7 +30,7 @@
 #![allow(clippy::missing_safety_doc)]
 
 use super::component::{Component, ComponentState};
-use super::instance::{FmiError, FmiResult};
+use super::session::{FmiError, FmiResult};
 use super::logger::LogSink;
 use super::state_machine::Function;
 use super::types::*;

@@ -3,17 +3,7 @@
 //! slices and strings and calls these methods through [`Instance::call`],
 //! which checks the state machine first.
 //!
-//! Errors come in three kinds ([`FmiError`]):
-//! - *rejected* calls (wrong state, unknown value reference, wrong type, a
-//!   NaN or infinite value, a NULL pointer, a bad argument): fmi2Error with
-//!   a message, and **nothing changes**: the instance stays in its state
-//!   and can be used with valid arguments;
-//! - *discarded* steps (the step diverged or the factorisation failed):
-//!   fmi2Discard, state stepFailed, the outputs and
-//!   `fmi2GetRealStatus(fmi2LastSuccessfulTime)` show the last good state;
-//!   restore a saved state or call fmi2Reset to go on;
-//! - *failures* (an internal error or panic): fmi2Error and state error;
-//!   fmi2Reset or fmi2SetFMUstate bring the instance back.
+//! Errors: see [`super::session`] (rejected, discarded, failed).
 //!
 //! Inputs: a target input set at the current time is the target at that
 //! time; with an order-1 input derivative it moves with that velocity
@@ -26,72 +16,24 @@
 
 #![forbid(unsafe_code)]
 
+use super::component::{Body, Component, ComponentState};
 use super::config::Exciters;
 use super::definition::FmuDefinition;
-use super::logger::{Category, LogSink, Logger};
+use super::logger::{Category, Logger};
 use super::resources;
 use super::saved_state::SavedState;
+use super::session::{self, FmiError, FmiResult, Session};
 use super::state_machine::{Function, MachineState};
-use super::types::{Status, StatusKind};
+use super::types::Status;
 use super::variables::{Binding, Causality, Param, Settings, Value, VarType, Variability, Variable};
 use crate::integrator::StepError;
 use crate::sim::{Mode, Simulation};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
-/// Why a call did not return fmi2OK.
-#[derive(Clone, Debug, PartialEq)]
-pub struct FmiError {
-    pub status: Status,
-    pub message: String,
-    /// the state the instance goes to (`None`: unchanged)
-    pub next: Option<MachineState>,
-}
-
-impl FmiError {
-    /// Refused without any change.
-    pub fn rejected(message: impl Into<String>) -> FmiError {
-        FmiError {
-            status: Status::Error,
-            message: message.into(),
-            next: None,
-        }
-    }
-
-    /// Failed: the instance goes to the error state.
-    pub fn failed(message: impl Into<String>) -> FmiError {
-        FmiError {
-            status: Status::Error,
-            message: message.into(),
-            next: Some(MachineState::Error),
-        }
-    }
-
-    /// Not supported in this situation (e.g. a status kind): fmi2Discard, no change.
-    pub fn discard(message: impl Into<String>) -> FmiError {
-        FmiError {
-            status: Status::Discard,
-            message: message.into(),
-            next: None,
-        }
-    }
-}
-
-pub type FmiResult<T> = Result<T, FmiError>;
-
-/// Relative tolerance on communication points (masters pass step sizes as
-/// differences of times).
-pub const TIME_TOLERANCE: f64 = 1e-9;
-
-fn close(a: f64, b: f64) -> bool {
-    (a - b).abs() <= TIME_TOLERANCE * 1f64.max(a.abs()).max(b.abs())
-}
-
 pub struct Instance {
-    pub name: String,
     pub def: Arc<FmuDefinition>,
-    logger: Logger,
-    machine: MachineState,
+    session: Session,
     sim: Simulation,
     settings: Settings,
     defaults: Settings,
@@ -101,9 +43,6 @@ pub struct Instance {
     derivative_set: Vec<bool>,
     /// per frame pose component: (time, value) of the last value set
     pose_history: Vec<Option<(f64, f64)>>,
-    start_time: f64,
-    stop_time: Option<f64>,
-    last_successful_time: f64,
     resource_dir: String,
 }
 
@@ -114,26 +53,14 @@ impl Instance {
         name: &str,
         guid: &str,
         resource_location: &str,
-        sink: Option<Box<dyn LogSink>>,
-        logging_on: bool,
+        logger: Logger,
     ) -> Result<Instance, (String, Logger)> {
-        let logger = Logger::new(sink, logging_on);
-        let result = (|| {
-            let dir = resources::resource_dir(resource_location)?;
-            let def = resources::load(&dir)?;
-            if def.guid != guid {
-                return Err(format!(
-                    "the GUID {guid:?} does not match this FMU's {:?} (model {:?} in {}): the modelDescription.xml and the resources do not belong together",
-                    def.guid,
-                    def.config.name,
-                    dir.display()
-                ));
-            }
-            Ok((def, dir))
-        })();
-        let (def, dir) = match result {
+        let loaded = resources::load_checked(resource_location, guid, resources::load, |d| {
+            (d.guid.clone(), format!("model {:?}", d.config.name))
+        });
+        let (def, dir) = match loaded {
             Ok(x) => x,
-            Err(e) => return Err((format!("fmi2Instantiate: {e}"), logger)),
+            Err(e) => return Err((e, logger)),
         };
         match Instance::new(name, Arc::new(def), logger, dir.display().to_string()) {
             Ok(i) => Ok(i),
@@ -156,22 +83,17 @@ impl Instance {
         let n_pose = 6 * def.model.frames.len();
         let n = 3 * def.variables.n_points + n_pose;
         let inst = Instance {
-            name: name.to_string(),
-            logger,
-            machine: MachineState::Instantiated,
+            session: Session::new(name, logger),
             sim,
             settings: defaults.clone(),
             defaults,
             value_set: vec![false; n],
             derivative_set: vec![false; n],
             pose_history: vec![None; n_pose],
-            start_time: 0.0,
-            stop_time: None,
-            last_successful_time: 0.0,
             resource_dir,
             def,
         };
-        inst.event(&format!(
+        inst.session.event(&format!(
             "instantiated {:?}: model {:?}, {} exciters ({}), {} target points of set {:?}, {} variables; resources in {}",
             inst.def.config.name,
             inst.def.model.name,
@@ -195,7 +117,7 @@ impl Instance {
     }
 
     pub fn state(&self) -> MachineState {
-        self.machine
+        self.session.machine
     }
 
     pub fn simulation(&self) -> &Simulation {
@@ -203,11 +125,7 @@ impl Instance {
     }
 
     pub fn logger(&self) -> &Logger {
-        &self.logger
-    }
-
-    fn event(&self, message: &str) {
-        self.logger.log(Status::Ok, Category::Events, message);
+        &self.session.logger
     }
 
     /// Runs `body` if `f` is allowed in the current state; logs and applies
@@ -217,148 +135,10 @@ impl Instance {
         f: Function,
         body: impl FnOnce(&mut Instance) -> FmiResult<Status>,
     ) -> Status {
-        if let Err(m) = f.check(self.machine) {
-            self.logger.status(Status::Error, &m);
-            return Status::Error;
-        }
-        match body(self) {
-            Ok(s) => s,
-            Err(e) => {
-                self.logger
-                    .status(e.status, &format!("{}: {}", f.name(), e.message));
-                if let Some(next) = e.next {
-                    self.machine = next;
-                }
-                e.status
-            }
-        }
-    }
-
-    /// After a panic inside a call: error state and a message.
-    pub fn on_panic(&mut self, f: Function, message: &str) {
-        self.machine = MachineState::Error;
-        self.logger.status(
-            Status::Error,
-            &format!(
-                "{}: internal error (panic: {message}); the instance is in the error state: call fmi2Reset or restore a saved FMU state",
-                f.name()
-            ),
-        );
-    }
-
-    /// Logs an error that happened before the instance could be reached
-    /// (e.g. a NULL argument found by `ffi`).
-    pub fn log_error(&self, message: &str) {
-        self.logger.status(Status::Error, message);
-    }
-
-    // ----- life cycle -------------------------------------------------
-
-    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> FmiResult<Status> {
-        let unknown = self.logger.set_debug_logging(on, categories);
-        if unknown.is_empty() {
-            Ok(Status::Ok)
-        } else {
-            let msg = format!(
-                "fmi2SetDebugLogging: unknown log categories ignored: {} (known: {}, {})",
-                unknown.join(", "),
-                Category::ALL
-                    .iter()
-                    .map(|c| c.name())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                Category::ALL_NAME
-            );
-            self.logger.status(Status::Warning, &msg);
-            Ok(Status::Warning)
-        }
-    }
-
-    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> FmiResult<Status> {
-        if !start.is_finite() {
-            return Err(FmiError::rejected(format!(
-                "startTime {start} is not finite"
-            )));
-        }
-        if let Some(s) = stop {
-            if !(s.is_finite() && s >= start) {
-                return Err(FmiError::rejected(format!(
-                    "stopTime {s} is not finite or before startTime {start}"
-                )));
-            }
-        }
-        self.start_time = start;
-        self.stop_time = stop;
-        self.sim.state.time = start;
-        self.sim.target_time = start;
-        self.last_successful_time = start;
-        Ok(Status::Ok)
-    }
-
-    pub fn enter_initialization_mode(&mut self) -> FmiResult<Status> {
-        self.machine = MachineState::InitializationMode;
-        self.event("entered initialization mode");
-        Ok(Status::Ok)
-    }
-
-    pub fn exit_initialization_mode(&mut self) -> FmiResult<Status> {
-        self.machine = MachineState::StepComplete;
-        self.last_successful_time = self.sim.state.time;
-        self.event(&format!(
-            "exited initialization mode at t = {} s: mode {}, h = {} s",
-            self.sim.state.time,
-            match self.settings.mode {
-                Mode::Inverse => "inverse",
-                Mode::Forward => "forward",
-            },
-            self.settings.h
-        ));
-        Ok(Status::Ok)
-    }
-
-    pub fn terminate(&mut self) -> FmiResult<Status> {
-        self.machine = MachineState::Terminated;
-        self.event(&format!(
-            "terminated at t = {} s after {} internal steps",
-            self.sim.state.time, self.sim.state.steps
-        ));
-        Ok(Status::Ok)
-    }
-
-    pub fn reset(&mut self) -> FmiResult<Status> {
-        let sim =
-            Instance::fresh_simulation(&self.def, &self.defaults).map_err(FmiError::failed)?;
-        self.sim = sim;
-        self.settings = self.defaults.clone();
-        self.value_set.iter_mut().for_each(|b| *b = false);
-        self.derivative_set.iter_mut().for_each(|b| *b = false);
-        self.pose_history.iter_mut().for_each(|h| *h = None);
-        self.start_time = 0.0;
-        self.stop_time = None;
-        self.last_successful_time = 0.0;
-        self.machine = MachineState::Instantiated;
-        self.event("reset: back to the instantiated state with the start values");
-        Ok(Status::Ok)
+        session::call(self, |i| &mut i.session, f, body)
     }
 
     // ----- variables ----------------------------------------------------
-
-    fn variable(&self, vr: u32, ty: VarType) -> FmiResult<&Variable> {
-        let v = self.def.variables.get(vr).ok_or_else(|| {
-            FmiError::rejected(format!(
-                "unknown value reference {vr} (this FMU has no variable with it)"
-            ))
-        })?;
-        if v.ty != ty {
-            return Err(FmiError::rejected(format!(
-                "value reference {vr} is {} ({}), not a {} variable",
-                v.name,
-                v.ty.name(),
-                ty.name()
-            )));
-        }
-        Ok(v)
-    }
 
     fn now(&self) -> f64 {
         self.sim.state.time
@@ -410,69 +190,18 @@ impl Instance {
         }
     }
 
-    fn get_values(&self, vrs: &[u32], ty: VarType) -> FmiResult<Vec<Value>> {
-        let mut markers = None;
-        vrs.iter()
-            .map(|&vr| Ok(self.value(self.variable(vr, ty)?, &mut markers)))
-            .collect()
-    }
-
-    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> FmiResult<Status> {
-        for (o, v) in out.iter_mut().zip(self.get_values(vrs, VarType::Real)?) {
-            if let Value::Real(x) = v {
-                *o = x;
-            }
-        }
-        Ok(Status::Ok)
-    }
-
-    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> FmiResult<Status> {
-        for (o, v) in out.iter_mut().zip(self.get_values(vrs, VarType::Integer)?) {
-            if let Value::Integer(x) = v {
-                *o = x;
-            }
-        }
-        Ok(Status::Ok)
-    }
-
-    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> FmiResult<Status> {
-        for (o, v) in out.iter_mut().zip(self.get_values(vrs, VarType::Boolean)?) {
-            if let Value::Boolean(x) = v {
-                *o = x;
-            }
-        }
-        Ok(Status::Ok)
-    }
-
-    /// There are no String variables: any value reference is unknown.
-    pub fn no_strings(&mut self, vrs: &[u32]) -> FmiResult<Status> {
-        match vrs.first() {
-            None => Ok(Status::Ok),
-            Some(&vr) => match self.def.variables.get(vr) {
-                None => Err(FmiError::rejected(format!(
-                    "unknown value reference {vr} (this FMU has no String variables)"
-                ))),
-                Some(v) => Err(FmiError::rejected(format!(
-                    "value reference {vr} is {} ({}); this FMU has no String variables",
-                    v.name,
-                    v.ty.name()
-                ))),
-            },
-        }
-    }
-
     /// May this variable be set now?
     fn settable(&self, v: &Variable) -> FmiResult<()> {
         match v.causality {
             Causality::Output => Err(FmiError::rejected(format!("{} is an output: outputs cannot be set", v.name))),
             Causality::Parameter
                 if v.variability == Variability::Fixed
-                    && !matches!(self.machine, MachineState::Instantiated | MachineState::InitializationMode) =>
+                    && !matches!(self.session.machine, MachineState::Instantiated | MachineState::InitializationMode) =>
             {
                 Err(FmiError::rejected(format!(
                     "{} is a fixed parameter: it can only be set before fmi2ExitInitializationMode (state is {})",
                     v.name,
-                    self.machine.name()
+                    self.session.machine.name()
                 )))
             }
             _ => Ok(()),
@@ -485,12 +214,165 @@ impl Instance {
         self.sim.rebase_inputs(t);
     }
 
+    /// The pose rates a step from `t` uses for the components set without a
+    /// derivative: the difference of the last two poses set (0 for the
+    /// first); `None` keeps the rate. Refuses a pose that would not stay
+    /// finite over the step.
+    fn pose_rates(&self, t: f64) -> FmiResult<Vec<[Option<f64>; 6]>> {
+        let mut rates = Vec::new();
+        for (f, frame) in self.def.model.frames.iter().enumerate() {
+            let pose = self.sim.frame_poses_at(t).remove(f).to_array();
+            let mut r = [None; 6];
+            for (k, rk) in r.iter_mut().enumerate() {
+                let i = self.pose_flag(f, k);
+                if self.value_set[i] && !self.derivative_set[i] {
+                    *rk = Some(match self.pose_history[6 * f + k] {
+                        Some((t0, x0)) if t - t0 > 0.0 => (pose[k] - x0) / (t - t0),
+                        _ => 0.0,
+                    });
+                }
+                if !rk.unwrap_or(self.sim.frame_rates[f].to_array()[k]).is_finite() {
+                    return Err(FmiError::rejected(format!(
+                        "the rate of the pose of frame {:?} (component {k}) is not finite",
+                        frame.name
+                    )));
+                }
+            }
+            rates.push(r);
+        }
+        Ok(rates)
+    }
+
+    // ----- FMU state (the tissue's own type) ------------------------------
+
+    pub fn save(&self) -> SavedState {
+        SavedState {
+            model_hash: self.def.model.hash,
+            clock: self.session.clock(),
+            settings: self.settings.clone(),
+            value_set: self.value_set.clone(),
+            derivative_set: self.derivative_set.clone(),
+            pose_history: self.pose_history.clone(),
+            snapshot: self.sim.snapshot(),
+        }
+    }
+
+    pub fn restore(&mut self, s: &SavedState) -> FmiResult<Status> {
+        if s.model_hash != self.def.model.hash {
+            return Err(FmiError::rejected("the FMU state belongs to another model"));
+        }
+        if s.value_set.len() != self.value_set.len()
+            || s.derivative_set.len() != self.derivative_set.len()
+            || s.pose_history.len() != self.pose_history.len()
+        {
+            return Err(FmiError::rejected(
+                "the FMU state does not fit this model (target counts differ)",
+            ));
+        }
+        self.sim.restore(&s.snapshot).map_err(FmiError::rejected)?;
+        s.settings
+            .apply(&mut self.sim)
+            .map_err(|e| FmiError::failed(format!("restoring the parameters failed: {e}")))?;
+        self.settings = s.settings.clone();
+        self.value_set.clone_from(&s.value_set);
+        self.derivative_set.clone_from(&s.derivative_set);
+        self.pose_history.clone_from(&s.pose_history);
+        self.session.restore(&s.clock, self.sim.state.time);
+        Ok(Status::Ok)
+    }
+
+    pub fn deserialize(&self, bytes: &[u8]) -> FmiResult<SavedState> {
+        let s = SavedState::from_bytes(bytes, self.def.model.hash, &self.defaults)
+            .map_err(FmiError::rejected)?;
+        let snap = &s.snapshot;
+        let model = &self.def.model;
+        let fits = snap.state.q.len() == model.rest.len()
+            && snap.state.u.len() == model.rest.len()
+            && snap.state.activation.len() == model.n_exciters()
+            && snap.excitation.len() == model.n_exciters()
+            && snap.targets.len() == self.def.variables.n_points
+            && snap.target_velocities.len() == self.def.variables.n_points
+            && s.value_set.len() == self.value_set.len()
+            && s.pose_history.len() == self.pose_history.len()
+            && snap.state.frames.len() == model.frames.len();
+        if !fits {
+            return Err(FmiError::rejected(
+                "the saved state's sizes do not fit this model",
+            ));
+        }
+        Ok(s)
+    }
+}
+
+/// The tissue's part of the FMI functions (the rest: the defaults of
+/// [`Component`] through the session).
+impl Component for Instance {
+    fn session(&self) -> &Session {
+        &self.session
+    }
+
+    fn session_mut(&mut self) -> &mut Session {
+        &mut self.session
+    }
+
+    fn call(&mut self, f: Function, body: Body<'_>) -> Status {
+        Instance::call(self, f, |i| body(i))
+    }
+
+    fn time(&self) -> f64 {
+        self.sim.state.time
+    }
+
+    fn internal_steps(&self) -> u64 {
+        self.sim.state.steps
+    }
+
+    fn start_clock(&mut self, start: f64) {
+        self.sim.state.time = start;
+        self.sim.target_time = start;
+    }
+
+    fn settings_summary(&self) -> String {
+        format!(
+            "mode {}, h = {} s",
+            match self.settings.mode {
+                Mode::Inverse => "inverse",
+                Mode::Forward => "forward",
+            },
+            self.settings.h
+        )
+    }
+
+    fn reset_model(&mut self) -> FmiResult<()> {
+        let sim =
+            Instance::fresh_simulation(&self.def, &self.defaults).map_err(FmiError::failed)?;
+        self.sim = sim;
+        self.settings = self.defaults.clone();
+        self.value_set.iter_mut().for_each(|b| *b = false);
+        self.derivative_set.iter_mut().for_each(|b| *b = false);
+        self.pose_history.iter_mut().for_each(|h| *h = None);
+        Ok(())
+    }
+
+    fn get_values(&self, vrs: &[u32], ty: VarType) -> FmiResult<Vec<Value>> {
+        let mut markers = None;
+        vrs.iter()
+            .map(|&vr| Ok(self.value(self.def.variables.typed(vr, ty)?, &mut markers)))
+            .collect()
+    }
+
+
+    fn no_strings(&mut self, vrs: &[u32]) -> FmiResult<Status> {
+        self.def.variables.no_strings(vrs)
+    }
+
+
     fn set_values(&mut self, vrs: &[u32], values: Vec<Value>) -> FmiResult<Status> {
         let ty = values.first().map(|v| v.ty());
         // validate everything first: a refused call changes nothing
         let mut plan = Vec::with_capacity(vrs.len());
         for (&vr, &val) in vrs.iter().zip(&values) {
-            let v = self.variable(vr, ty.expect("non-empty"))?;
+            let v = self.def.variables.typed(vr, ty.expect("non-empty"))?;
             self.settable(v)?;
             match (v.binding, val) {
                 (_, Value::Real(x)) if !x.is_finite() => {
@@ -545,23 +427,12 @@ impl Instance {
         Ok(Status::Ok)
     }
 
-    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmiResult<Status> {
-        self.set_values(vrs, values.iter().map(|&x| Value::Real(x)).collect())
-    }
-
-    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> FmiResult<Status> {
-        self.set_values(vrs, values.iter().map(|&x| Value::Integer(x)).collect())
-    }
-
-    pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> FmiResult<Status> {
-        self.set_values(vrs, values.iter().map(|&x| Value::Boolean(x)).collect())
-    }
 
     /// `fmi2SetRealInputDerivatives`: order 1 on a target input is its
     /// velocity (m/s), on a frame pose input its rate (m/s, rad/s).
     /// Derivatives of the excitation inputs and orders above 1 are ignored
     /// (fmi2Warning).
-    pub fn set_real_input_derivatives(
+    fn set_real_input_derivatives(
         &mut self,
         vrs: &[u32],
         orders: &[i32],
@@ -570,7 +441,7 @@ impl Instance {
         let mut plan = Vec::new();
         let mut ignored = Vec::new();
         for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(values) {
-            let v = self.variable(vr, VarType::Real)?;
+            let v = self.def.variables.typed(vr, VarType::Real)?;
             if v.causality != Causality::Input {
                 return Err(FmiError::rejected(format!(
                     "{} is not an input: only inputs have input derivatives",
@@ -619,33 +490,15 @@ impl Instance {
                 "fmi2SetRealInputDerivatives: ignored (only first derivatives of the target inputs are used): {}",
                 ignored.join(", ")
             );
-            self.logger.status(Status::Warning, &msg);
+            self.session.logger.status(Status::Warning, &msg);
             Ok(Status::Warning)
         }
     }
 
-    // ----- stepping ----------------------------------------------------
 
-    pub fn do_step(&mut self, t: f64, step: f64) -> FmiResult<Status> {
-        if !(t.is_finite() && step.is_finite() && step > 0.0) {
-            return Err(FmiError::rejected(format!(
-                "currentCommunicationPoint = {t} s and communicationStepSize = {step} s: both must be finite and the step positive"
-            )));
-        }
+    fn do_step(&mut self, t: f64, step: f64) -> FmiResult<Status> {
+        self.session.check_step(t, step, self.now())?;
         let now = self.now();
-        if !close(t, now) {
-            return Err(FmiError::rejected(format!(
-                "currentCommunicationPoint {t} s is not the FMU's time {now} s (a master that wants to go back restores a saved FMU state)"
-            )));
-        }
-        if let Some(stop) = self.stop_time {
-            if !(t + step <= stop || close(t + step, stop)) {
-                return Err(FmiError::rejected(format!(
-                    "the step to {} s goes beyond the stopTime {stop} s",
-                    t + step
-                )));
-            }
-        }
         // the targets over the step, extrapolated with the velocities the
         // step will use, must stay finite
         let t_end = t + step;
@@ -692,10 +545,10 @@ impl Instance {
         let steps0 = self.sim.state.steps;
         let wall = std::time::Instant::now();
         let result = self.sim.advance(step);
-        self.last_successful_time = self.sim.state.time;
+        self.session.last_successful_time = self.sim.state.time;
         match result {
             Ok(summary) => {
-                self.logger.log(
+                self.session.logger.log(
                     Status::Ok,
                     Category::Step,
                     &format!(
@@ -708,7 +561,7 @@ impl Instance {
                     ),
                 );
                 if self.sim.mode == Mode::Inverse && summary.qp_status > 0 {
-                    self.logger.status(
+                    self.session.logger.status(
                         Status::Warning,
                         &format!(
                             "fmi2DoStep: the QP of the last internal step before t = {} s ended with status {} ({}); the activations are the best effort",
@@ -721,15 +574,11 @@ impl Instance {
                 }
                 Ok(Status::Ok)
             }
-            Err(e @ (StepError::Diverged(_) | StepError::Factorisation(_) | StepError::TooLong(_))) => Err(FmiError {
-                status: Status::Discard,
-                message: format!(
+            Err(e @ (StepError::Diverged(_) | StepError::Factorisation(_) | StepError::TooLong(_))) => Err(FmiError::step_failed(format!(
                     "the step from {t} s to {} s was not completed ({e}); the outputs show the last good state at t = {} s (fmi2LastSuccessfulTime); restore a saved FMU state (e.g. to retry with a smaller h) or call fmi2Reset",
                     t + step,
                     self.sim.state.time
-                ),
-                next: Some(MachineState::StepFailed),
-            }),
+            ))),
             Err(e) => Err(FmiError::failed(format!(
                 "the step from {t} s failed at t = {} s: {e}",
                 self.sim.state.time
@@ -737,131 +586,22 @@ impl Instance {
         }
     }
 
-    /// The pose rates a step from `t` uses for the components set without a
-    /// derivative: the difference of the last two poses set (0 for the
-    /// first); `None` keeps the rate. Refuses a pose that would not stay
-    /// finite over the step.
-    fn pose_rates(&self, t: f64) -> FmiResult<Vec<[Option<f64>; 6]>> {
-        let mut rates = Vec::new();
-        for (f, frame) in self.def.model.frames.iter().enumerate() {
-            let pose = self.sim.frame_poses_at(t).remove(f).to_array();
-            let mut r = [None; 6];
-            for (k, rk) in r.iter_mut().enumerate() {
-                let i = self.pose_flag(f, k);
-                if self.value_set[i] && !self.derivative_set[i] {
-                    *rk = Some(match self.pose_history[6 * f + k] {
-                        Some((t0, x0)) if t - t0 > 0.0 => (pose[k] - x0) / (t - t0),
-                        _ => 0.0,
-                    });
-                }
-                if !rk.unwrap_or(self.sim.frame_rates[f].to_array()[k]).is_finite() {
-                    return Err(FmiError::rejected(format!(
-                        "the rate of the pose of frame {:?} (component {k}) is not finite",
-                        frame.name
-                    )));
-                }
-            }
-            rates.push(r);
-        }
-        Ok(rates)
+
+    fn save(&self) -> ComponentState {
+        ComponentState::Tissue(Instance::save(self))
     }
 
-    pub fn get_status(&mut self, kind: StatusKind) -> FmiResult<Status> {
-        Err(FmiError::discard(format!(
-            "{} is not available: this FMU steps synchronously (fmi2GetStatus)",
-            kind.name()
-        )))
-    }
-
-    pub fn get_real_status(&mut self, kind: StatusKind) -> FmiResult<f64> {
-        match kind {
-            StatusKind::LastSuccessfulTime => Ok(self.last_successful_time),
-            k => Err(FmiError::discard(format!(
-                "{} is not a Real status",
-                k.name()
-            ))),
+    fn restore(&mut self, s: &ComponentState) -> FmiResult<Status> {
+        match s {
+            ComponentState::Tissue(s) => Instance::restore(self, s),
+            ComponentState::Hinge(_) => Err(FmiError::rejected(
+                "the FMU state belongs to another model (a hinge FMU's state given to a tissue FMU)",
+            )),
         }
     }
 
-    pub fn get_boolean_status(&mut self, kind: StatusKind) -> FmiResult<bool> {
-        match kind {
-            StatusKind::Terminated => Ok(false),
-            k => Err(FmiError::discard(format!(
-                "{} is not a Boolean status",
-                k.name()
-            ))),
-        }
-    }
-
-    // ----- FMU state ---------------------------------------------------
-
-    pub fn save(&self) -> SavedState {
-        SavedState {
-            model_hash: self.def.model.hash,
-            machine: self.machine,
-            settings: self.settings.clone(),
-            value_set: self.value_set.clone(),
-            derivative_set: self.derivative_set.clone(),
-            pose_history: self.pose_history.clone(),
-            start_time: self.start_time,
-            stop_time: self.stop_time,
-            last_successful_time: self.last_successful_time,
-            snapshot: self.sim.snapshot(),
-        }
-    }
-
-    pub fn restore(&mut self, s: &SavedState) -> FmiResult<Status> {
-        if s.model_hash != self.def.model.hash {
-            return Err(FmiError::rejected("the FMU state belongs to another model"));
-        }
-        if s.value_set.len() != self.value_set.len()
-            || s.derivative_set.len() != self.derivative_set.len()
-            || s.pose_history.len() != self.pose_history.len()
-        {
-            return Err(FmiError::rejected(
-                "the FMU state does not fit this model (target counts differ)",
-            ));
-        }
-        self.sim.restore(&s.snapshot).map_err(FmiError::rejected)?;
-        s.settings
-            .apply(&mut self.sim)
-            .map_err(|e| FmiError::failed(format!("restoring the parameters failed: {e}")))?;
-        self.settings = s.settings.clone();
-        self.value_set.clone_from(&s.value_set);
-        self.derivative_set.clone_from(&s.derivative_set);
-        self.pose_history.clone_from(&s.pose_history);
-        self.start_time = s.start_time;
-        self.stop_time = s.stop_time;
-        self.last_successful_time = s.last_successful_time;
-        self.machine = s.machine;
-        self.event(&format!(
-            "FMU state restored: t = {} s, state {}",
-            self.sim.state.time,
-            self.machine.name()
-        ));
-        Ok(Status::Ok)
-    }
-
-    pub fn deserialize(&self, bytes: &[u8]) -> FmiResult<SavedState> {
-        let s = SavedState::from_bytes(bytes, self.def.model.hash, &self.defaults)
-            .map_err(FmiError::rejected)?;
-        let snap = &s.snapshot;
-        let model = &self.def.model;
-        let fits = snap.state.q.len() == model.rest.len()
-            && snap.state.u.len() == model.rest.len()
-            && snap.state.activation.len() == model.n_exciters()
-            && snap.excitation.len() == model.n_exciters()
-            && snap.targets.len() == self.def.variables.n_points
-            && snap.target_velocities.len() == self.def.variables.n_points
-            && s.value_set.len() == self.value_set.len()
-            && s.pose_history.len() == self.pose_history.len()
-            && snap.state.frames.len() == model.frames.len();
-        if !fits {
-            return Err(FmiError::rejected(
-                "the saved state's sizes do not fit this model",
-            ));
-        }
-        Ok(s)
+    fn deserialize(&self, bytes: &[u8]) -> FmiResult<ComponentState> {
+        Instance::deserialize(self, bytes).map(ComponentState::Tissue)
     }
 }
 
@@ -898,7 +638,7 @@ mod tests {
             i.exit_initialization_mode()
         });
         let saved = inst.save();
-        inst.machine = MachineState::Error;
+        inst.session.machine = MachineState::Error;
         assert_eq!(
             inst.call(Function::SetReal, |i| i
                 .set_real(&[super::super::variables::VR_TARGET_BASE], &[0.0])),
@@ -926,7 +666,7 @@ mod tests {
             Status::Ok
         );
         assert_eq!(inst.state(), MachineState::StepComplete);
-        inst.machine = MachineState::Error;
+        inst.session.machine = MachineState::Error;
         assert_eq!(inst.call(Function::Reset, |i| i.reset()), Status::Ok);
         assert_eq!(inst.state(), MachineState::Instantiated);
     }

@@ -7,15 +7,16 @@
 //! | [`types`] | the C types of the standard |
 //! | [`state_machine`] | allowed states per function |
 //! | [`component`] | the [`component::Component`] trait `ffi` calls, and the choice of instance by `fmu.json`'s `kind` |
-//! | [`instance`] | one instance: the simulation, parameters, inputs, stepping, FMU states |
-//! | [`hinge_instance`] | the instance of a hinge FMU (`jaw.fmu`): a rigid body on a hinge |
-//! | [`variables`] | the variable table (single source of truth) and the parameter values |
+//! | [`session`] | what every instance shares: name, logger, machine state, clock, [`session::FmiError`] and the model-independent logic |
+//! | [`instance`] | one tissue instance: the simulation, parameters, inputs, stepping, FMU states |
+//! | [`hinge`] | a hinge FMU (`jaw.fmu`): a rigid body on a hinge (variables, definition, instance, FMU state) |
+//! | [`variables`] | the variable type and table (single source of truth) and the tissue's parameter values |
 //! | [`ports`] | the frames' pose inputs and wrench outputs (coupling with bones) |
 //! | [`model_description`] | `modelDescription.xml` generated from the table |
 //! | [`definition`] | an FMU's configuration, model, variable table and GUID |
 //! | [`config`] | `resources/fmu.json` and the catalogue of FMUs |
 //! | [`resources`] | `fmuResourceLocation` URIs and loading the resources |
-//! | [`saved_state`] | FMU states and their versioned, checked serialised form |
+//! | [`saved_state`] | FMU states, and the versioned, checked framing every kind's serialised form uses |
 //! | [`logger`] | log categories and message escaping |
 //!
 //! No global mutable state: every instance owns its model, simulation and
@@ -28,18 +29,19 @@ pub mod component;
 pub mod config;
 pub mod definition;
 pub mod ffi;
-pub mod hinge_instance;
+pub mod hinge;
 pub mod instance;
 pub mod logger;
 pub mod model_description;
 pub mod ports;
 pub mod resources;
 pub mod saved_state;
+pub mod session;
 pub mod state_machine;
 pub mod types;
 pub mod variables;
 
 pub use config::{Catalogue, CatalogueEntry, Exciters, FmuConfig, HingeConfig, HingeEntry, Kind, SystemEntry};
-pub use hinge_instance::HingeDefinition;
+pub use hinge::HingeDefinition;
 pub use definition::FmuDefinition;
 pub use model_description::model_description;

@@ -16,15 +16,15 @@
 //! step it compares the markers with the current inputs).
 //!
 //! The writer itself ([`write_model_description`]) takes an identity, the
-//! units and a list of [`VariableXml`]: the tissue FMUs pass their
+//! units, the variables and their initial dependencies: the tissue FMUs pass their
 //! [`super::variables::VariableTable`], the hinge FMU
-//! (`super::hinge_instance`) its own table.
+//! ([`super::hinge`]) its own table of the same [`Variable`] type.
 
 #![forbid(unsafe_code)]
 
 use super::definition::FmuDefinition;
 use super::logger::Category;
-use super::variables::{Binding, Causality, Initial, Value, VarType, Variability, Variable, UNITS};
+use super::variables::{Binding, Causality, Variable, UNITS};
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, BytesText, Event};
 use quick_xml::Writer;
 
@@ -81,44 +81,6 @@ pub struct Identity<'a> {
     pub can_interpolate_inputs: bool,
 }
 
-/// One `<ScalarVariable>` and its `<InitialUnknowns>` dependencies.
-pub struct VariableXml<'a> {
-    pub name: &'a str,
-    pub value_reference: u32,
-    pub ty: VarType,
-    pub causality: Causality,
-    pub variability: Variability,
-    pub initial: Option<Initial>,
-    pub start: Option<Value>,
-    pub unit: Option<&'a str>,
-    pub min: Option<Value>,
-    pub max: Option<Value>,
-    pub description: &'a str,
-    /// for an output: the 1-based indices of the variables its initial
-    /// value depends on (`<InitialUnknowns>`)
-    pub initial_dependencies: Vec<usize>,
-}
-
-impl<'a> VariableXml<'a> {
-    /// The XML facts of a tissue variable (no initial dependencies).
-    pub fn of(v: &'a Variable) -> VariableXml<'a> {
-        VariableXml {
-            name: &v.name,
-            value_reference: v.value_reference,
-            ty: v.ty,
-            causality: v.causality,
-            variability: v.variability,
-            initial: v.initial,
-            start: v.start,
-            unit: v.unit,
-            min: v.min,
-            max: v.max,
-            description: &v.description,
-            initial_dependencies: Vec::new(),
-        }
-    }
-}
-
 /// The `modelDescription.xml` text of a tissue FMU.
 pub fn model_description(def: &FmuDefinition) -> String {
     let model = &def.model;
@@ -144,17 +106,6 @@ pub fn model_description(def: &FmuDefinition) -> String {
         .filter(|(_, v)| matches!(v.binding, Binding::Target { .. }))
         .map(|(k, _)| k + 1)
         .collect();
-    let vars: Vec<VariableXml> = table
-        .variables
-        .iter()
-        .map(|v| {
-            let mut x = VariableXml::of(v);
-            if v.binding == Binding::TrackingError {
-                x.initial_dependencies = targets.clone();
-            }
-            x
-        })
-        .collect();
     write_model_description(
         &Identity {
             name: &def.config.name,
@@ -163,15 +114,22 @@ pub fn model_description(def: &FmuDefinition) -> String {
             can_interpolate_inputs: true,
         },
         &UNITS,
-        &vars,
+        &table.variables,
+        |v| match v.binding {
+            Binding::TrackingError => targets.clone(),
+            _ => Vec::new(),
+        },
     )
 }
 
-/// The `modelDescription.xml` text of any FMU of this library.
-pub fn write_model_description(
+/// The `modelDescription.xml` text of any FMU of this library;
+/// `initial_dependencies` gives, for an output, the 1-based indices of the
+/// variables its initial value depends on (`<InitialUnknowns>`).
+pub fn write_model_description<B>(
     id: &Identity,
     units: &[(&str, [i32; 3])],
-    vars: &[VariableXml],
+    vars: &[Variable<B>],
+    initial_dependencies: impl Fn(&Variable<B>) -> Vec<usize>,
 ) -> String {
     let mut x = Xml {
         w: Writer::new_with_indent(Vec::new(), b' ', 2),
@@ -252,7 +210,7 @@ pub fn write_model_description(
     }
     x.end("ModelVariables");
     x.start("ModelStructure", &[]);
-    let outputs: Vec<(usize, &VariableXml)> = vars
+    let outputs: Vec<(usize, &Variable<B>)> = vars
         .iter()
         .enumerate()
         .filter(|(_, v)| v.causality == Causality::Output)
@@ -265,7 +223,7 @@ pub fn write_model_description(
     x.end("Outputs");
     x.start("InitialUnknowns", &[]);
     for (index, v) in &outputs {
-        let deps: Vec<String> = v.initial_dependencies.iter().map(|i| i.to_string()).collect();
+        let deps: Vec<String> = initial_dependencies(v).iter().map(|i| i.to_string()).collect();
         x.empty(
             "Unknown",
             &[a("index", index), a("dependencies", deps.join(" "))],
@@ -279,11 +237,11 @@ pub fn write_model_description(
     text
 }
 
-fn scalar_variable(x: &mut Xml, v: &VariableXml) {
+fn scalar_variable<B>(x: &mut Xml, v: &Variable<B>) {
     let mut attrs = vec![
-        a("name", v.name),
+        a("name", &v.name),
         a("valueReference", v.value_reference),
-        a("description", v.description),
+        a("description", &v.description),
     ];
     attrs.push(a("causality", v.causality.name()));
     attrs.push(a("variability", v.variability.name()));

@@ -122,6 +122,31 @@ pub fn load(dir: &Path) -> Result<FmuDefinition, String> {
         .map_err(|e| format!("model file {}: {e}", model_path.display()))
 }
 
+/// `fmi2Instantiate` before the instance: the resources folder of
+/// `location`, the definition `load` reads from it, and the GUID check;
+/// `identity` gives the definition's GUID and what the message calls it
+/// (e.g. `model "tongue"`). Errors start with `fmi2Instantiate: `.
+pub fn load_checked<D>(
+    location: &str,
+    guid: &str,
+    load: impl FnOnce(&Path) -> Result<D, String>,
+    identity: impl FnOnce(&D) -> (String, String),
+) -> Result<(D, PathBuf), String> {
+    let result = (|| {
+        let dir = resource_dir(location)?;
+        let def = load(&dir)?;
+        let (own, what) = identity(&def);
+        if own != guid {
+            return Err(format!(
+                "the GUID {guid:?} does not match this FMU's {own:?} ({what} in {}): the modelDescription.xml and the resources do not belong together",
+                dir.display()
+            ));
+        }
+        Ok((def, dir))
+    })();
+    result.map_err(|e| format!("fmi2Instantiate: {e}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -24,9 +24,15 @@
 //! Bytes with another magic, another format version, a wrong checksum or
 //! length (corrupted or truncated) or another model's hash are refused with
 //! a message saying which.
+//!
+//! The framing ([`Framing`], [`write`], [`read`]) and the payload's
+//! [`Reader`] serve every kind of FMU: the hinge FMU's state
+//! (`super::hinge::saved_state`) has the same framing with its own magic
+//! and payload.
 
 #![forbid(unsafe_code)]
 
+use super::session::Clock;
 use super::state_machine::MachineState;
 use super::variables::Settings;
 use crate::model::fnv1a;
@@ -34,13 +40,193 @@ use crate::sim::Snapshot;
 
 pub const MAGIC: &[u8; 8] = b"HSTATFMU";
 pub const FORMAT_VERSION: u32 = 2;
-const HEADER: usize = 40;
+pub const HEADER: usize = 40;
 
-/// A saved FMU state.
+/// What tells one kind's serialised states from another's.
+pub struct Framing {
+    pub magic: &'static [u8; 8],
+    pub version: u32,
+    /// who the wrong-magic message names ("this FMU")
+    pub owner: &'static str,
+    /// the payload's length when it is fixed
+    pub fixed_len: Option<usize>,
+}
+
+/// The tissue FMUs' framing.
+pub const TISSUE: Framing = Framing {
+    magic: MAGIC,
+    version: FORMAT_VERSION,
+    owner: "this FMU",
+    fixed_len: None,
+};
+
+/// The framed bytes: header (magic, version, zero, model hash, length,
+/// checksum) and payload.
+pub fn write(f: &Framing, model_hash: u64, payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(HEADER + payload.len());
+    out.extend_from_slice(f.magic);
+    out.extend_from_slice(&f.version.to_le_bytes());
+    out.extend_from_slice(&0u32.to_le_bytes());
+    out.extend_from_slice(&model_hash.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    let sum = checksum(&out, payload);
+    out.extend_from_slice(&sum.to_le_bytes());
+    out.extend_from_slice(payload);
+    out
+}
+
+/// Checks the framing of `bytes` (`model_hash` is the receiving
+/// instance's) and parses the payload with `parse`.
+pub fn read<T>(
+    f: &Framing,
+    bytes: &[u8],
+    model_hash: u64,
+    parse: impl FnOnce(&mut Reader<'_>) -> Result<T, String>,
+) -> Result<T, String> {
+    if bytes.len() < HEADER {
+        return Err(format!(
+            "{} bytes are too short for a saved FMU state (the header alone is {HEADER})",
+            bytes.len()
+        ));
+    }
+    if &bytes[0..8] != f.magic {
+        return Err(format!(
+            "the bytes are not a saved state of {} (wrong magic)",
+            f.owner
+        ));
+    }
+    let u32_at = |k: usize| u32::from_le_bytes(bytes[k..k + 4].try_into().expect("4 bytes"));
+    let u64_at = |k: usize| u64::from_le_bytes(bytes[k..k + 8].try_into().expect("8 bytes"));
+    let version = u32_at(8);
+    if version != f.version {
+        return Err(format!(
+            "saved state format version {version} is not supported (this FMU reads version {})",
+            f.version
+        ));
+    }
+    let len = u64_at(24);
+    let present = bytes.len() - HEADER;
+    match f.fixed_len {
+        None if len != present as u64 => {
+            return Err(format!(
+                "saved state is truncated or corrupted: the header announces {len} payload bytes, {present} are present"
+            ))
+        }
+        Some(n) if len != present as u64 || len != n as u64 => {
+            return Err(format!(
+                "saved state is truncated or corrupted: {present} payload bytes (header: {len}, expected {n})"
+            ))
+        }
+        _ => {}
+    }
+    let payload = &bytes[HEADER..];
+    if checksum(&bytes[..32], payload) != u64_at(32) {
+        return Err("saved state is corrupted (checksum mismatch)".into());
+    }
+    let hash = u64_at(16);
+    if hash != model_hash {
+        return Err(format!(
+            "saved state belongs to another model (model hash {hash:016x}, this FMU's model is {model_hash:016x})"
+        ));
+    }
+    parse(&mut Reader { p: payload, pos: 0 }).map_err(|e| format!("saved state is invalid: {e}"))
+}
+
+fn checksum(header: &[u8], payload: &[u8]) -> u64 {
+    let mut all = Vec::with_capacity(header.len() + payload.len());
+    all.extend_from_slice(header);
+    all.extend_from_slice(payload);
+    fnv1a(&all)
+}
+
+/// Reads a payload front to back.
+pub struct Reader<'a> {
+    p: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    pub fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        let b = self.p.get(self.pos..self.pos + n).ok_or("truncated")?;
+        self.pos += n;
+        Ok(b)
+    }
+
+    pub fn u64(&mut self) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().expect("8")))
+    }
+
+    pub fn f64(&mut self) -> Result<f64, String> {
+        Ok(f64::from_le_bytes(self.take(8)?.try_into().expect("8")))
+    }
+
+    pub fn flag(&mut self) -> Result<bool, String> {
+        Ok(self.take(1)?[0] != 0)
+    }
+
+    /// A count of at most the payload's length.
+    pub fn count(&mut self, what: &str) -> Result<usize, String> {
+        let n = self.u64()?;
+        usize::try_from(n)
+            .ok()
+            .filter(|&n| n <= self.p.len())
+            .ok_or(format!("impossible {what} count"))
+    }
+
+    /// What is left.
+    pub fn rest(&mut self) -> &'a [u8] {
+        let r = &self.p[self.pos..];
+        self.pos = self.p.len();
+        r
+    }
+
+    /// The state-machine state ([`put_machine`]).
+    pub fn machine(&mut self) -> Result<MachineState, String> {
+        let code = u32::from_le_bytes(self.take(4)?.try_into().expect("4"));
+        self.take(4)?;
+        MachineState::from_code(code).ok_or(format!("unknown state-machine code {code}"))
+    }
+
+    /// The experiment's times ([`put_times`]) and the state they go with.
+    pub fn times(&mut self, machine: MachineState) -> Result<Clock, String> {
+        let start_time = self.f64()?;
+        let stop = self.f64()?;
+        let last_successful_time = self.f64()?;
+        let stop_defined = self.flag()?;
+        Ok(Clock {
+            machine,
+            start_time,
+            stop_time: stop_defined.then_some(stop),
+            last_successful_time,
+        })
+    }
+}
+
+/// The state-machine state: its code and 4 zero bytes.
+pub fn put_machine(p: &mut Vec<u8>, m: MachineState) {
+    p.extend_from_slice(&m.code().to_le_bytes());
+    p.extend_from_slice(&0u32.to_le_bytes());
+}
+
+/// Start, stop (NaN when undefined) and last successful time, then whether
+/// the stop time is defined (1 byte).
+pub fn put_times(p: &mut Vec<u8>, c: &Clock) {
+    for v in [
+        c.start_time,
+        c.stop_time.unwrap_or(f64::NAN),
+        c.last_successful_time,
+    ] {
+        p.extend_from_slice(&v.to_le_bytes());
+    }
+    p.push(c.stop_time.is_some() as u8);
+}
+
+/// A saved FMU state of a tissue instance.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SavedState {
     pub model_hash: u64,
-    pub machine: MachineState,
+    /// the state machine's state and the experiment's times
+    pub clock: Clock,
     pub settings: Settings,
     /// per target coordinate, then per frame pose component: set since the
     /// last step / its derivative set
@@ -48,25 +234,14 @@ pub struct SavedState {
     pub derivative_set: Vec<bool>,
     /// per frame pose component: (time, value) of the last value set
     pub pose_history: Vec<Option<(f64, f64)>>,
-    pub start_time: f64,
-    pub stop_time: Option<f64>,
-    pub last_successful_time: f64,
     pub snapshot: Snapshot,
 }
 
 impl SavedState {
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut p = Vec::new();
-        p.extend_from_slice(&self.machine.code().to_le_bytes());
-        p.extend_from_slice(&0u32.to_le_bytes());
-        for v in [
-            self.start_time,
-            self.stop_time.unwrap_or(f64::NAN),
-            self.last_successful_time,
-        ] {
-            p.extend_from_slice(&v.to_le_bytes());
-        }
-        p.push(self.stop_time.is_some() as u8);
+        put_machine(&mut p, self.clock.machine);
+        put_times(&mut p, &self.clock);
         self.settings.to_bytes(&mut p);
         p.extend_from_slice(&(self.value_set.len() as u64).to_le_bytes());
         p.extend(self.value_set.iter().map(|&b| b as u8));
@@ -79,17 +254,7 @@ impl SavedState {
             p.extend_from_slice(&v.to_le_bytes());
         }
         p.extend_from_slice(&self.snapshot.to_bytes());
-
-        let mut out = Vec::with_capacity(HEADER + p.len());
-        out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&0u32.to_le_bytes());
-        out.extend_from_slice(&self.model_hash.to_le_bytes());
-        out.extend_from_slice(&(p.len() as u64).to_le_bytes());
-        let sum = checksum(&out, &p);
-        out.extend_from_slice(&sum.to_le_bytes());
-        out.extend_from_slice(&p);
-        out
+        write(&TISSUE, self.model_hash, &p)
     }
 
     /// Parses serialised bytes, refusing another model (`model_hash` is the
@@ -99,98 +264,32 @@ impl SavedState {
         model_hash: u64,
         defaults: &Settings,
     ) -> Result<SavedState, String> {
-        if bytes.len() < HEADER {
-            return Err(format!(
-                "{} bytes are too short for a saved FMU state (the header alone is {HEADER})",
-                bytes.len()
-            ));
-        }
-        if &bytes[0..8] != MAGIC {
-            return Err("the bytes are not a saved state of this FMU (wrong magic)".into());
-        }
-        let u32_at = |k: usize| u32::from_le_bytes(bytes[k..k + 4].try_into().expect("4 bytes"));
-        let u64_at = |k: usize| u64::from_le_bytes(bytes[k..k + 8].try_into().expect("8 bytes"));
-        let version = u32_at(8);
-        if version != FORMAT_VERSION {
-            return Err(format!(
-                "saved state format version {version} is not supported (this FMU reads version {FORMAT_VERSION})"
-            ));
-        }
-        let len = u64_at(24);
-        if len != (bytes.len() - HEADER) as u64 {
-            return Err(format!(
-                "saved state is truncated or corrupted: the header announces {len} payload bytes, {} are present",
-                bytes.len() - HEADER
-            ));
-        }
-        let payload = &bytes[HEADER..];
-        if checksum(&bytes[..32], payload) != u64_at(32) {
-            return Err("saved state is corrupted (checksum mismatch)".into());
-        }
-        let hash = u64_at(16);
-        if hash != model_hash {
-            return Err(format!(
-                "saved state belongs to another model (model hash {hash:016x}, this FMU's model is {model_hash:016x})"
-            ));
-        }
-        parse_payload(payload, model_hash, defaults)
-            .map_err(|e| format!("saved state is invalid: {e}"))
+        read(&TISSUE, bytes, model_hash, |r| parse_payload(r, model_hash, defaults))
     }
 }
 
-fn checksum(header: &[u8], payload: &[u8]) -> u64 {
-    let mut all = Vec::with_capacity(header.len() + payload.len());
-    all.extend_from_slice(header);
-    all.extend_from_slice(payload);
-    fnv1a(&all)
-}
-
-fn parse_payload(p: &[u8], model_hash: u64, defaults: &Settings) -> Result<SavedState, String> {
-    let mut pos = 0usize;
-    let mut take = |n: usize| -> Result<&[u8], String> {
-        let b = p.get(pos..pos + n).ok_or("truncated")?;
-        pos += n;
-        Ok(b)
-    };
-    let machine_code = u32::from_le_bytes(take(4)?.try_into().expect("4"));
-    let machine = MachineState::from_code(machine_code)
-        .ok_or(format!("unknown state-machine code {machine_code}"))?;
-    take(4)?;
-    let f = |b: &[u8]| f64::from_le_bytes(b.try_into().expect("8"));
-    let start_time = f(take(8)?);
-    let stop = f(take(8)?);
-    let last_successful_time = f(take(8)?);
-    let stop_defined = take(1)?[0] != 0;
-    let settings = Settings::from_bytes(take(Settings::BYTES)?, defaults)?;
-    let n = u64::from_le_bytes(take(8)?.try_into().expect("8"));
-    let n = usize::try_from(n)
-        .ok()
-        .filter(|&n| n <= p.len())
-        .ok_or("impossible flag count")?;
-    let value_set = take(n)?.iter().map(|&b| b != 0).collect();
-    let derivative_set = take(n)?.iter().map(|&b| b != 0).collect();
-    let n = u64::from_le_bytes(take(8)?.try_into().expect("8"));
-    let n = usize::try_from(n)
-        .ok()
-        .filter(|&n| n <= p.len())
-        .ok_or("impossible pose count")?;
+fn parse_payload(r: &mut Reader<'_>, model_hash: u64, defaults: &Settings) -> Result<SavedState, String> {
+    let machine = r.machine()?;
+    let clock = r.times(machine)?;
+    let settings = Settings::from_bytes(r.take(Settings::BYTES)?, defaults)?;
+    let n = r.count("flag")?;
+    let value_set = r.take(n)?.iter().map(|&b| b != 0).collect();
+    let derivative_set = r.take(n)?.iter().map(|&b| b != 0).collect();
+    let n = r.count("pose")?;
     let mut pose_history = Vec::with_capacity(n);
     for _ in 0..n {
-        let set = take(1)?[0] != 0;
-        let (t, v) = (f(take(8)?), f(take(8)?));
+        let set = r.flag()?;
+        let (t, v) = (r.f64()?, r.f64()?);
         pose_history.push(set.then_some((t, v)));
     }
-    let snapshot = Snapshot::from_bytes(&p[pos..])?;
+    let snapshot = Snapshot::from_bytes(r.rest())?;
     Ok(SavedState {
         model_hash,
-        machine,
+        clock,
         settings,
         value_set,
         derivative_set,
         pose_history,
-        start_time,
-        stop_time: stop_defined.then_some(stop),
-        last_successful_time,
         snapshot,
     })
 }

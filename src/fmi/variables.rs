@@ -47,6 +47,8 @@ use crate::inverse::qp::QpBackend;
 use crate::inverse::{Controller, InverseParams, TrackingLaw};
 use crate::model::{Incompressibility, Model};
 use crate::sim::{Mode, Simulation};
+use super::session::{FmiError, FmiResult};
+use super::types::Status;
 use std::collections::HashMap;
 
 pub const VR_TRACKING_ERROR: u32 = 100;
@@ -164,7 +166,8 @@ impl Value {
         }
     }
 
-    fn to_bits(self) -> u64 {
+    /// The value's 64 bits (as FMU states store it).
+    pub fn to_bits(self) -> u64 {
         match self {
             Value::Real(v) => v.to_bits(),
             Value::Integer(v) => v as i64 as u64,
@@ -172,7 +175,7 @@ impl Value {
         }
     }
 
-    fn from_bits(ty: VarType, bits: u64) -> Value {
+    pub fn from_bits(ty: VarType, bits: u64) -> Value {
         match ty {
             VarType::Real => Value::Real(f64::from_bits(bits)),
             VarType::Integer => Value::Integer(bits as i64 as i32),
@@ -521,9 +524,10 @@ pub enum Binding {
     },
 }
 
-/// One scalar variable.
+/// One scalar variable; `B` is what it stands for in its model (the
+/// tissue's [`Binding`], the hinge's `HingeBinding`).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Variable {
+pub struct Variable<B = Binding> {
     pub name: String,
     pub value_reference: u32,
     pub ty: VarType,
@@ -536,7 +540,7 @@ pub struct Variable {
     pub min: Option<Value>,
     pub max: Option<Value>,
     pub description: String,
-    pub binding: Binding,
+    pub binding: B,
 }
 
 /// A structured-name component for an exciter name (see the module doc).
@@ -572,13 +576,92 @@ pub fn exciter_component(name: &str) -> String {
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 
-/// The variables of one FMU.
+/// Variables by value reference, in `<ModelVariables>` order.
+#[derive(Clone, Debug)]
+pub struct Variables<B> {
+    pub variables: Vec<Variable<B>>,
+    by_vr: HashMap<u32, usize>,
+}
+
+impl<B> Variables<B> {
+    /// Refuses a value reference used twice.
+    pub fn new(variables: Vec<Variable<B>>) -> Result<Variables<B>, String> {
+        let mut by_vr = HashMap::new();
+        for (k, var) in variables.iter().enumerate() {
+            if by_vr.insert(var.value_reference, k).is_some() {
+                return Err(format!(
+                    "value reference {} is used twice",
+                    var.value_reference
+                ));
+            }
+        }
+        Ok(Variables { variables, by_vr })
+    }
+
+    /// The variable with this value reference.
+    pub fn get(&self, vr: u32) -> Option<&Variable<B>> {
+        self.by_vr.get(&vr).map(|&k| &self.variables[k])
+    }
+
+    /// 1-based index in `<ModelVariables>` (what `<ModelStructure>` refers to).
+    pub fn index(&self, vr: u32) -> Option<usize> {
+        self.by_vr.get(&vr).map(|&k| k + 1)
+    }
+
+    pub fn by_name(&self, name: &str) -> Option<&Variable<B>> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+
+    /// The variable of a value reference given with type `ty` (an
+    /// `fmi2Get…`/`fmi2Set…` call), refusing an unknown one or another type.
+    pub fn typed(&self, vr: u32, ty: VarType) -> FmiResult<&Variable<B>> {
+        let v = self.get(vr).ok_or_else(|| {
+            FmiError::rejected(format!(
+                "unknown value reference {vr} (this FMU has no variable with it)"
+            ))
+        })?;
+        if v.ty != ty {
+            return Err(FmiError::rejected(format!(
+                "value reference {vr} is {} ({}), not a {} variable",
+                v.name,
+                v.ty.name(),
+                ty.name()
+            )));
+        }
+        Ok(v)
+    }
+
+    /// `fmi2GetString`/`fmi2SetString`: there are no String variables, any
+    /// value reference is refused.
+    pub fn no_strings(&self, vrs: &[u32]) -> FmiResult<Status> {
+        match vrs.first() {
+            None => Ok(Status::Ok),
+            Some(&vr) => Err(FmiError::rejected(match self.get(vr) {
+                None => format!("unknown value reference {vr} (this FMU has no String variables)"),
+                Some(v) => format!(
+                    "value reference {vr} is {} ({}); this FMU has no String variables",
+                    v.name,
+                    v.ty.name()
+                ),
+            })),
+        }
+    }
+}
+
+/// The variables of one tissue FMU (the list and its counts; the list's
+/// methods through `Deref`).
 #[derive(Clone, Debug)]
 pub struct VariableTable {
-    pub variables: Vec<Variable>,
-    by_vr: HashMap<u32, usize>,
+    pub list: Variables<Binding>,
     pub n_points: usize,
     pub n_exciters: usize,
+}
+
+impl std::ops::Deref for VariableTable {
+    type Target = Variables<Binding>;
+    fn deref(&self) -> &Variables<Binding> {
+        &self.list
+    }
 }
 
 impl VariableTable {
@@ -720,17 +803,9 @@ impl VariableTable {
             return Err(format!("{} frames are too many for the value reference layout", model.frames.len()));
         }
         v.extend(super::ports::port_variables(model));
-        let mut by_vr = HashMap::new();
-        for (k, var) in v.iter().enumerate() {
-            if by_vr.insert(var.value_reference, k).is_some() {
-                return Err(format!(
-                    "value reference {} is used twice",
-                    var.value_reference
-                ));
-            }
-        }
+        let list = Variables::new(v)?;
         let mut names = std::collections::HashSet::new();
-        for var in &v {
+        for var in &list.variables {
             if !names.insert(var.name.as_str()) {
                 return Err(format!(
                     "variable name {:?} is used twice (two exciters map to the same name)",
@@ -739,25 +814,10 @@ impl VariableTable {
             }
         }
         Ok(VariableTable {
-            variables: v,
-            by_vr,
+            list,
             n_points,
             n_exciters,
         })
-    }
-
-    /// The variable with this value reference.
-    pub fn get(&self, vr: u32) -> Option<&Variable> {
-        self.by_vr.get(&vr).map(|&k| &self.variables[k])
-    }
-
-    /// 1-based index in `<ModelVariables>` (what `<ModelStructure>` refers to).
-    pub fn index(&self, vr: u32) -> Option<usize> {
-        self.by_vr.get(&vr).map(|&k| k + 1)
-    }
-
-    pub fn by_name(&self, name: &str) -> Option<&Variable> {
-        self.variables.iter().find(|v| v.name == name)
     }
 }
 

@@ -44,10 +44,15 @@ def target_signals(path, scenario, times=None):
     if times is None:
         times = np.arange(0.0, STOP + STEP / 2, STEP)
     pos, _ = trajectory(scenario, rest, times)
-    names = target_names(len(rest))
+    return signals(times, pos)
+
+
+def signals(times, positions):
+    """fmpy input array: `positions[t, i, :]` on `target[i + 1].x|y|z`."""
+    names = target_names(positions.shape[1])
     sig = np.zeros(len(times), dtype=[("time", np.float64)] + [(n, np.float64) for n in names])
     sig["time"] = times
-    flat = pos.reshape(len(times), -1)
+    flat = positions.reshape(len(times), -1)
     for k, n in enumerate(names):
         sig[n] = flat[:, k]
     return sig

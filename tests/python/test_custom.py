@@ -12,6 +12,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from conftest import ROOT
+from fmu_helpers import signals
 
 CONFIG = ROOT / "fmu-build" / "custom-example.json"
 STEP = 0.01  # s
@@ -47,18 +48,6 @@ def rest_targets(md):
     v = {x.name: x for x in md.modelVariables}
     n = sum(1 for name in v if name.startswith("target[")) // 3
     return np.array([[float(v[f"target[{i}].{c}"].start) for c in "xyz"] for i in range(1, n + 1)])
-
-
-def signals(times, positions):
-    """fmpy input array: `positions[t, i, :]` on `target[i + 1].x|y|z`."""
-    n = positions.shape[1]
-    names = [f"target[{i}].{c}" for i in range(1, n + 1) for c in "xyz"]
-    sig = np.zeros(len(times), dtype=[("time", np.float64)] + [(name, np.float64) for name in names])
-    sig["time"] = times
-    flat = positions.reshape(len(times), -1)
-    for k, name in enumerate(names):
-        sig[name] = flat[:, k]
-    return sig
 
 
 def run(path, positions_of):
