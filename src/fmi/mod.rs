@@ -10,7 +10,8 @@
 //! | [`session`] | what every instance shares: name, logger, machine state, clock, [`session::FmiError`] and the model-independent logic |
 //! | [`instance`] | one tissue instance: the simulation, parameters, inputs, stepping, FMU states |
 //! | [`hinge`] | a hinge FMU (`jaw.fmu`): a rigid body on a hinge (variables, definition, instance, FMU state) |
-//! | [`variables`] | the variable type and table (single source of truth) and the tissue's parameter values |
+//! | [`variables`] | the variable type and table (single source of truth) |
+//! | [`settings`] | the tissue FMU's parameters and their values |
 //! | [`ports`] | the frames' pose inputs and wrench outputs (coupling with bones) |
 //! | [`model_description`] | `modelDescription.xml` generated from the table |
 //! | [`definition`] | an FMU's configuration, model, variable table and GUID |
@@ -37,6 +38,7 @@ pub mod ports;
 pub mod resources;
 pub mod saved_state;
 pub mod session;
+pub mod settings;
 pub mod state_machine;
 pub mod types;
 pub mod variables;
