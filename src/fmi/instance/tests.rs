@@ -1,0 +1,148 @@
+//! Unit tests of the tissue instance (state machine, panics, saved states,
+//! frame pose inputs).
+
+use super::*;
+use crate::fmi::config::FmuConfig;
+use crate::fmi::logger::testing::Capture;
+
+fn instance() -> (Instance, Capture) {
+    let config = FmuConfig {
+        name: "tentacle".into(),
+        model: "model.json".into(),
+        exciters: Exciters::File,
+        target_set: "tip".into(),
+    };
+    let def = FmuDefinition::from_json(config, &crate::model::tentacle::tentacle().to_json())
+        .unwrap();
+    let cap = Capture::default();
+    let logger = Logger::new(Some(Box::new(cap.clone())), false);
+    let inst = Instance::new("t", Arc::new(def), logger, "/nowhere".into())
+        .map_err(|e| e.0)
+        .unwrap();
+    (inst, cap)
+}
+
+#[test]
+fn error_state_allows_reset_and_restore_only() {
+    let (mut inst, cap) = instance();
+    inst.call(Function::EnterInitializationMode, |i| {
+        i.enter_initialization_mode()
+    });
+    inst.call(Function::ExitInitializationMode, |i| {
+        i.exit_initialization_mode()
+    });
+    let saved = inst.save();
+    inst.session.machine = MachineState::Error;
+    assert_eq!(
+        inst.call(Function::SetReal, |i| i
+            .set_real(&[super::super::variables::VR_TARGET_BASE], &[0.0])),
+        Status::Error
+    );
+    assert!(cap
+        .messages()
+        .last()
+        .unwrap()
+        .2
+        .contains("not allowed in state error"));
+    assert_eq!(
+        inst.call(Function::DoStep, |i| i.do_step(0.0, 0.01)),
+        Status::Error
+    );
+    let mut out = [0.0];
+    assert_eq!(
+        inst.call(Function::GetReal, |i| i
+            .get_real(&[super::super::variables::VR_TRACKING_ERROR], &mut out)),
+        Status::Ok
+    );
+    // restoring a state taken in stepComplete brings it back there
+    assert_eq!(
+        inst.call(Function::SetFmuState, |i| i.restore(&saved)),
+        Status::Ok
+    );
+    assert_eq!(inst.state(), MachineState::StepComplete);
+    inst.session.machine = MachineState::Error;
+    assert_eq!(inst.call(Function::Reset, |i| i.reset()), Status::Ok);
+    assert_eq!(inst.state(), MachineState::Instantiated);
+}
+
+/// The base frame's pose inputs: the rate from the last two poses set
+/// (zero for the first), from the input derivative when given; the
+/// attached nodes end each step exactly at the extrapolated pose; the
+/// wrench outputs are finite; a saved state keeps the pose history.
+#[test]
+fn frame_pose_inputs_extrapolate_and_survive_a_saved_state() {
+    use crate::fmi::ports::VR_FRAME_BASE;
+    let (mut inst, _) = instance();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let o = inst.def.model.frames[0].origin;
+    let (vr_x, vr_ry, vr_fz) = (VR_FRAME_BASE, VR_FRAME_BASE + 4, VR_FRAME_BASE + 8);
+    let h = 0.01;
+    let step = |inst: &mut Instance, k: usize, x: f64| {
+        let t = k as f64 * h;
+        inst.set_real(&[vr_x], &[x]).unwrap();
+        inst.do_step(t, h).unwrap();
+    };
+    // a linear motion of 0.1 m/s set as values only
+    step(&mut inst, 0, o.x);
+    assert_eq!(inst.sim.state.frames[0].position.x, o.x, "first pose: no rate yet");
+    step(&mut inst, 1, o.x + 0.001);
+    let end = inst.sim.state.frames[0];
+    assert!((end.position.x - (o.x + 0.002)).abs() < 1e-15, "{}", end.position.x);
+    let saved = inst.save();
+    step(&mut inst, 2, o.x + 0.002);
+    let frame = &inst.def.model.frames[0];
+    let pose = inst.sim.state.frames[0];
+    assert!((pose.position.x - (o.x + 0.003)).abs() < 1e-15);
+    for &n in &frame.nodes {
+        let x = pose.place(&frame.origin, &inst.def.model.rest[n]);
+        assert!((inst.sim.state.q[n] - x).norm() < 1e-15);
+    }
+    let mut f = [0.0; 3];
+    inst.get_real(&[vr_fz - 2, vr_fz - 1, vr_fz], &mut f).unwrap();
+    assert!(f.iter().all(|v| v.is_finite()) && f[0] != 0.0, "{f:?}");
+    let after = inst.sim.state.q.clone();
+    // restored, the same inputs give the same state bit for bit
+    inst.restore(&saved).unwrap();
+    step(&mut inst, 2, o.x + 0.002);
+    assert_eq!(inst.sim.state.q, after);
+    // a rotation rate from the input derivative
+    inst.set_real_input_derivatives(&[vr_ry], &[1], &[0.5]).unwrap();
+    inst.do_step(3.0 * h, h).unwrap();
+    let r = inst.sim.state.frames[0].rotation.y;
+    assert!((r - 0.5 * h).abs() < 1e-15, "{r}");
+    // a non-finite pose is refused, the instance stays usable
+    assert!(inst.set_real(&[vr_x], &[f64::NAN]).is_err());
+    assert!(inst.do_step(4.0 * h, h).is_ok());
+}
+
+#[test]
+fn panic_moves_to_the_error_state() {
+    let (mut inst, cap) = instance();
+    inst.on_panic(Function::DoStep, "boom");
+    assert_eq!(inst.state(), MachineState::Error);
+    let m = cap.messages();
+    assert!(m
+        .last()
+        .unwrap()
+        .2
+        .contains("fmi2DoStep: internal error (panic: boom)"));
+}
+
+#[test]
+fn saved_state_bytes_round_trip() {
+    let (mut inst, _) = instance();
+    inst.call(Function::EnterInitializationMode, |i| {
+        i.enter_initialization_mode()
+    });
+    inst.call(Function::ExitInitializationMode, |i| {
+        i.exit_initialization_mode()
+    });
+    assert!(inst.call(Function::DoStep, |i| i.do_step(0.0, 0.01)) <= Status::Warning);
+    let s = inst.save();
+    let bytes = s.to_bytes();
+    let back = inst.deserialize(&bytes).unwrap();
+    // timings are not saved, and the NaN residual compares unequal: compare bytes
+    assert_eq!(back.to_bytes(), bytes);
+    assert_eq!(back.snapshot.state, s.snapshot.state);
+}
