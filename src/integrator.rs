@@ -46,7 +46,6 @@ use faer::Mat;
 use nalgebra::Vector3;
 use std::time::Instant;
 
-
 /// Why a step failed. The state is left as it was before the step.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StepError {

@@ -54,6 +54,9 @@ const REFINEMENT_STEPS: usize = 1;
 pub enum KktError {
     /// A matrix value is NaN or infinite.
     NonFinite { position: usize },
+    /// The factors came out NaN or infinite (a matrix too ill-conditioned
+    /// for the regularised factorisation, e.g. after inverted elements).
+    NonFiniteFactor,
     /// faer reported a zero pivot.
     ZeroPivot { index: usize },
     /// The symbolic analysis failed (out of memory or bad pattern).
@@ -69,6 +72,10 @@ impl std::fmt::Display for KktError {
                     "KKT matrix has a non-finite value (stored entry {position})"
                 )
             }
+            KktError::NonFiniteFactor => write!(
+                f,
+                "KKT factorisation produced non-finite factors (the step matrix is too ill-conditioned)"
+            ),
             KktError::ZeroPivot { index } => {
                 write!(f, "KKT factorisation hit a zero pivot at row {index}")
             }
@@ -231,9 +238,9 @@ impl KktSolver {
                     KktError::ZeroPivot { index }
                 }
             })?;
-        // one vectorised pass: a NaN or ±∞ anywhere makes the sum non-finite
-        if !self.l_values.iter().sum::<f64>().is_finite() {
-            return Err(KktError::NonFinite { position: 0 });
+        // one vectorised pass: v·0 is 0 for a finite v and NaN for NaN or ±∞
+        if self.l_values.iter().map(|v| v * 0.0).sum::<f64>() != 0.0 {
+            return Err(KktError::NonFiniteFactor);
         }
         self.factorised = true;
         Ok(())

@@ -266,6 +266,7 @@ impl Simulation {
         let t0 = self.state.time;
         let mut result = Ok(self.last);
         let mut impulse = vec![Wrench::default(); self.model.frames.len()];
+        let mut origins: Vec<Vector3<f64>> = self.state.frames.iter().map(|p| p.position).collect();
         let mut done = 0;
         for k in 0..n {
             result = self.step();
@@ -273,8 +274,14 @@ impl Simulation {
                 break;
             }
             done += 1;
-            for (sum, w) in impulse.iter_mut().zip(&self.integrator.wrenches) {
-                *sum += w.scaled(duration / n as f64);
+            // each step's moment is about the frame's origin at its end: the
+            // sum so far moves to the new origin before the step is added,
+            // so the mean is about the origin at the end of the interval
+            for (f, w) in self.integrator.wrenches.iter().enumerate() {
+                let p = self.state.frames[f].position;
+                impulse[f].moment = impulse[f].moment_about(&origins[f], &p);
+                origins[f] = p;
+                impulse[f] += w.scaled(duration / n as f64);
             }
             // keep time exact: t0 + k·h_sub, end exactly at t_end
             self.state.time = if k + 1 == n {

@@ -266,4 +266,41 @@ fn inverse_control_holds_world_tip_targets_while_the_jaw_opens() {
         dev * 1e3
     );
     assert!(riding.last.tracking_error <= 1e-3);
+    assert!(dev <= 1e-3, "riding targets: the tip deviates {dev} m from the jaw's rigid motion");
+}
+
+/// Over a communication step of several internal steps, the mean moment is
+/// about the frame's origin at the end of the step: the same as combining
+/// the single steps' wrenches by hand (a base translating at 1 m/s).
+#[test]
+fn the_mean_wrench_of_a_long_step_is_about_the_final_origin() {
+    let model = Arc::new(Model::build(&hydrostat_fmu::model::tentacle::tentacle(), ExciterMode::File).unwrap());
+    let moving = |sim: &mut Simulation| {
+        sim.mode = Mode::Forward;
+        sim.excitation = vec![0.3; model.n_exciters()];
+        sim.frame_rates[0].position = Vector3::new(1.0, 0.0, 0.5);
+        sim.frame_rates[0].rotation = Vector3::new(0.0, 2.0, 0.0);
+    };
+    let (mut long, mut short) = (
+        Simulation::new(model.clone(), "tip").unwrap(),
+        Simulation::new(model.clone(), "tip").unwrap(),
+    );
+    moving(&mut long);
+    moving(&mut short);
+    long.advance(0.03).unwrap();
+    let mut parts = Vec::new();
+    for _ in 0..3 {
+        short.advance(0.01).unwrap();
+        parts.push((short.wrenches[0], short.state.frames[0].position));
+    }
+    let end = short.state.frames[0].position;
+    let mut sum = Wrench::default();
+    for (w, p) in &parts {
+        sum += Wrench { force: w.force, moment: w.moment_about(p, &end) }.scaled(1.0 / 3.0);
+    }
+    let (a, b) = (long.wrenches[0], sum);
+    println!("mean wrench over 3 steps: force {:?} N, moment {:?} N·m", a.force, a.moment);
+    assert!((a.force - b.force).norm() <= 1e-12 * b.force.norm());
+    assert!((a.moment - b.moment).norm() <= 1e-12 * b.moment.norm().max(1e-12));
+    assert_eq!(long.state.q, short.state.q);
 }

@@ -55,7 +55,7 @@ replaying recorded activations reproduces the motion.</li>\n\
 and <code>F.rotation.x|y|z</code> (rad, rotation vector about it, world axes; start values = the rest pose): the attached nodes follow \
 the frame exactly, moving within a step with the pose's input derivatives or, without them, with the difference of the last two poses set. \
 Outputs <code>F.force.x|y|z</code> (N) and <code>F.moment.x|y|z</code> (N·m): <b>the force the tissue exerts on the bone</b> and its \
-moment about the frame's current origin, world axes, averaged over the last communication step (at rest under gravity the forces of \
+moment about the frame's origin at the end of the last communication step (the position input extrapolated to then), world axes, averaged over that step (at rest under gravity the forces of \
 all frames add up to the tissue's weight). <code>target_frame = f</code> &gt; 0 makes the targets coordinates in the f-th frame's \
 rest coordinates (they ride on the bone); markers stay world coordinates.</li>\n\
 <li>A communication step may span several internal steps of at most <code>h</code> and may vary from call to call.</li>\n\

@@ -158,7 +158,7 @@
       <Unknown index="10" dependencies=""/>
       <Unknown index="11" dependencies=""/>
       <Unknown index="12" dependencies=""/>
-      <Unknown index="13" dependencies=""/>
+      <Unknown index="13" dependencies="20 21 22 23 24 25"/>
       <Unknown index="14" dependencies=""/>
       <Unknown index="15" dependencies=""/>
       <Unknown index="16" dependencies=""/>
@@ -172,7 +172,7 @@
     <InitialUnknowns>
       <Unknown index="8" dependencies=""/>
       <Unknown index="9" dependencies=""/>
-      <Unknown index="10" dependencies="2 3 4"/>
+      <Unknown index="10" dependencies="3 4 5"/>
       <Unknown index="11" dependencies="2 3 4 5 6 7"/>
       <Unknown index="12" dependencies=""/>
       <Unknown index="13" dependencies="20 21 22 23 24 25"/>

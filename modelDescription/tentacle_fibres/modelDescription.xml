@@ -86,7 +86,7 @@
     </ScalarVariable>
     <!-- 14 -->
     <ScalarVariable name="target_frame" valueReference="14" description="0 = the target inputs are world coordinates; f &gt; 0 = they are coordinates in the rest coordinates of the f-th attachment frame (1 = the first, e.g. the tongue&apos;s jaw), so the targets ride on that frame" causality="parameter" variability="tunable" initial="exact">
-      <Integer start="0" min="0"/>
+      <Integer start="0" min="0" max="1"/>
     </ScalarVariable>
     <!-- 15 -->
     <ScalarVariable name="target[1].x" valueReference="1000000" description="Target x position of point 1 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">

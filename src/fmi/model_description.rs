@@ -9,11 +9,11 @@
 //! derivatives, no asynchronous steps; not tied to a tool and instantiable
 //! many times per process.
 //!
-//! `<ModelStructure>`: every output is listed in `<Outputs>` with
-//! `dependencies=""` (the outputs are results of the last step: no direct
-//! feedthrough from inputs to outputs) and in `<InitialUnknowns>`; there
-//! only `tracking_error` depends on the target inputs (before the first
-//! step it compares the markers with the current inputs).
+//! `<ModelStructure>`: every output is listed in `<Outputs>` and in
+//! `<InitialUnknowns>`. The tissue's outputs are results of the last step
+//! (`dependencies=""` in `<Outputs>`: no direct feedthrough); initially only
+//! `tracking_error` depends on the target inputs (before the first step it
+//! compares the markers with the current inputs).
 //!
 //! The writer itself ([`write_model_description`]) takes an identity, the
 //! units, the variables and their initial dependencies: the tissue FMUs pass their
@@ -115,6 +115,7 @@ pub fn model_description(def: &FmuDefinition) -> String {
         },
         &UNITS,
         &table.variables,
+        |_| Vec::new(),
         |v| match v.binding {
             Binding::TrackingError => targets.clone(),
             _ => Vec::new(),
@@ -123,12 +124,15 @@ pub fn model_description(def: &FmuDefinition) -> String {
 }
 
 /// The `modelDescription.xml` text of any FMU of this library;
-/// `initial_dependencies` gives, for an output, the 1-based indices of the
-/// variables its initial value depends on (`<InitialUnknowns>`).
+/// `output_dependencies` gives, for an output, the 1-based indices of the
+/// inputs it depends on directly at a communication point (`<Outputs>`),
+/// `initial_dependencies` those of the variables its initial value depends
+/// on (`<InitialUnknowns>`).
 pub fn write_model_description<B>(
     id: &Identity,
     units: &[(&str, [i32; 3])],
     vars: &[Variable<B>],
+    output_dependencies: impl Fn(&Variable<B>) -> Vec<usize>,
     initial_dependencies: impl Fn(&Variable<B>) -> Vec<usize>,
 ) -> String {
     let mut x = Xml {
@@ -216,18 +220,22 @@ pub fn write_model_description<B>(
         .filter(|(_, v)| v.causality == Causality::Output)
         .map(|(k, v)| (k + 1, v))
         .collect();
+    let list = |deps: Vec<usize>| {
+        deps.iter()
+            .map(|i| i.to_string())
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
     x.start("Outputs", &[]);
-    for (index, _) in &outputs {
-        x.empty("Unknown", &[a("index", index), a("dependencies", "")]);
+    for (index, v) in &outputs {
+        let deps = list(output_dependencies(v));
+        x.empty("Unknown", &[a("index", index), a("dependencies", deps)]);
     }
     x.end("Outputs");
     x.start("InitialUnknowns", &[]);
     for (index, v) in &outputs {
-        let deps: Vec<String> = initial_dependencies(v).iter().map(|i| i.to_string()).collect();
-        x.empty(
-            "Unknown",
-            &[a("index", index), a("dependencies", deps.join(" "))],
-        );
+        let deps = list(initial_dependencies(v));
+        x.empty("Unknown", &[a("index", index), a("dependencies", deps)]);
     }
     x.end("InitialUnknowns");
     x.end("ModelStructure");

@@ -23,11 +23,19 @@
 //! between them (zero until a second pose arrives); a pose not set again
 //! keeps moving with its last rate.
 //!
+//! The pose set at a communication point is where the frame is then: the
+//! first internal step moves the attached nodes from where the last step
+//! left them (the previous pose extrapolated) to the new pose's path. Start
+//! in the rest pose: a different pose set before the first step is reached
+//! in the first internal step, as a jump of the attached nodes.
+//!
 //! **Wrench** (sign convention): the force the tissue exerts **on the
-//! bone** and its moment about the frame's current origin `p`
-//! (= `<frame>.position`), world axes, averaged over the last communication
-//! step (the impulse over the step divided by its length). At rest under
-//! gravity the forces of all frames add up to the tissue's weight.
+//! bone** and its moment about the frame's origin at the end of the last
+//! communication step (the position input extrapolated with its rate to
+//! then; for a jaw whose origin is the fixed hinge, the hinge), world axes,
+//! averaged over that step (the impulse over the step divided by its
+//! length). At rest under gravity the forces of all frames add up to the
+//! tissue's weight.
 
 #![forbid(unsafe_code)]
 

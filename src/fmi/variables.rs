@@ -375,7 +375,11 @@ impl VariableTable {
                 start: Some(defaults.get(p)),
                 unit: i.unit,
                 min: i.min,
-                max: i.max,
+                // the frame count bounds target_frame
+                max: match p {
+                    Param::TargetFrame => Some(Value::Integer(model.frames.len() as i32)),
+                    _ => i.max,
+                },
                 description: i.description.into(),
                 binding: Binding::Param(p),
             });

@@ -239,14 +239,14 @@ impl Controller {
 
         // the step with the chosen activations: a refined forward solve
         let (x, kkt_residual) = integrator.solve_velocities(&a);
-        let u: Vec<f64> = (0..integrator.dim()).map(|i| x[(i, 0)]).collect();
+        let x: Vec<f64> = (0..integrator.dim()).map(|i| x[(i, 0)]).collect();
         let mut velocity_residual = 0.0;
         for i in 0..m {
             let v = v0[i] + (0..n_ex).map(|j| hv[(i, j)] * a[j]).sum::<f64>();
             velocity_residual += (v - vstar[i / 3][i % 3]).powi(2);
         }
         let velocity_residual = (velocity_residual / points.len() as f64).sqrt();
-        integrator.commit(model, state, &u, &a)?;
+        integrator.commit(model, state, &x, &a)?;
         Ok((
             a,
             InverseReport {

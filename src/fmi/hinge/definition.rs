@@ -78,12 +78,17 @@ impl HingeDefinition {
             },
             &HINGE_UNITS,
             &self.variables.variables,
-            // the outputs start from the rest state q = q' = 0; the
-            // torques and q_ref depend on the drive parameters and
-            // load_torque on the inputs: listed as "all" is not
-            // possible, so the exact dependencies are given
+            // load_torque is computed from the current inputs (direct
+            // feedthrough); the other outputs are the state after the step
             |v| match v.binding {
-                HingeBinding::AngleRef => (2..=4).collect(),
+                HingeBinding::LoadTorque => self.input_indices(),
+                _ => Vec::new(),
+            },
+            // the outputs start from the rest state q = q' = 0; q_ref
+            // depends on amplitude, start, duration (indices 3–5), the
+            // drive torque on drive_on … kd (2–7), load_torque on the inputs
+            |v| match v.binding {
+                HingeBinding::AngleRef => (3..=5).collect(),
                 HingeBinding::DriveTorque => (2..=7).collect(),
                 HingeBinding::LoadTorque => self.input_indices(),
                 _ => Vec::new(),

@@ -208,20 +208,15 @@ impl Instance {
         }
     }
 
-    /// Moves all targets to their extrapolated values at `t` and makes `t`
-    /// the time they refer to.
-    fn rebase_targets(&mut self, t: f64) {
-        self.sim.rebase_inputs(t);
-    }
-
     /// The pose rates a step from `t` uses for the components set without a
     /// derivative: the difference of the last two poses set (0 for the
     /// first); `None` keeps the rate. Refuses a pose that would not stay
     /// finite over the step.
     fn pose_rates(&self, t: f64) -> FmiResult<Vec<[Option<f64>; 6]>> {
         let mut rates = Vec::new();
+        let poses = self.sim.frame_poses_at(t);
         for (f, frame) in self.def.model.frames.iter().enumerate() {
-            let pose = self.sim.frame_poses_at(t).remove(f).to_array();
+            let pose = poses[f].to_array();
             let mut r = [None; 6];
             for (k, rk) in r.iter_mut().enumerate() {
                 let i = self.pose_flag(f, k);
@@ -361,11 +356,9 @@ impl Component for Instance {
             .collect()
     }
 
-
     fn no_strings(&mut self, vrs: &[u32]) -> FmiResult<Status> {
         self.def.variables.no_strings(vrs)
     }
-
 
     fn set_values(&mut self, vrs: &[u32], values: Vec<Value>) -> FmiResult<Status> {
         let ty = values.first().map(|v| v.ty());
@@ -405,13 +398,13 @@ impl Component for Instance {
                     params_changed = true;
                 }
                 (Binding::Target { point, axis }, Value::Real(x)) => {
-                    self.rebase_targets(now);
+                    self.sim.rebase_inputs(now);
                     self.sim.targets[point][axis] = x;
                     self.value_set[3 * point + axis] = true;
                 }
                 (Binding::Excitation(j), Value::Real(x)) => self.sim.excitation[j] = x,
                 (Binding::FramePose { frame, k }, Value::Real(x)) => {
-                    self.rebase_targets(now);
+                    self.sim.rebase_inputs(now);
                     self.set_pose_component(frame, k, x, false);
                     let i = self.pose_flag(frame, k);
                     self.value_set[i] = true;
@@ -426,7 +419,6 @@ impl Component for Instance {
         }
         Ok(Status::Ok)
     }
-
 
     /// `fmi2SetRealInputDerivatives`: order 1 on a target input is its
     /// velocity (m/s), on a frame pose input its rate (m/s, rad/s).
@@ -467,7 +459,7 @@ impl Component for Instance {
         }
         let now = self.now();
         if !plan.is_empty() {
-            self.rebase_targets(now);
+            self.sim.rebase_inputs(now);
         }
         for (binding, x) in plan {
             match binding {
@@ -487,14 +479,13 @@ impl Component for Instance {
             Ok(Status::Ok)
         } else {
             let msg = format!(
-                "fmi2SetRealInputDerivatives: ignored (only first derivatives of the target inputs are used): {}",
+                "fmi2SetRealInputDerivatives: ignored (only first derivatives of the target and frame pose inputs are used): {}",
                 ignored.join(", ")
             );
             self.session.logger.status(Status::Warning, &msg);
             Ok(Status::Warning)
         }
     }
-
 
     fn do_step(&mut self, t: f64, step: f64) -> FmiResult<Status> {
         self.session.check_step(t, step, self.now())?;
@@ -521,7 +512,7 @@ impl Component for Instance {
         }
         let rates = self.pose_rates(t)?;
         // master's clock; inputs referenced to it
-        self.rebase_targets(now);
+        self.sim.rebase_inputs(now);
         self.sim.state.time = t;
         self.sim.target_time = t;
         for k in 0..3 * self.def.variables.n_points {
@@ -585,7 +576,6 @@ impl Component for Instance {
             ))),
         }
     }
-
 
     fn save(&self) -> ComponentState {
         ComponentState::Tissue(Instance::save(self))
