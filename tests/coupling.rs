@@ -3,9 +3,10 @@
 //! at rest, a jaw rotation drags a passive tongue along, and the inverse
 //! controller holds world-fixed tip targets while the jaw opens.
 
+use hydrostat_fmu::assembly::StepParams;
 use hydrostat_fmu::frame::{Pose, Wrench};
 use hydrostat_fmu::model::tongue::{models_dir, JAW_ORIGIN};
-use hydrostat_fmu::model::{ExciterMode, Model};
+use hydrostat_fmu::model::{ExciterMode, Incompressibility, Model};
 use hydrostat_fmu::sim::{Mode, Simulation};
 use nalgebra::Vector3;
 use std::sync::Arc;
@@ -151,14 +152,10 @@ fn reactions_balance_the_weight_at_rest() {
     }
 }
 
-/// Newton's second law for the whole tongue over each step of a jaw
-/// opening: the momentum change equals the impulse of gravity, of the
-/// Rayleigh mass damping (the only external damping) and of the frames'
-/// reactions (−wrench: the wrench is the tongue's action on the bones).
-#[test]
-fn the_reactions_close_the_momentum_balance_while_the_jaw_moves() {
-    let model = tongue();
-    let mut sim = Simulation::new(model.clone(), "tip14").unwrap();
+/// Max over 30 steps of |Δp/h − (m g − α p + Σ reactions)| (N), and the
+/// largest total reaction (N), with frame 0 moved along `pose(s)`, s ∈ (0, 1].
+fn momentum_residual(mut sim: Simulation, pose: impl Fn(f64) -> Pose) -> (f64, f64) {
+    let model = sim.model.clone();
     let mut p = sim.integrator.params.clone();
     p.gravity = Vector3::new(0.0, 0.0, -9.81);
     sim.set_step_params(p).unwrap();
@@ -169,17 +166,40 @@ fn the_reactions_close_the_momentum_balance_while_the_jaw_moves() {
     let mut worst: f64 = 0.0;
     let mut scale: f64 = 0.0;
     for k in 1..=30 {
-        let s = k as f64 / 30.0;
         let before = momentum(&sim);
-        step_to(&mut sim, 0, jaw_open(0.1 * s * s));
+        step_to(&mut sim, 0, pose(k as f64 / 30.0));
         let after = momentum(&sim);
         let reaction: Vector3<f64> = sim.wrenches.iter().map(|w| -w.force).sum();
         let external = g * model.mass.iter().sum::<f64>() - after * alpha + reaction;
-        let rate = (after - before) / h;
-        worst = worst.max((rate - external).norm());
+        worst = worst.max(((after - before) / h - external).norm());
         scale = scale.max(reaction.norm());
     }
-    println!("momentum balance over a jaw opening: max residual {worst:.2e} N against reactions up to {scale:.3} N");
+    (worst, scale)
+}
+
+/// Newton's second law for the whole tissue over each step of a moving
+/// bone: the momentum change equals the impulse of gravity, of the Rayleigh
+/// mass damping (the only external damping) and of the frames' reactions
+/// (−wrench: the wrench is the tissue's action on the bones). The tongue
+/// under an opening jaw; the tentacle (hard incompressibility, so the
+/// pressure terms take part) on a base that swings and translates.
+#[test]
+fn the_reactions_close_the_momentum_balance_while_the_bones_move() {
+    let sim = Simulation::new(tongue(), "tip14").unwrap();
+    let (worst, scale) = momentum_residual(sim, |s| jaw_open(0.1 * s * s));
+    println!("momentum balance, tongue under an opening jaw: max residual {worst:.2e} N against reactions up to {scale:.3} N");
+    assert!(worst <= 1e-8 * scale, "{worst:e} vs {scale:e}");
+
+    let model = Arc::new(Model::build(&hydrostat_fmu::model::tentacle::tentacle(), ExciterMode::File).unwrap());
+    let mut sim = Simulation::new(model.clone(), "tip").unwrap();
+    let p = StepParams { incompressibility: Incompressibility::Hard, ..sim.integrator.params.clone() };
+    sim.set_step_params(p).unwrap();
+    let o = model.frames[0].origin;
+    let (worst, scale) = momentum_residual(sim, |s| Pose {
+        position: o + Vector3::new(0.01 * s * s, 0.0, -0.005 * s),
+        rotation: Vector3::new(0.0, 0.3 * s * s, 0.1 * s),
+    });
+    println!("momentum balance, hard tentacle on a moving base: max residual {worst:.2e} N against reactions up to {scale:.3} N");
     assert!(worst <= 1e-8 * scale, "{worst:e} vs {scale:e}");
 }
 
