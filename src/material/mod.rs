@@ -464,10 +464,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn separable_tangents_dispatch_and_match_the_9x9_ones() {
-        let f = Mat3::new(1.1, 0.2, 0.0, -0.1, 0.95, 0.3, 0.0, 0.1, 1.05);
-        for spec in [
+    /// One spec of each law.
+    fn both_laws() -> [MaterialSpec; 2] {
+        [
             MaterialSpec::CorotatedLinear {
                 young: 3e4,
                 poisson: 0.4,
@@ -477,7 +476,13 @@ mod tests {
                 c20: 1e2,
                 bulk: 1e5,
             },
-        ] {
+        ]
+    }
+
+    #[test]
+    fn separable_tangents_dispatch_and_match_the_9x9_ones() {
+        let f = Mat3::new(1.1, 0.2, 0.0, -0.1, 0.95, 0.3, 0.0, 0.1, 1.05);
+        for spec in both_laws() {
             let boxed = spec.build();
             // the definite forms, directly, through the spec and through Definite
             let (w, p, t) = spec.energy_stress_definite_tangent(&f);
@@ -507,17 +512,7 @@ mod tests {
     #[test]
     fn spec_dispatch_matches_built_material() {
         let f = Mat3::new(1.1, 0.2, 0.0, -0.1, 0.95, 0.3, 0.0, 0.1, 1.05);
-        for spec in [
-            MaterialSpec::CorotatedLinear {
-                young: 3e4,
-                poisson: 0.4,
-            },
-            MaterialSpec::MooneyRivlin {
-                c10: 1e3,
-                c20: 1e2,
-                bulk: 1e5,
-            },
-        ] {
+        for spec in both_laws() {
             let boxed = spec.build();
             assert_eq!(boxed.energy_density(&f), spec.energy_density(&f));
             assert_eq!(boxed.first_piola(&f), spec.first_piola(&f));

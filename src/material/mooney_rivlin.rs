@@ -211,18 +211,23 @@ mod tests {
         }
     }
 
-    #[test]
-    fn separable_tangent_is_the_tangent() {
-        // independent expressions (module docs): to round-off, also inverted
-        let mut rng = Rng::new(15);
-        for m in [
+    /// The test material and a neo-Hookean, nearly incompressible one.
+    fn materials() -> [MooneyRivlin; 2] {
+        [
             material(),
             MooneyRivlin {
                 c10: 1.0e3,
                 c20: 0.0,
                 bulk: 1.0e7,
             },
-        ] {
+        ]
+    }
+
+    #[test]
+    fn separable_tangent_is_the_tangent() {
+        // independent expressions (module docs): to round-off, also inverted
+        let mut rng = Rng::new(15);
+        for m in materials() {
             for n in 0..100 {
                 let mut f = rng.deformation(0.4, 2.2);
                 if n % 5 == 0 {
@@ -261,14 +266,7 @@ mod tests {
     #[test]
     fn fd_consistency_large_deformations() {
         let mut rng = Rng::new(12);
-        for m in [
-            material(),
-            MooneyRivlin {
-                c10: 1.0e3,
-                c20: 0.0,
-                bulk: 1.0e7,
-            },
-        ] {
+        for m in materials() {
             for _ in 0..60 {
                 let f = rng.deformation(0.4, 2.2);
                 check_consistency(&m, &f, m.c10);
