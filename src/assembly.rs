@@ -28,8 +28,9 @@
 //! ([`crate::attachment`]).
 //!
 //! Each element's and fibre's local matrix is added through a scatter map
-//! computed once (local dof pair → stored entry of the upper triangle), so
-//! a step never sorts or searches.
+//! computed once (local dof pair → stored entry of the upper triangle; for
+//! elements a list of the stored pairs only, in stored order), so a step
+//! never sorts, searches or branches on skipped entries.
 
 #![forbid(unsafe_code)]
 
@@ -84,7 +85,9 @@ pub struct Assembly {
     pub kkt: KktSolver,
     pub n_u: usize,
     pub n_c: usize,
-    element_maps: Vec<Vec<u32>>,
+    /// per element: (index into the column-major local stiffness, stored
+    /// entry) for every stored entry, sorted by stored entry
+    element_maps: Vec<Vec<(u32, u32)>>,
     fibre_maps: Vec<[u32; 36]>,
     /// per element, the stored positions of its 8 (or 4) × 3 G entries
     constraint_maps: Vec<Vec<u32>>,
@@ -157,7 +160,20 @@ impl Assembly {
             }
             map
         };
-        let element_maps: Vec<Vec<u32>> = element_dofs.iter().map(|d| map_block(d)).collect();
+        let element_maps = element_dofs
+            .iter()
+            .map(|d| {
+                let m = d.len();
+                let map = map_block(d);
+                let mut list: Vec<(u32, u32)> = (0..m * m)
+                    .filter(|&k| map[k] != SKIP)
+                    // map is row-major (a, b); the local matrix column-major
+                    .map(|k| (((k % m) * m + k / m) as u32, map[k]))
+                    .collect();
+                list.sort_unstable_by_key(|&(_, pos)| pos);
+                list
+            })
+            .collect();
         let fibre_maps = fibre_dofs
             .iter()
             .map(|d| map_block(d).try_into().expect("a fibre has 6 dofs"))
@@ -278,14 +294,9 @@ impl Assembly {
                 );
                 0.0
             };
-            let map = &self.element_maps[e];
-            for a in 0..nd {
-                for b in 0..nd {
-                    let pos = map[a * nd + b];
-                    if pos != SKIP {
-                        values[pos as usize] += k_scale * k_local[(a, b)];
-                    }
-                }
+            let kl = k_local.as_slice();
+            for &(i, pos) in &self.element_maps[e] {
+                values[pos as usize] += k_scale * kl[i as usize];
             }
             for (a, &n) in el.nodes.iter().enumerate() {
                 force[n] += f_local[a];
