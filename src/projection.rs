@@ -12,9 +12,13 @@
 //!
 //! S is sparse (elements that share a free node), symmetric positive
 //! definite, with a pattern fixed per model: its symbolic Cholesky analysis
-//! is done once. The iteration converges quadratically; it stops when every
-//! element's relative volume error is below the tolerance or after the
-//! iteration limit. Velocities are not changed.
+//! is done once. S is factorised at the first iteration of a projection
+//! only; later iterations reuse that factor with the current g and
+//! gradients (a chord iteration: S changes by the size of the correction,
+//! ~1e-4 relative, so each iteration still gains about four orders; the
+//! tongue's second factorisation per step cost 0.76 ms). It stops when
+//! every element's relative volume error is below the tolerance or after
+//! the iteration limit. Velocities are not changed.
 
 #![forbid(unsafe_code)]
 
@@ -154,10 +158,15 @@ impl VolumeProjection {
             if worst <= TOLERANCE || iteration == MAX_ITERATIONS || !worst.is_finite() {
                 return worst;
             }
-            self.values.iter_mut().for_each(|v| *v = 0.0);
-            for c in &self.couplings {
-                self.values[c.position] += c.inv_mass
-                    * grads[c.e as usize][c.a as usize].dot(&grads[c.f as usize][c.b as usize]);
+            if iteration == 0 {
+                self.values.iter_mut().for_each(|v| *v = 0.0);
+                for c in &self.couplings {
+                    self.values[c.position] += c.inv_mass
+                        * grads[c.e as usize][c.a as usize].dot(&grads[c.f as usize][c.b as usize]);
+                }
+                if self.factorise().is_err() {
+                    return worst;
+                }
             }
             let mut lambda: Vec<f64> = g.iter().map(|v| -v).collect();
             if self.solve(&mut lambda).is_err() {
@@ -174,7 +183,7 @@ impl VolumeProjection {
         unreachable!("the loop returns on its last iteration")
     }
 
-    fn solve(&mut self, rhs: &mut [f64]) -> Result<(), ()> {
+    fn factorise(&mut self) -> Result<(), ()> {
         let scale = self
             .values
             .iter()
@@ -196,6 +205,11 @@ impl VolumeProjection {
                 Default::default(),
             )
             .map_err(|_| ())?;
+        Ok(())
+    }
+
+    /// Solves with the factor of the last [`Self::factorise`].
+    fn solve(&mut self, rhs: &mut [f64]) -> Result<(), ()> {
         let llt = LltRef::new(&self.symbolic, &self.l_values);
         let n = rhs.len();
         llt.solve_in_place_with_conj(
