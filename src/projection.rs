@@ -225,3 +225,35 @@ impl VolumeProjection {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{tentacle, ExciterMode};
+
+    /// From a 0.2% stretch of the free nodes (a volume error of that size,
+    /// far beyond one step's drift), the chord iterations reach the
+    /// tolerance; attached nodes do not move.
+    #[test]
+    fn projection_restores_the_volumes_moving_free_nodes_only() {
+        let model = Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap();
+        let mut projection = VolumeProjection::new(&model).unwrap();
+        let mut q = model.rest.clone();
+        for (n, x) in q.iter_mut().enumerate() {
+            if model.dof_base[n].is_some() {
+                x.x *= 1.002;
+                x.z += 1e-4 * (60.0 * x.x).sin();
+            }
+        }
+        let before = crate::state::State { q: q.clone(), ..crate::state::State::rest(&model) }
+            .max_volume_error(&model);
+        let worst = projection.project(&model, &mut q);
+        println!("projection: volume error {before:.2e} -> {worst:.2e}");
+        assert!(before > 1e-3 && worst <= TOLERANCE, "{before:e} -> {worst:e}");
+        for (n, x) in q.iter().enumerate() {
+            if model.dof_base[n].is_none() {
+                assert_eq!(*x, model.rest[n]);
+            }
+        }
+    }
+}
