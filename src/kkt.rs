@@ -18,15 +18,17 @@
 //! The sparsity pattern is fixed per model: the symbolic analysis (AMD
 //! ordering, supernodal structure) is done once in [`KktSolver::new`]; each
 //! step refills the values through positions precomputed by the caller
-//! ([`KktSolver::position`]) and refactorises numerically. Only the upper
-//! triangle (row ≤ column) is stored. Everything runs sequentially
+//! ([`KktSolver::position`]) and refactorises numerically. The values are
+//! stored already in the AMD order, as the lower triangle, which is the
+//! form the supernodal factorisation works on, so a step never permutes
+//! the matrix (faer would copy it into that form at every factorisation);
+//! right-hand sides are permuted on the way in and out. Everything runs sequentially
 //! (`Par::Seq`): faer's parallel mode is slower at these sizes.
 
 #![forbid(unsafe_code)]
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
-use faer::reborrow::ReborrowMut;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, SymbolicCholesky,
     SymmetricOrdering,
@@ -34,7 +36,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::linalg::matmul::sparse_dense_matmul;
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
-use faer::{Accum, MatMut, MatRef, Par, Side};
+use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 
 /// Relative pivot threshold of the dynamic regularisation (times the largest
 /// diagonal magnitude): below it a pivot counts as zero. 1e-13 sits just above
@@ -90,13 +92,17 @@ impl std::error::Error for KktError {}
 pub struct KktSolver {
     n_u: usize,
     n_c: usize,
+    /// the lower triangle in the AMD order
     pattern: SymbolicSparseColMat<usize>,
     symbolic: SymbolicCholesky<usize>,
-    /// Values of the upper triangle, in the pattern's CSC order.
+    /// new index → original index, and original → new
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+    /// Values of the permuted lower triangle, in the pattern's CSC order.
     values: Vec<f64>,
     l_values: Vec<f64>,
     signs: Vec<i8>,
-    /// stored position of each diagonal entry
+    /// stored position of each diagonal entry (permuted order)
     diagonal_positions: Vec<usize>,
     factor_mem: MemBuffer,
     factorised: bool,
@@ -127,18 +133,45 @@ impl KktSolver {
             })
             .collect();
         pairs.extend((0..n).map(|i| Pair { row: i, col: i }));
-        let (pattern, _) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
-            .map_err(|e| KktError::Symbolic(format!("{e:?}")))?;
+        let symbolic_error = |e: &dyn std::fmt::Debug| KktError::Symbolic(format!("{e:?}"));
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+            ..Default::default()
+        };
+        // the AMD order of the upper triangle…
+        let (upper, _) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
+            .map_err(|e| symbolic_error(&e))?;
+        let amd = factorize_symbolic_cholesky(upper.as_ref(), Side::Upper, SymmetricOrdering::Amd, params)
+            .map_err(|e| symbolic_error(&e))?;
+        let (perm, perm_inv): (Vec<usize>, Vec<usize>) = match amd.perm() {
+            Some(p) => {
+                let (fwd, inv) = p.arrays();
+                (fwd.to_vec(), inv.to_vec())
+            }
+            None => ((0..n).collect(), (0..n).collect()),
+        };
+        // …and the pattern stored in it, lower triangle, factorised as it is
+        let lower: Vec<Pair<usize, usize>> = pairs
+            .iter()
+            .map(|p| {
+                let (a, b) = (perm_inv[p.row], perm_inv[p.col]);
+                Pair { row: a.max(b), col: a.min(b) }
+            })
+            .collect();
+        let (pattern, _) = SymbolicSparseColMat::try_new_from_indices(n, n, &lower)
+            .map_err(|e| symbolic_error(&e))?;
+        // (faer analyses an identity-ordered pattern as its upper triangle)
+        let transposed: Vec<Pair<usize, usize>> =
+            lower.iter().map(|p| Pair { row: p.col, col: p.row }).collect();
+        let (permuted_upper, _) = SymbolicSparseColMat::try_new_from_indices(n, n, &transposed)
+            .map_err(|e| symbolic_error(&e))?;
         let symbolic = factorize_symbolic_cholesky(
-            pattern.as_ref(),
+            permuted_upper.as_ref(),
             Side::Upper,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams {
-                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-                ..Default::default()
-            },
+            SymmetricOrdering::Identity,
+            params,
         )
-        .map_err(|e| KktError::Symbolic(format!("{e:?}")))?;
+        .map_err(|e| symbolic_error(&e))?;
         let nnz = pattern.row_idx().len();
         let l_values = vec![0.0; symbolic.len_val()];
         let factor_mem = MemBuffer::new(
@@ -146,8 +179,7 @@ impl KktSolver {
                 .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default())
                 .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)),
         );
-        let mut signs = vec![1i8; n];
-        signs[n_u..].iter_mut().for_each(|s| *s = -1);
+        let signs = perm.iter().map(|&old| if old < n_u { 1i8 } else { -1 }).collect();
         let diagonal_positions = (0..n)
             .map(|c| {
                 let (start, end) = (pattern.col_ptr()[c], pattern.col_ptr()[c + 1]);
@@ -163,6 +195,8 @@ impl KktSolver {
             n_c,
             pattern,
             symbolic,
+            perm,
+            perm_inv,
             values: vec![0.0; nnz],
             l_values,
             signs,
@@ -194,7 +228,8 @@ impl KktSolver {
     /// Index into [`Self::values_mut`] of the entry (row, col), given in
     /// either order; `None` if it is not in the pattern.
     pub fn position(&self, row: usize, col: usize) -> Option<usize> {
-        let (r, c) = if row <= col { (row, col) } else { (col, row) };
+        let (a, b) = (self.perm_inv[row], self.perm_inv[col]);
+        let (r, c) = (a.max(b), a.min(b));
         let start = self.pattern.col_ptr()[c];
         let end = self.pattern.col_ptr()[c + 1];
         self.pattern.row_idx()[start..end]
@@ -203,7 +238,8 @@ impl KktSolver {
             .map(|k| start + k)
     }
 
-    /// The stored values (upper triangle, CSC order), for the caller to fill.
+    /// The stored values (permuted lower triangle, CSC order), for the
+    /// caller to fill through [`Self::position`].
     /// Writing them invalidates the factorisation.
     pub fn values_mut(&mut self) -> &mut [f64] {
         self.factorised = false;
@@ -227,7 +263,7 @@ impl KktSolver {
             .factorize_numeric_ldlt(
                 &mut self.l_values,
                 matrix,
-                Side::Upper,
+                Side::Lower,
                 regularization,
                 Par::Seq,
                 MemStack::new(&mut self.factor_mem),
@@ -235,7 +271,9 @@ impl KktSolver {
             )
             .map_err(|e| match e {
                 faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } => {
-                    KktError::ZeroPivot { index }
+                    KktError::ZeroPivot {
+                        index: self.perm.get(index).copied().unwrap_or(index),
+                    }
                 }
             })?;
         // one vectorised pass: v·0 is 0 for a finite v and NaN for NaN or ±∞
@@ -278,41 +316,58 @@ impl KktSolver {
 
     /// One solve with the factors, no refinement: the regularised pivots
     /// leave a relative residual of about 1e-9.
-    pub fn back_substitute(&mut self, rhs: MatMut<'_, f64>) {
+    pub fn back_substitute(&mut self, mut rhs: MatMut<'_, f64>) {
         let ncols = rhs.ncols();
+        let mut permuted = self.permuted(rhs.as_ref());
         let ldlt = LdltRef::new(&self.symbolic, &self.l_values);
         let req = self.symbolic.solve_in_place_scratch::<f64>(ncols, Par::Seq);
         if req.size_bytes() <= self.factor_mem.len() {
             ldlt.solve_in_place_with_conj(
                 faer::Conj::No,
-                rhs,
+                permuted.as_mut(),
                 Par::Seq,
                 MemStack::new(&mut self.factor_mem),
             );
         } else {
             let mut mem = MemBuffer::new(req);
-            ldlt.solve_in_place_with_conj(faer::Conj::No, rhs, Par::Seq, MemStack::new(&mut mem));
+            ldlt.solve_in_place_with_conj(
+                faer::Conj::No,
+                permuted.as_mut(),
+                Par::Seq,
+                MemStack::new(&mut mem),
+            );
+        }
+        for (k, &old) in self.perm.iter().enumerate() {
+            for j in 0..ncols {
+                rhs[(old, j)] = permuted[(k, j)];
+            }
         }
     }
 
-    /// out −= K x, with K the full symmetric matrix of the stored upper
-    /// triangle.
+    /// Rows of `x` in the stored (AMD) order.
+    fn permuted(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        Mat::from_fn(x.nrows(), x.ncols(), |k, j| x[(self.perm[k], j)])
+    }
+
+    /// out −= K x, with K the full symmetric matrix of the stored
+    /// (permuted lower) triangle; `x` and `out` in the original order.
     pub fn multiply_sub(&self, x: MatRef<'_, f64>, mut out: MatMut<'_, f64>) {
-        // K = U + Uᵀ − diag(U): two sparse products, then add the diagonal back
-        let upper = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
-        sparse_dense_matmul(out.rb_mut(), Accum::Add, upper, x, -1.0, Par::Seq);
-        sparse_dense_matmul(
-            out.rb_mut(),
-            Accum::Add,
-            upper.transpose(),
-            x,
-            -1.0,
-            Par::Seq,
-        );
-        for (i, &p) in self.diagonal_positions.iter().enumerate() {
+        // K' = L + Lᵀ − diag(L) in the stored order: two sparse products,
+        // then the diagonal back
+        let xp = self.permuted(x);
+        let mut yp = Mat::<f64>::zeros(x.nrows(), x.ncols());
+        let lower = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
+        sparse_dense_matmul(yp.as_mut(), Accum::Add, lower, xp.as_ref(), 1.0, Par::Seq);
+        sparse_dense_matmul(yp.as_mut(), Accum::Add, lower.transpose(), xp.as_ref(), 1.0, Par::Seq);
+        for (k, &p) in self.diagonal_positions.iter().enumerate() {
             let d = self.values[p];
-            for k in 0..x.ncols() {
-                out[(i, k)] += d * x[(i, k)];
+            for j in 0..x.ncols() {
+                yp[(k, j)] -= d * xp[(k, j)];
+            }
+        }
+        for (k, &old) in self.perm.iter().enumerate() {
+            for j in 0..x.ncols() {
+                out[(old, j)] -= yp[(k, j)];
             }
         }
     }
