@@ -105,9 +105,9 @@ fn main() -> Result<(), String> {
                     let pose = |r: &[f64]| Pose::from_array(c.map(|i| r[i]));
                     let (start, end) = (sim.state.frames[f], pose(row));
                     sim.frame_poses[f] = start;
-                    sim.frame_rates[f] = Pose::from_array(
-                        std::array::from_fn(|i| (end.to_array()[i] - start.to_array()[i]) / dt),
-                    );
+                    sim.frame_rates[f] = Pose::from_array(std::array::from_fn(|i| {
+                        (end.to_array()[i] - start.to_array()[i]) / dt
+                    }));
                 }
             }
             sim.advance(dt).map_err(|e| e.to_string())?;

@@ -127,13 +127,17 @@ impl Attachment {
         let nodes = &model.elements[e].nodes;
         let mut rhs = Vec::new();
         for (a, &na) in nodes.iter().enumerate() {
-            let Some(base) = model.dof_base[na] else { continue };
+            let Some(base) = model.dof_base[na] else {
+                continue;
+            };
             for i in 0..3 {
                 let mut s = 0.0;
                 for (b, &nb) in nodes.iter().enumerate() {
                     if model.dof_base[nb].is_none() {
                         let u = self.velocity[nb];
-                        s += (0..3).map(|j| k[(3 * a + i, 3 * b + j)] * u[j]).sum::<f64>();
+                        s += (0..3)
+                            .map(|j| k[(3 * a + i, 3 * b + j)] * u[j])
+                            .sum::<f64>();
                     }
                 }
                 rhs.push((base + i, -s));
@@ -160,7 +164,9 @@ impl Attachment {
         let ends = model.fibres[f].nodes;
         let mut rhs = Vec::new();
         for (i, &ni) in ends.iter().enumerate() {
-            let Some(base) = model.dof_base[ni] else { continue };
+            let Some(base) = model.dof_base[ni] else {
+                continue;
+            };
             // the other end is attached: row i gets −(−B) u_other
             let u = self.velocity[ends[1 - i]];
             let v = block * u;

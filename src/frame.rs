@@ -45,7 +45,10 @@ impl Pose {
         let a2 = t.norm_squared();
         let (s, c) = if a2 < 1e-8 {
             // sin a / a and (1 − cos a)/a² to O(a⁶)
-            (1.0 - a2 / 6.0 + a2 * a2 / 120.0, 0.5 - a2 / 24.0 + a2 * a2 / 720.0)
+            (
+                1.0 - a2 / 6.0 + a2 * a2 / 120.0,
+                0.5 - a2 / 24.0 + a2 * a2 / 720.0,
+            )
         } else {
             let a = a2.sqrt();
             (a.sin() / a, (1.0 - a.cos()) / a2)

@@ -141,8 +141,13 @@ impl KktSolver {
         // the AMD order of the upper triangle…
         let (upper, _) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
             .map_err(|e| symbolic_error(&e))?;
-        let amd = factorize_symbolic_cholesky(upper.as_ref(), Side::Upper, SymmetricOrdering::Amd, params)
-            .map_err(|e| symbolic_error(&e))?;
+        let amd = factorize_symbolic_cholesky(
+            upper.as_ref(),
+            Side::Upper,
+            SymmetricOrdering::Amd,
+            params,
+        )
+        .map_err(|e| symbolic_error(&e))?;
         let (perm, perm_inv): (Vec<usize>, Vec<usize>) = match amd.perm() {
             Some(p) => {
                 let (fwd, inv) = p.arrays();
@@ -155,14 +160,22 @@ impl KktSolver {
             .iter()
             .map(|p| {
                 let (a, b) = (perm_inv[p.row], perm_inv[p.col]);
-                Pair { row: a.max(b), col: a.min(b) }
+                Pair {
+                    row: a.max(b),
+                    col: a.min(b),
+                }
             })
             .collect();
         let (pattern, _) = SymbolicSparseColMat::try_new_from_indices(n, n, &lower)
             .map_err(|e| symbolic_error(&e))?;
         // (faer analyses an identity-ordered pattern as its upper triangle)
-        let transposed: Vec<Pair<usize, usize>> =
-            lower.iter().map(|p| Pair { row: p.col, col: p.row }).collect();
+        let transposed: Vec<Pair<usize, usize>> = lower
+            .iter()
+            .map(|p| Pair {
+                row: p.col,
+                col: p.row,
+            })
+            .collect();
         let (permuted_upper, _) = SymbolicSparseColMat::try_new_from_indices(n, n, &transposed)
             .map_err(|e| symbolic_error(&e))?;
         let symbolic = factorize_symbolic_cholesky(
@@ -179,7 +192,10 @@ impl KktSolver {
                 .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default())
                 .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)),
         );
-        let signs = perm.iter().map(|&old| if old < n_u { 1i8 } else { -1 }).collect();
+        let signs = perm
+            .iter()
+            .map(|&old| if old < n_u { 1i8 } else { -1 })
+            .collect();
         let diagonal_positions = (0..n)
             .map(|c| {
                 let (start, end) = (pattern.col_ptr()[c], pattern.col_ptr()[c + 1]);
@@ -358,7 +374,14 @@ impl KktSolver {
         let mut yp = Mat::<f64>::zeros(x.nrows(), x.ncols());
         let lower = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
         sparse_dense_matmul(yp.as_mut(), Accum::Add, lower, xp.as_ref(), 1.0, Par::Seq);
-        sparse_dense_matmul(yp.as_mut(), Accum::Add, lower.transpose(), xp.as_ref(), 1.0, Par::Seq);
+        sparse_dense_matmul(
+            yp.as_mut(),
+            Accum::Add,
+            lower.transpose(),
+            xp.as_ref(),
+            1.0,
+            Par::Seq,
+        );
         for (k, &p) in self.diagonal_positions.iter().enumerate() {
             let d = self.values[p];
             for j in 0..x.ncols() {

@@ -245,11 +245,17 @@ mod tests {
                 x.z += 1e-4 * (60.0 * x.x).sin();
             }
         }
-        let before = crate::state::State { q: q.clone(), ..crate::state::State::rest(&model) }
-            .max_volume_error(&model);
+        let before = crate::state::State {
+            q: q.clone(),
+            ..crate::state::State::rest(&model)
+        }
+        .max_volume_error(&model);
         let worst = projection.project(&model, &mut q);
         println!("projection: volume error {before:.2e} -> {worst:.2e}");
-        assert!(before > 1e-3 && worst <= TOLERANCE, "{before:e} -> {worst:e}");
+        assert!(
+            before > 1e-3 && worst <= TOLERANCE,
+            "{before:e} -> {worst:e}"
+        );
         for (n, x) in q.iter().enumerate() {
             if model.dof_base[n].is_none() {
                 assert_eq!(*x, model.rest[n]);

@@ -217,7 +217,8 @@ impl Simulation {
                         // world targets at both ends of the step, the
                         // frame's motion included
                         let start = self.world_targets_at(t);
-                        let end = self.to_world(self.targets_at(t + h), &self.integrator.frames_end);
+                        let end =
+                            self.to_world(self.targets_at(t + h), &self.integrator.frames_end);
                         let v = start.iter().zip(&end).map(|(a, b)| (b - a) / h).collect();
                         (start, v)
                     }
@@ -389,11 +390,19 @@ impl Snapshot {
             .iter()
             .chain(&self.excitation)
             .for_each(|&a| put(&mut out, a));
-        for p in s.frames.iter().chain(&self.frame_poses).chain(&self.frame_rates) {
+        for p in s
+            .frames
+            .iter()
+            .chain(&self.frame_poses)
+            .chain(&self.frame_rates)
+        {
             p.to_array().iter().for_each(|&c| put(&mut out, c));
         }
         for w in &self.wrenches {
-            w.force.iter().chain(w.moment.iter()).for_each(|&c| put(&mut out, c));
+            w.force
+                .iter()
+                .chain(w.moment.iter())
+                .for_each(|&c| put(&mut out, c));
         }
         put(&mut out, self.target_time);
         put_u(&mut out, self.last.qp_status as i64 as u64);

@@ -19,9 +19,14 @@ fn tongue() -> Arc<Model> {
 /// The jaw's hinge point and opening axis from `models/jaw/jaw.json`.
 fn hinge() -> (Vector3<f64>, Vector3<f64>) {
     let path = models_dir().join("../jaw/jaw.json");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     let vec = |x: &serde_json::Value| {
-        Vector3::new(x[0].as_f64().unwrap(), x[1].as_f64().unwrap(), x[2].as_f64().unwrap())
+        Vector3::new(
+            x[0].as_f64().unwrap(),
+            x[1].as_f64().unwrap(),
+            x[2].as_f64().unwrap(),
+        )
     };
     (vec(&v["hinge"]["point"]), vec(&v["hinge"]["axis"]))
 }
@@ -113,8 +118,12 @@ fn imbalance(sim: &Simulation, c: &Vector3<f64>) -> (f64, f64, Vector3<f64>) {
     let m = &sim.model;
     let g = sim.integrator.params.gravity;
     let weight: Vector3<f64> = m.mass.iter().map(|&mi| g * mi).sum();
-    let gravity_moment: Vector3<f64> =
-        m.mass.iter().zip(&sim.state.q).map(|(&mi, x)| (x - c).cross(&(g * mi))).sum();
+    let gravity_moment: Vector3<f64> = m
+        .mass
+        .iter()
+        .zip(&sim.state.q)
+        .map(|(&mi, x)| (x - c).cross(&(g * mi)))
+        .sum();
     let mut total = Wrench::default();
     for (w, pose) in sim.wrenches.iter().zip(&sim.state.frames) {
         total.force += w.force;
@@ -130,7 +139,13 @@ fn imbalance(sim: &Simulation, c: &Vector3<f64>) -> (f64, f64, Vector3<f64>) {
 #[test]
 fn reactions_balance_the_weight_at_rest() {
     // the tentacle hangs from its base
-    let tentacle = Arc::new(Model::build(&hydrostat_fmu::model::tentacle::tentacle(), ExciterMode::File).unwrap());
+    let tentacle = Arc::new(
+        Model::build(
+            &hydrostat_fmu::model::tentacle::tentacle(),
+            ExciterMode::File,
+        )
+        .unwrap(),
+    );
     let sim = settled(tentacle.clone(), "tip", 400);
     let mut worst = (0.0f64, 0.0f64);
     for c in [Vector3::zeros(), Vector3::new(0.1, -0.3, 0.2)] {
@@ -159,7 +174,11 @@ fn momentum_residual(mut sim: Simulation, pose: impl Fn(f64) -> Pose) -> (f64, f
     let mut p = sim.integrator.params.clone();
     p.gravity = Vector3::new(0.0, 0.0, -9.81);
     sim.set_step_params(p).unwrap();
-    let (h, alpha, g) = (sim.integrator.params.h, sim.integrator.params.rayleigh_mass, sim.integrator.params.gravity);
+    let (h, alpha, g) = (
+        sim.integrator.params.h,
+        sim.integrator.params.rayleigh_mass,
+        sim.integrator.params.gravity,
+    );
     let momentum = |s: &Simulation| -> Vector3<f64> {
         model.mass.iter().zip(&s.state.u).map(|(&m, u)| u * m).sum()
     };
@@ -190,9 +209,18 @@ fn the_reactions_close_the_momentum_balance_while_the_bones_move() {
     println!("momentum balance, tongue under an opening jaw: max residual {worst:.2e} N against reactions up to {scale:.3} N");
     assert!(worst <= 1e-8 * scale, "{worst:e} vs {scale:e}");
 
-    let model = Arc::new(Model::build(&hydrostat_fmu::model::tentacle::tentacle(), ExciterMode::File).unwrap());
+    let model = Arc::new(
+        Model::build(
+            &hydrostat_fmu::model::tentacle::tentacle(),
+            ExciterMode::File,
+        )
+        .unwrap(),
+    );
     let mut sim = Simulation::new(model.clone(), "tip").unwrap();
-    let p = StepParams { incompressibility: Incompressibility::Hard, ..sim.integrator.params.clone() };
+    let p = StepParams {
+        incompressibility: Incompressibility::Hard,
+        ..sim.integrator.params.clone()
+    };
     sim.set_step_params(p).unwrap();
     let o = model.frames[0].origin;
     let (worst, scale) = momentum_residual(sim, |s| Pose {
@@ -237,7 +265,10 @@ fn an_opening_jaw_drags_the_passive_tongue_along() {
         sim.state.max_volume_error(&model)
     );
     assert!(sim.state.activation.iter().all(|&a| a == 0.0));
-    assert!(d.dot(&r) > 0.3 * r.norm_squared(), "the tip does not follow the jaw");
+    assert!(
+        d.dot(&r) > 0.3 * r.norm_squared(),
+        "the tip does not follow the jaw"
+    );
     assert!(d.z < 0.0);
     assert!(sim.state.max_volume_error(&model) <= 1e-6);
 }
@@ -267,7 +298,11 @@ fn inverse_control_holds_world_tip_targets_while_the_jaw_opens() {
         err * 1e3,
         active.join(", ")
     );
-    assert!(sim.last.tracking_error <= 1e-3, "RMS {}", sim.last.tracking_error);
+    assert!(
+        sim.last.tracking_error <= 1e-3,
+        "RMS {}",
+        sim.last.tracking_error
+    );
     // and the same targets riding on the jaw (target_frame) move with it
     let mut riding = Simulation::new(model.clone(), "tip14").unwrap();
     riding.target_frame = Some(0);
@@ -286,7 +321,10 @@ fn inverse_control_holds_world_tip_targets_while_the_jaw_opens() {
         dev * 1e3
     );
     assert!(riding.last.tracking_error <= 1e-3);
-    assert!(dev <= 1e-3, "riding targets: the tip deviates {dev} m from the jaw's rigid motion");
+    assert!(
+        dev <= 1e-3,
+        "riding targets: the tip deviates {dev} m from the jaw's rigid motion"
+    );
 }
 
 /// Over a communication step of several internal steps, the mean moment is
@@ -294,7 +332,13 @@ fn inverse_control_holds_world_tip_targets_while_the_jaw_opens() {
 /// the single steps' wrenches by hand (a base translating at 1 m/s).
 #[test]
 fn the_mean_wrench_of_a_long_step_is_about_the_final_origin() {
-    let model = Arc::new(Model::build(&hydrostat_fmu::model::tentacle::tentacle(), ExciterMode::File).unwrap());
+    let model = Arc::new(
+        Model::build(
+            &hydrostat_fmu::model::tentacle::tentacle(),
+            ExciterMode::File,
+        )
+        .unwrap(),
+    );
     let moving = |sim: &mut Simulation| {
         sim.mode = Mode::Forward;
         sim.excitation = vec![0.3; model.n_exciters()];
@@ -316,10 +360,17 @@ fn the_mean_wrench_of_a_long_step_is_about_the_final_origin() {
     let end = short.state.frames[0].position;
     let mut sum = Wrench::default();
     for (w, p) in &parts {
-        sum += Wrench { force: w.force, moment: w.moment_about(p, &end) }.scaled(1.0 / 3.0);
+        sum += Wrench {
+            force: w.force,
+            moment: w.moment_about(p, &end),
+        }
+        .scaled(1.0 / 3.0);
     }
     let (a, b) = (long.wrenches[0], sum);
-    println!("mean wrench over 3 steps: force {:?} N, moment {:?} N·m", a.force, a.moment);
+    println!(
+        "mean wrench over 3 steps: force {:?} N, moment {:?} N·m",
+        a.force, a.moment
+    );
     assert!((a.force - b.force).norm() <= 1e-12 * b.force.norm());
     assert!((a.moment - b.moment).norm() <= 1e-12 * b.moment.norm().max(1e-12));
     assert_eq!(long.state.q, short.state.q);

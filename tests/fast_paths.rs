@@ -49,7 +49,10 @@ fn compare(
 
 #[test]
 fn unrefined_sensitivities_match_refined_ones_on_the_tentacle() {
-    for (mode, label) in [(ExciterMode::File, "tentacle 16 exciters"), (ExciterMode::PerFibre, "tentacle 276 fibres")] {
+    for (mode, label) in [
+        (ExciterMode::File, "tentacle 16 exciters"),
+        (ExciterMode::PerFibre, "tentacle 276 fibres"),
+    ] {
         let model = Arc::new(Model::build(&tentacle::tentacle(), mode).unwrap());
         let rest = Simulation::new(model.clone(), "tip").unwrap().markers();
         let traj = Trajectory::tentacle("elongation_bend", rest).unwrap();
@@ -62,5 +65,12 @@ fn unrefined_sensitivities_match_refined_ones_on_the_tongue() {
     let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
     let model = Arc::new(Model::from_json(&text, ExciterMode::File).unwrap());
     let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
-    compare(model, "tip14", &traj, 40, "tongue /r/ 21 muscles", (5e-4, 1e-5));
+    compare(
+        model,
+        "tip14",
+        &traj,
+        40,
+        "tongue /r/ 21 muscles",
+        (5e-4, 1e-5),
+    );
 }

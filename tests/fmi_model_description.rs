@@ -264,7 +264,10 @@ fn tentacle_variants_have_16_and_276_exciters() {
 fn checked_in_hinge_model_descriptions_are_up_to_date() {
     let text = std::fs::read_to_string(root().join("fmu-build/fmus.json")).unwrap();
     let cat = Catalogue::from_json(&text).unwrap();
-    assert!(cat.hinges.iter().any(|h| h.name == "jaw"), "the jaw FMU is in the catalogue");
+    assert!(
+        cat.hinges.iter().any(|h| h.name == "jaw"),
+        "the jaw FMU is in the catalogue"
+    );
     for e in &cat.hinges {
         let model = std::fs::read_to_string(root().join(&e.model_source)).unwrap();
         let def = hydrostat_fmu::fmi::HingeDefinition::from_json(e.config(), &model).unwrap();

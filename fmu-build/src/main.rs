@@ -159,10 +159,18 @@ fn load_hinges(o: &Options) -> Result<Vec<(HingeEntry, String, HingeDefinition)>
         }
         let path = o.root.join(&entry.model_source);
         let text = std::fs::read_to_string(&path).map_err(|e| {
-            format!("FMU {:?}: cannot read the hinge file {}: {e}", entry.name, path.display())
+            format!(
+                "FMU {:?}: cannot read the hinge file {}: {e}",
+                entry.name,
+                path.display()
+            )
         })?;
         let def = HingeDefinition::from_json(entry.config(), &text).map_err(|e| {
-            format!("FMU {:?}: the hinge file {} is invalid: {e}", entry.name, path.display())
+            format!(
+                "FMU {:?}: the hinge file {} is invalid: {e}",
+                entry.name,
+                path.display()
+            )
         })?;
         out.push((entry, text, def));
     }
@@ -303,12 +311,10 @@ fn build(o: &Options) -> Result<(), String> {
         let t = fmus.iter().find(|t| t.0.name == sys.tissue);
         match (h, t) {
             (Some(h), Some(t)) => ssp::check(sys, &h.2, &t.2)?,
-            _ => {
-                return Err(format!(
-                    "system {:?} needs the FMUs {:?} and {:?} in the same build (add them to --only)",
-                    sys.name, sys.hinge, sys.tissue
-                ))
-            }
+            _ => return Err(format!(
+                "system {:?} needs the FMUs {:?} and {:?} in the same build (add them to --only)",
+                sys.name, sys.hinge, sys.tissue
+            )),
         }
     }
     let binary = library(o)?;
@@ -348,20 +354,40 @@ fn build(o: &Options) -> Result<(), String> {
             );
         }
         let mut files: Vec<(String, Vec<u8>, u32)> = vec![
-            ("modelDescription.xml".into(), def.model_description().into_bytes(), 0o644),
+            (
+                "modelDescription.xml".into(),
+                def.model_description().into_bytes(),
+                0o644,
+            ),
             (
                 format!("binaries/{}/{}.{}", platform().0, entry.name, platform().2),
                 binary.clone(),
                 0o755,
             ),
-            ("resources/fmu.json".into(), def.config.to_json().into_bytes(), 0o644),
-            ("resources/model.json".into(), text.clone().into_bytes(), 0o644),
-            ("documentation/index.html".into(), docs::hinge_index_html(def).into_bytes(), 0o644),
+            (
+                "resources/fmu.json".into(),
+                def.config.to_json().into_bytes(),
+                0o644,
+            ),
+            (
+                "resources/model.json".into(),
+                text.clone().into_bytes(),
+                0o644,
+            ),
+            (
+                "documentation/index.html".into(),
+                docs::hinge_index_html(def).into_bytes(),
+                0o644,
+            ),
         ];
         if let Some(doc) = &entry.documentation {
             let p = o.root.join(doc);
             let bytes = std::fs::read(&p).map_err(|e| {
-                format!("FMU {:?}: cannot read documentation {}: {e}", entry.name, p.display())
+                format!(
+                    "FMU {:?}: cannot read documentation {}: {e}",
+                    entry.name,
+                    p.display()
+                )
             })?;
             files.push((format!("documentation/{}", doc_file_name(&p)), bytes, 0o644));
         }
@@ -378,10 +404,15 @@ fn build(o: &Options) -> Result<(), String> {
         );
     }
     for sys in &systems {
-        let mut files = vec![("SystemStructure.ssd".to_string(), ssp::ssd(sys).into_bytes(), 0o644)];
+        let mut files = vec![(
+            "SystemStructure.ssd".to_string(),
+            ssp::ssd(sys).into_bytes(),
+            0o644,
+        )];
         for comp in [&sys.hinge, &sys.tissue] {
             let p = out_dir.join(format!("{comp}.fmu"));
-            let bytes = std::fs::read(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+            let bytes =
+                std::fs::read(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
             files.push((format!("resources/{comp}.fmu"), bytes, 0o644));
         }
         let path = out_dir.join(format!("{}.ssp", sys.name));
@@ -503,7 +534,11 @@ pub(crate) mod tests {
 
     /// Opens a built FMU; checks that its entries are exactly the standard
     /// ones of FMU `name` plus `extra`; returns the archive.
-    pub(crate) fn open_fmu(path: &Path, name: &str, extra: &[&str]) -> zip::ZipArchive<std::fs::File> {
+    pub(crate) fn open_fmu(
+        path: &Path,
+        name: &str,
+        extra: &[&str],
+    ) -> zip::ZipArchive<std::fs::File> {
         let mut z = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
         let mut names: Vec<String> = (0..z.len())
             .map(|i| z.by_index(i).unwrap().name().unwrap().to_string())

@@ -40,13 +40,22 @@ fn esc(s: &str) -> String {
 
 /// Checks that the tissue has the frame and that its origin is the hinge
 /// point (the unconnected position inputs keep their start values).
-pub fn check(sys: &SystemEntry, hinge: &HingeDefinition, tissue: &FmuDefinition) -> Result<(), String> {
+pub fn check(
+    sys: &SystemEntry,
+    hinge: &HingeDefinition,
+    tissue: &FmuDefinition,
+) -> Result<(), String> {
     let frame = tissue
         .model
         .frames
         .iter()
         .find(|f| f.name == sys.frame)
-        .ok_or_else(|| format!("system {:?}: the tissue {:?} has no frame {:?}", sys.name, sys.tissue, sys.frame))?;
+        .ok_or_else(|| {
+            format!(
+                "system {:?}: the tissue {:?} has no frame {:?}",
+                sys.name, sys.tissue, sys.frame
+            )
+        })?;
     let d = (frame.origin - hinge.hinge.point).norm();
     if d > 1e-12 {
         return Err(format!(
@@ -63,8 +72,12 @@ pub fn check(sys: &SystemEntry, hinge: &HingeDefinition, tissue: &FmuDefinition)
     for q in ["rotation", "force", "moment"] {
         for c in ["x", "y", "z"] {
             let name = format!("{}.{q}.{c}", sys.frame);
-            if tissue.variables.by_name(&name).is_none() || hinge.variables.by_name(&name).is_none() {
-                return Err(format!("system {:?}: {name} is missing in one of the FMUs", sys.name));
+            if tissue.variables.by_name(&name).is_none() || hinge.variables.by_name(&name).is_none()
+            {
+                return Err(format!(
+                    "system {:?}: {name} is missing in one of the FMUs",
+                    sys.name
+                ));
             }
         }
     }
@@ -86,9 +99,21 @@ pub fn ssd(sys: &SystemEntry) -> String {
         "{h}.fmu (rigid body on a hinge) coupled with {t}.fmu (mode = {}) through the frame {f}: {h}.{f}.rotation drives {t}'s frame, {t}'s {f}.force and {f}.moment load {h}. {f}.position is constant (the hinge point = the frame origin, checked at build) and not connected. Communication step {} s (fixed-step Jacobi: fmpy.ssp.simulation.simulate_ssp(..., step_size={})).",
         sys.tissue_mode, sys.step_size, sys.step_size
     );
-    let _ = writeln!(s, r#"  <ssd:System name="{}" description="{}">"#, esc(&sys.name), esc(&description));
-    let _ = writeln!(s, "    <ssd:ParameterBindings>\n      <ssd:ParameterBinding>\n        <ssd:ParameterValues>");
-    let _ = writeln!(s, r#"          <ssv:ParameterSet version="1.0" name="{}_parameters">"#, esc(&sys.name));
+    let _ = writeln!(
+        s,
+        r#"  <ssd:System name="{}" description="{}">"#,
+        esc(&sys.name),
+        esc(&description)
+    );
+    let _ = writeln!(
+        s,
+        "    <ssd:ParameterBindings>\n      <ssd:ParameterBinding>\n        <ssd:ParameterValues>"
+    );
+    let _ = writeln!(
+        s,
+        r#"          <ssv:ParameterSet version="1.0" name="{}_parameters">"#,
+        esc(&sys.name)
+    );
     let _ = writeln!(s, "            <ssv:Parameters>");
     let _ = writeln!(
         s,
@@ -96,11 +121,18 @@ pub fn ssd(sys: &SystemEntry) -> String {
         esc(t),
         sys.tissue_mode
     );
-    let _ = writeln!(s, "            </ssv:Parameters>\n          </ssv:ParameterSet>");
+    let _ = writeln!(
+        s,
+        "            </ssv:Parameters>\n          </ssv:ParameterSet>"
+    );
     let _ = writeln!(s, "        </ssd:ParameterValues>\n      </ssd:ParameterBinding>\n    </ssd:ParameterBindings>");
     let _ = writeln!(s, "    <ssd:Elements>");
     let connector = |s: &mut String, name: String, kind: &str| {
-        let _ = writeln!(s, r#"          <ssd:Connector name="{}" kind="{kind}"><ssc:Real/></ssd:Connector>"#, esc(&name));
+        let _ = writeln!(
+            s,
+            r#"          <ssd:Connector name="{}" kind="{kind}"><ssc:Real/></ssd:Connector>"#,
+            esc(&name)
+        );
     };
     // (component, its inputs, its outputs)
     let components: [(&String, &[&str], &[&str]); 2] = [
@@ -147,7 +179,11 @@ pub fn ssd(sys: &SystemEntry) -> String {
         }
     }
     let _ = writeln!(s, "    </ssd:Connections>\n  </ssd:System>");
-    let _ = writeln!(s, r#"  <ssd:DefaultExperiment startTime="0.0" stopTime="{:?}"/>"#, sys.stop_time);
+    let _ = writeln!(
+        s,
+        r#"  <ssd:DefaultExperiment startTime="0.0" stopTime="{:?}"/>"#,
+        sys.stop_time
+    );
     let _ = writeln!(s, "</ssd:SystemStructureDescription>");
     s
 }

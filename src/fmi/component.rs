@@ -189,9 +189,8 @@ pub fn instantiate(
         let path = dir.join(CONFIG_FILE);
         let text = std::fs::read_to_string(&path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        kind_of(&text).map_err(|e| {
-            format!("{} is not a valid FMU configuration: {e}", path.display())
-        })
+        kind_of(&text)
+            .map_err(|e| format!("{} is not a valid FMU configuration: {e}", path.display()))
     });
     let logger = Logger::new(sink, logging_on);
     match kind {

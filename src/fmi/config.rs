@@ -290,16 +290,28 @@ impl Catalogue {
         for s in &c.systems {
             c_identifier(&s.name).map_err(|e| format!("system: {e}"))?;
             if !c.hinges.iter().any(|h| h.name == s.hinge) {
-                return Err(format!("system {:?}: {:?} is not a hinge FMU of the catalogue", s.name, s.hinge));
+                return Err(format!(
+                    "system {:?}: {:?} is not a hinge FMU of the catalogue",
+                    s.name, s.hinge
+                ));
             }
             if !c.fmus.iter().any(|f| f.name == s.tissue) {
-                return Err(format!("system {:?}: {:?} is not a tissue FMU of the catalogue", s.name, s.tissue));
+                return Err(format!(
+                    "system {:?}: {:?} is not a tissue FMU of the catalogue",
+                    s.name, s.tissue
+                ));
             }
             if !(0..=1).contains(&s.tissue_mode) {
-                return Err(format!("system {:?}: tissue_mode {} is not 0 or 1", s.name, s.tissue_mode));
+                return Err(format!(
+                    "system {:?}: tissue_mode {} is not 0 or 1",
+                    s.name, s.tissue_mode
+                ));
             }
             if !(s.step_size > 0.0 && s.stop_time > s.step_size) {
-                return Err(format!("system {:?}: step_size and stop_time must be positive, stop > step", s.name));
+                return Err(format!(
+                    "system {:?}: step_size and stop_time must be positive, stop > step",
+                    s.name
+                ));
             }
         }
         Ok(c)
@@ -337,7 +349,11 @@ mod tests {
         assert!(FmuConfig::from_json(h).is_err());
         let c = HingeConfig::from_json(h).unwrap();
         assert_eq!(HingeConfig::from_json(&c.to_json()).unwrap(), c);
-        assert!(HingeConfig::from_json(r#"{"kind": "tissue", "name": "jaw", "model": "m"}"#).is_err());
-        assert!(HingeConfig::from_json(r#"{"kind": "hinge", "name": "1jaw", "model": "m"}"#).is_err());
+        assert!(
+            HingeConfig::from_json(r#"{"kind": "tissue", "name": "jaw", "model": "m"}"#).is_err()
+        );
+        assert!(
+            HingeConfig::from_json(r#"{"kind": "hinge", "name": "1jaw", "model": "m"}"#).is_err()
+        );
     }
 }

@@ -30,8 +30,8 @@
 #![allow(clippy::missing_safety_doc)]
 
 use super::component::{Component, ComponentState};
-use super::session::{FmiError, FmiResult};
 use super::logger::LogSink;
+use super::session::{FmiError, FmiResult};
 use super::state_machine::Function;
 use super::types::*;
 use std::ffi::{c_char, c_int, CStr, CString};
@@ -276,7 +276,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 name: c_string(&name),
             }) as Box<dyn LogSink>
         });
-        match super::component::instantiate(&name, &guid, &location, sink, logging_on != FMI2_FALSE) {
+        match super::component::instantiate(&name, &guid, &location, sink, logging_on != FMI2_FALSE)
+        {
             Ok(inst) => Box::into_raw(Box::new(InstanceBox {
                 magic: INSTANCE_MAGIC,
                 inner: Mutex::new(inst),

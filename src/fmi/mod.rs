@@ -43,7 +43,9 @@ pub mod state_machine;
 pub mod types;
 pub mod variables;
 
-pub use config::{Catalogue, CatalogueEntry, Exciters, FmuConfig, HingeConfig, HingeEntry, Kind, SystemEntry};
-pub use hinge::HingeDefinition;
+pub use config::{
+    Catalogue, CatalogueEntry, Exciters, FmuConfig, HingeConfig, HingeEntry, Kind, SystemEntry,
+};
 pub use definition::FmuDefinition;
+pub use hinge::HingeDefinition;
 pub use model_description::model_description;

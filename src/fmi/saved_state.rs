@@ -264,11 +264,17 @@ impl SavedState {
         model_hash: u64,
         defaults: &Settings,
     ) -> Result<SavedState, String> {
-        read(&TISSUE, bytes, model_hash, |r| parse_payload(r, model_hash, defaults))
+        read(&TISSUE, bytes, model_hash, |r| {
+            parse_payload(r, model_hash, defaults)
+        })
     }
 }
 
-fn parse_payload(r: &mut Reader<'_>, model_hash: u64, defaults: &Settings) -> Result<SavedState, String> {
+fn parse_payload(
+    r: &mut Reader<'_>,
+    model_hash: u64,
+    defaults: &Settings,
+) -> Result<SavedState, String> {
     let machine = r.machine()?;
     let clock = r.times(machine)?;
     let settings = Settings::from_bytes(r.take(Settings::BYTES)?, defaults)?;

@@ -229,7 +229,9 @@ impl Session {
     pub fn exit_initialization_mode(&mut self, t: f64, summary: &str) {
         self.machine = MachineState::StepComplete;
         self.last_successful_time = t;
-        self.event(&format!("exited initialization mode at t = {t} s: {summary}"));
+        self.event(&format!(
+            "exited initialization mode at t = {t} s: {summary}"
+        ));
     }
 
     pub fn terminate(&mut self, t: f64, steps: u64) {

@@ -42,11 +42,11 @@
 
 #![forbid(unsafe_code)]
 
-pub use super::settings::{Param, ParamInfo, Settings};
 use super::session::{FmiError, FmiResult};
+pub use super::settings::{Param, ParamInfo, Settings};
+use super::types::Status;
 use crate::inverse::Controller;
 use crate::model::Model;
-use super::types::Status;
 use std::collections::HashMap;
 
 pub const VR_TRACKING_ERROR: u32 = 100;
@@ -491,7 +491,10 @@ impl VariableTable {
             binding: Binding::QpStatus,
         });
         if model.frames.len() as u64 * super::ports::VR_FRAME_STRIDE as u64 >= VR_BLOCK as u64 {
-            return Err(format!("{} frames are too many for the value reference layout", model.frames.len()));
+            return Err(format!(
+                "{} frames are too many for the value reference layout",
+                model.frames.len()
+            ));
         }
         v.extend(super::ports::port_variables(model));
         let list = Variables::new(v)?;

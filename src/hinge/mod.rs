@@ -74,7 +74,10 @@ impl Drive {
             return Err("drive amplitude and start must be finite".into());
         }
         if !(self.duration.is_finite() && self.duration > 0.0) {
-            return Err(format!("drive duration {} s must be positive", self.duration));
+            return Err(format!(
+                "drive duration {} s must be positive",
+                self.duration
+            ));
         }
         if !(self.kp.is_finite() && self.kp >= 0.0 && self.kd.is_finite() && self.kd >= 0.0) {
             return Err(format!(
@@ -178,7 +181,10 @@ impl Hinge {
             return Err("centre_of_mass, inertia, hinge.point and gravity must be finite".into());
         }
         if (self.axis.norm() - 1.0).abs() > 1e-9 {
-            return Err(format!("hinge.axis {:?} is not a unit vector", self.axis.as_slice()));
+            return Err(format!(
+                "hinge.axis {:?} is not a unit vector",
+                self.axis.as_slice()
+            ));
         }
         let eig = self.inertia.symmetric_eigen().eigenvalues;
         if eig.iter().any(|&e| e <= 0.0) {
@@ -211,14 +217,23 @@ impl Hinge {
 
     /// τ_w(q) = a · ((R(q) d) × m g), N m.
     pub fn gravity_torque(&self, q: f64) -> f64 {
-        self.axis
-            .dot(&self.rotate(q, self.arm()).cross(&(self.gravity * self.mass)))
+        self.axis.dot(
+            &self
+                .rotate(q, self.arm())
+                .cross(&(self.gravity * self.mass)),
+        )
     }
 
     /// The moment about the axis of a wrench (force F, moment M_p about p):
     /// a · (M_p + (p − o) × F), N m.
-    pub fn axis_moment(&self, force: Vector3<f64>, moment: Vector3<f64>, about: Vector3<f64>) -> f64 {
-        self.axis.dot(&(moment + (about - self.point).cross(&force)))
+    pub fn axis_moment(
+        &self,
+        force: Vector3<f64>,
+        moment: Vector3<f64>,
+        about: Vector3<f64>,
+    ) -> f64 {
+        self.axis
+            .dot(&(moment + (about - self.point).cross(&force)))
     }
 
     /// The drive's torque (N m) at time t and state (q, q̇); `None`: no drive.
@@ -378,7 +393,10 @@ mod tests {
         assert!((h.inertia_about_axis() - 8.45e-4).abs() < 1e-6);
         // README: the weight opens the jaw, m g (x_hinge − x_com) ≈ +0.071 N m at q = 0
         let tw = h.gravity_torque(0.0);
-        assert!((tw - 0.2 * 9.81 * (0.132658 - 0.096666)).abs() < 1e-12, "{tw}");
+        assert!(
+            (tw - 0.2 * 9.81 * (0.132658 - 0.096666)).abs() < 1e-12,
+            "{tw}"
+        );
         // the rotation vector convention: q > 0 moves the chin (incisor) down
         let inc = Vector3::new(0.053457, 0.0, 0.092243);
         let moved = h.point + h.rotate(0.1, inc - h.point);
@@ -397,7 +415,8 @@ mod tests {
         assert!(h.gravity_torque(q_eq).abs() < 1e-15);
         assert!(h.gravity_torque(q_eq + 1e-3) < 0.0, "a stable equilibrium");
         let g = h.gravity.norm();
-        let period = 2.0 * std::f64::consts::PI * (h.inertia_about_axis() / (h.mass * g * l)).sqrt();
+        let period =
+            2.0 * std::f64::consts::PI * (h.inertia_about_axis() / (h.mass * g * l)).sqrt();
         let mut sim = HingeSim::new(h);
         sim.drive = None;
         let amp = 1e-3;
@@ -464,7 +483,10 @@ mod tests {
             / (2.0 * eps);
         let lag = sim.state.q - drive.amplitude;
         let expected = tau / (drive.kp - dtw);
-        assert!((lag - expected).abs() < 1e-3 * expected.abs(), "lag {lag} rad, expected {expected}");
+        assert!(
+            (lag - expected).abs() < 1e-3 * expected.abs(),
+            "lag {lag} rad, expected {expected}"
+        );
     }
 
     #[test]

@@ -341,7 +341,8 @@ fn sensitivities(
                 match model.dof_base[node] {
                     Some(b) => jm.push((3 * p + c, b + c, w)),
                     None => {
-                        v_attached[3 * p + c] += w * integrator.assembly.attachment.velocity[node][c]
+                        v_attached[3 * p + c] +=
+                            w * integrator.assembly.attachment.velocity[node][c]
                     }
                 }
             }

@@ -351,7 +351,10 @@ impl Model {
             let identifier = matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
                 && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
             if !identifier {
-                return err(item(), "a frame name must be an identifier (letters, digits, _)");
+                return err(
+                    item(),
+                    "a frame name must be an identifier (letters, digits, _)",
+                );
             }
             if fr.nodes.is_empty() {
                 return err(item(), "a frame needs at least one node");

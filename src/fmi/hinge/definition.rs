@@ -45,8 +45,12 @@ impl HingeDefinition {
         let path = dir.join(CONFIG_FILE);
         let text = std::fs::read_to_string(&path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        let config = HingeConfig::from_json(&text)
-            .map_err(|e| format!("{} is not a valid hinge FMU configuration: {e}", path.display()))?;
+        let config = HingeConfig::from_json(&text).map_err(|e| {
+            format!(
+                "{} is not a valid hinge FMU configuration: {e}",
+                path.display()
+            )
+        })?;
         let model_path = dir.join(&config.model);
         let model = std::fs::read_to_string(&model_path)
             .map_err(|e| format!("cannot read the hinge file {}: {e}", model_path.display()))?;

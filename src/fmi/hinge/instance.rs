@@ -181,9 +181,9 @@ impl Component for HingeInstance {
                 }
             }
             match (v.binding, val) {
-                (HingeBinding::Param(p), val) => settings
-                    .set(p, val, &v.name)
-                    .map_err(FmiError::rejected)?,
+                (HingeBinding::Param(p), val) => {
+                    settings.set(p, val, &v.name).map_err(FmiError::rejected)?
+                }
                 (HingeBinding::Force(c), Value::Real(x)) => force[c] = x,
                 (HingeBinding::Moment(c), Value::Real(x)) => moment[c] = x,
                 _ => {
@@ -205,7 +205,12 @@ impl Component for HingeInstance {
         self.def.variables.no_strings(vrs)
     }
 
-    fn set_real_input_derivatives(&mut self, vrs: &[u32], _o: &[i32], _v: &[f64]) -> FmiResult<Status> {
+    fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        _o: &[i32],
+        _v: &[f64],
+    ) -> FmiResult<Status> {
         if vrs.is_empty() {
             return Ok(Status::Ok);
         }
@@ -294,14 +299,29 @@ mod tests {
             name: "jaw".into(),
             model: "model.json".into(),
         };
-        Arc::new(HingeDefinition::from_json(config, include_str!("../../../models/jaw/jaw.json")).unwrap())
+        Arc::new(
+            HingeDefinition::from_json(config, include_str!("../../../models/jaw/jaw.json"))
+                .unwrap(),
+        )
     }
 
     fn ready() -> HingeInstance {
         let mut i = HingeInstance::new("j", def(), Logger::new(None, false));
-        assert_eq!(i.call(Function::SetupExperiment, &mut |c| c.setup_experiment(0.0, None)), Status::Ok);
-        assert_eq!(i.call(Function::EnterInitializationMode, &mut |c| c.enter_initialization_mode()), Status::Ok);
-        assert_eq!(i.call(Function::ExitInitializationMode, &mut |c| c.exit_initialization_mode()), Status::Ok);
+        assert_eq!(
+            i.call(Function::SetupExperiment, &mut |c| c
+                .setup_experiment(0.0, None)),
+            Status::Ok
+        );
+        assert_eq!(
+            i.call(Function::EnterInitializationMode, &mut |c| c
+                .enter_initialization_mode()),
+            Status::Ok
+        );
+        assert_eq!(
+            i.call(Function::ExitInitializationMode, &mut |c| c
+                .exit_initialization_mode()),
+            Status::Ok
+        );
         i
     }
 
@@ -309,11 +329,22 @@ mod tests {
     fn names_and_references_follow_the_tongue_ports() {
         let d = def();
         let t = &d.variables;
-        for (name, vr) in [("jaw.position.x", 5_000_000), ("jaw.rotation.y", 5_000_004), ("jaw.force.z", 5_000_008), ("jaw.moment.x", 5_000_009)] {
+        for (name, vr) in [
+            ("jaw.position.x", 5_000_000),
+            ("jaw.rotation.y", 5_000_004),
+            ("jaw.force.z", 5_000_008),
+            ("jaw.moment.x", 5_000_009),
+        ] {
             assert_eq!(t.by_name(name).unwrap().value_reference, vr, "{name}");
         }
-        assert_eq!(t.by_name("jaw.force.x").unwrap().causality, Causality::Input);
-        assert_eq!(t.by_name("jaw.rotation.x").unwrap().causality, Causality::Output);
+        assert_eq!(
+            t.by_name("jaw.force.x").unwrap().causality,
+            Causality::Input
+        );
+        assert_eq!(
+            t.by_name("jaw.rotation.x").unwrap().causality,
+            Causality::Output
+        );
         assert_eq!(t.by_name("drive.kp").unwrap().start, Some(Value::Real(0.8)));
     }
 
@@ -322,17 +353,28 @@ mod tests {
         let mut i = ready();
         let my = 5_000_010;
         // a closing tongue moment about the hinge: q lags q_ref
-        assert_eq!(i.call(Function::SetReal, &mut |c| c.set_real(&[my], &[0.01])), Status::Ok);
+        assert_eq!(
+            i.call(Function::SetReal, &mut |c| c.set_real(&[my], &[0.01])),
+            Status::Ok
+        );
         let mut t = 0.0;
         for _ in 0..30 {
-            assert_eq!(i.call(Function::DoStep, &mut |c| c.do_step(t, 0.01)), Status::Ok);
+            assert_eq!(
+                i.call(Function::DoStep, &mut |c| c.do_step(t, 0.01)),
+                Status::Ok
+            );
             t += 0.01;
         }
         let saved = i.save();
         let t_saved = t;
         let bytes = saved.to_bytes();
         let mut out = [0.0; 4];
-        i.call(Function::GetReal, &mut |c| c.get_real(&[VR_ANGLE, VR_ANGLE_REF, 5_000_004, VR_LOAD_TORQUE], &mut out));
+        i.call(Function::GetReal, &mut |c| {
+            c.get_real(
+                &[VR_ANGLE, VR_ANGLE_REF, 5_000_004, VR_LOAD_TORQUE],
+                &mut out,
+            )
+        });
         // a = (0, -1, 0): the moment +0.01 about y is -0.01 about the axis
         assert!((out[3] + 0.01).abs() < 1e-15);
         assert!(out[0] < out[1], "lags the reference: {out:?}");
@@ -342,26 +384,39 @@ mod tests {
             t += 0.01;
         }
         let mut end = [0.0];
-        i.call(Function::GetReal, &mut |c| c.get_real(&[VR_ANGLE], &mut end));
+        i.call(Function::GetReal, &mut |c| {
+            c.get_real(&[VR_ANGLE], &mut end)
+        });
         // deserialise into a fresh instance and continue identically
         let mut j = ready();
         let s = j.deserialize(&bytes).unwrap();
         assert_eq!(s, saved);
-        assert_eq!(j.call(Function::SetFmuState, &mut |c| c.restore(&s)), Status::Ok);
+        assert_eq!(
+            j.call(Function::SetFmuState, &mut |c| c.restore(&s)),
+            Status::Ok
+        );
         let mut tj = t_saved;
         for _ in 0..5 {
             j.call(Function::DoStep, &mut |c| c.do_step(tj, 0.01));
             tj += 0.01;
         }
         let mut end_j = [0.0];
-        j.call(Function::GetReal, &mut |c| c.get_real(&[VR_ANGLE], &mut end_j));
+        j.call(Function::GetReal, &mut |c| {
+            c.get_real(&[VR_ANGLE], &mut end_j)
+        });
         assert_eq!(end, end_j);
         // corrupted, truncated and foreign bytes are refused
         let mut bad = bytes.clone();
         bad[crate::fmi::saved_state::HEADER + 20] ^= 1;
-        assert!(j.deserialize(&bad).unwrap_err().message.contains("checksum"));
+        assert!(j
+            .deserialize(&bad)
+            .unwrap_err()
+            .message
+            .contains("checksum"));
         assert!(j.deserialize(&bytes[..bytes.len() - 1]).is_err());
-        assert!(j.deserialize(b"HSTATFMU and more bytes than the header has....").is_err());
+        assert!(j
+            .deserialize(b"HSTATFMU and more bytes than the header has....")
+            .is_err());
     }
 
     #[test]
@@ -369,17 +424,42 @@ mod tests {
         let mut i = ready();
         let before = i.save();
         // NaN input, output set, bad h, time mismatch, wrong type
-        assert_eq!(i.call(Function::SetReal, &mut |c| c.set_real(&[5_000_006, 5_000_007], &[1.0, f64::NAN])), Status::Error);
-        assert_eq!(i.call(Function::SetReal, &mut |c| c.set_real(&[VR_ANGLE], &[1.0])), Status::Error);
-        assert_eq!(i.call(Function::SetReal, &mut |c| c.set_real(&[1], &[0.01])), Status::Error);
-        assert_eq!(i.call(Function::SetReal, &mut |c| c.set_real(&[5], &[0.0])), Status::Error);
-        assert_eq!(i.call(Function::SetReal, &mut |c| c.set_real(&[2], &[1.0])), Status::Error);
-        assert_eq!(i.call(Function::DoStep, &mut |c| c.do_step(0.5, 0.01)), Status::Error);
+        assert_eq!(
+            i.call(Function::SetReal, &mut |c| c
+                .set_real(&[5_000_006, 5_000_007], &[1.0, f64::NAN])),
+            Status::Error
+        );
+        assert_eq!(
+            i.call(Function::SetReal, &mut |c| c.set_real(&[VR_ANGLE], &[1.0])),
+            Status::Error
+        );
+        assert_eq!(
+            i.call(Function::SetReal, &mut |c| c.set_real(&[1], &[0.01])),
+            Status::Error
+        );
+        assert_eq!(
+            i.call(Function::SetReal, &mut |c| c.set_real(&[5], &[0.0])),
+            Status::Error
+        );
+        assert_eq!(
+            i.call(Function::SetReal, &mut |c| c.set_real(&[2], &[1.0])),
+            Status::Error
+        );
+        assert_eq!(
+            i.call(Function::DoStep, &mut |c| c.do_step(0.5, 0.01)),
+            Status::Error
+        );
         assert_eq!(i.save(), before);
         assert_eq!(i.machine_state(), MachineState::StepComplete);
         // the drive switched off: free swing opens the jaw faster than the drive
-        assert_eq!(i.call(Function::SetBoolean, &mut |c| c.set_boolean(&[2], &[false])), Status::Ok);
-        assert_eq!(i.call(Function::DoStep, &mut |c| c.do_step(0.0, 0.05)), Status::Ok);
+        assert_eq!(
+            i.call(Function::SetBoolean, &mut |c| c.set_boolean(&[2], &[false])),
+            Status::Ok
+        );
+        assert_eq!(
+            i.call(Function::DoStep, &mut |c| c.do_step(0.0, 0.05)),
+            Status::Ok
+        );
         let mut q = [0.0];
         i.call(Function::GetReal, &mut |c| c.get_real(&[VR_ANGLE], &mut q));
         assert!(q[0] > 0.01, "{q:?}");

@@ -65,7 +65,11 @@ impl HingeSavedState {
 
     /// Parses serialised bytes, refusing another model, another version,
     /// corrupted or truncated bytes and invalid values.
-    pub fn from_bytes(bytes: &[u8], model_hash: u64, defaults: &HingeSettings) -> Result<HingeSavedState, String> {
+    pub fn from_bytes(
+        bytes: &[u8],
+        model_hash: u64,
+        defaults: &HingeSettings,
+    ) -> Result<HingeSavedState, String> {
         read(&HINGE, bytes, model_hash, |r| {
             let machine = r.machine()?;
             let mut settings = *defaults;
@@ -84,7 +88,13 @@ impl HingeSavedState {
                 *x = r.f64()?;
             }
             let clock = r.times(machine)?;
-            let finite = [state.t, state.q, state.qd, clock.start_time, clock.last_successful_time];
+            let finite = [
+                state.t,
+                state.q,
+                state.qd,
+                clock.start_time,
+                clock.last_successful_time,
+            ];
             if !finite.iter().chain(&w).all(|x| x.is_finite()) {
                 return Err("non-finite values".into());
             }

@@ -156,7 +156,13 @@ const AXES: [&str; 3] = ["x", "y", "z"];
 pub fn hinge_table(frame: &str, hinge: &Hinge) -> Result<HingeTable, String> {
     let s = HingeSettings::defaults(hinge);
     let mut v = Vec::new();
-    let param = |p: HingeParam, vr: u32, name: &str, unit: Option<&'static str>, min: Option<Value>, max: Option<Value>, d: String| HingeVariable {
+    let param = |p: HingeParam,
+                 vr: u32,
+                 name: &str,
+                 unit: Option<&'static str>,
+                 min: Option<Value>,
+                 max: Option<Value>,
+                 d: String| HingeVariable {
         name: name.into(),
         value_reference: vr,
         ty: s.get(p).ty(),
@@ -177,59 +183,123 @@ pub fn hinge_table(frame: &str, hinge: &Hinge) -> Result<HingeTable, String> {
         "true: the jaw-opening PD drive acts (kp (q_ref - q) + kd (q_ref' - q') + J q_ref'' - tau_w(q_ref)); false: no drive, the body swings under gravity and the load".into()));
     v.push(param(HingeParam::Amplitude, 3, "drive.amplitude", Some("rad"), None, None,
         format!("Final opening A of the reference q_ref(t) = A s^2 (3 - 2 s), s = clamp((t - start)/duration, 0, 1) (default from the hinge file: {} rad)", hinge.drive.amplitude)));
-    v.push(param(HingeParam::Start, 4, "drive.start", Some("s"), None, None,
-        format!("Time at which q_ref starts to move (default from the hinge file: {} s)", hinge.drive.start)));
-    v.push(param(HingeParam::Duration, 5, "drive.duration", Some("s"), None, None,
-        format!("Duration (> 0) of the q_ref ramp (default from the hinge file: {} s)", hinge.drive.duration)));
+    v.push(param(
+        HingeParam::Start,
+        4,
+        "drive.start",
+        Some("s"),
+        None,
+        None,
+        format!(
+            "Time at which q_ref starts to move (default from the hinge file: {} s)",
+            hinge.drive.start
+        ),
+    ));
+    v.push(param(
+        HingeParam::Duration,
+        5,
+        "drive.duration",
+        Some("s"),
+        None,
+        None,
+        format!(
+            "Duration (> 0) of the q_ref ramp (default from the hinge file: {} s)",
+            hinge.drive.duration
+        ),
+    ));
     v.push(param(HingeParam::Kp, 6, "drive.kp", Some("N.m/rad"), r0, None,
         format!("Stiffness of the PD drive (default from the hinge file: {} N.m/rad, with kd a critically damped ~30 rad/s loop)", hinge.drive.kp)));
-    v.push(param(HingeParam::Kd, 7, "drive.kd", Some("N.m.s/rad"), r0, None,
-        format!("Damping of the PD drive (default from the hinge file: {} N.m.s/rad)", hinge.drive.kd)));
-    let out = |vr: u32, name: String, unit: &'static str, d: String, b: HingeBinding| HingeVariable {
-        name,
-        value_reference: vr,
-        ty: VarType::Real,
-        causality: Causality::Output,
-        variability: Variability::Continuous,
-        initial: Some(Initial::Calculated),
-        start: None,
-        unit: Some(unit),
-        min: None,
-        max: None,
-        description: d,
-        binding: b,
-    };
+    v.push(param(
+        HingeParam::Kd,
+        7,
+        "drive.kd",
+        Some("N.m.s/rad"),
+        r0,
+        None,
+        format!(
+            "Damping of the PD drive (default from the hinge file: {} N.m.s/rad)",
+            hinge.drive.kd
+        ),
+    ));
+    let out =
+        |vr: u32, name: String, unit: &'static str, d: String, b: HingeBinding| HingeVariable {
+            name,
+            value_reference: vr,
+            ty: VarType::Real,
+            causality: Causality::Output,
+            variability: Variability::Continuous,
+            initial: Some(Initial::Calculated),
+            start: None,
+            unit: Some(unit),
+            min: None,
+            max: None,
+            description: d,
+            binding: b,
+        };
     let a = hinge.axis;
     let o = hinge.point;
     v.push(out(VR_ANGLE, format!("{frame}.angle"), "rad", format!("Hinge angle q, right-handed about the axis ({}, {}, {}); q > 0 opens the jaw; 0 at the start", a.x, a.y, a.z), HingeBinding::Angle));
-    v.push(out(VR_ANGULAR_VELOCITY, format!("{frame}.angular_velocity"), "rad/s", "Hinge angular velocity dq/dt".into(), HingeBinding::AngularVelocity));
-    v.push(out(VR_ANGLE_REF, format!("{frame}.angle_ref"), "rad", "The drive's reference q_ref(t) at the current time (also when the drive is off)".into(), HingeBinding::AngleRef));
-    v.push(out(VR_DRIVE_TORQUE, format!("{frame}.drive_torque"), "N.m", "Torque of the drive about the axis at the current state (0 when drive_on is false)".into(), HingeBinding::DriveTorque));
-    v.push(out(VR_GRAVITY_TORQUE, format!("{frame}.gravity_torque"), "N.m", "Torque of the body's weight about the axis at the current angle".into(), HingeBinding::GravityTorque));
+    v.push(out(
+        VR_ANGULAR_VELOCITY,
+        format!("{frame}.angular_velocity"),
+        "rad/s",
+        "Hinge angular velocity dq/dt".into(),
+        HingeBinding::AngularVelocity,
+    ));
+    v.push(out(
+        VR_ANGLE_REF,
+        format!("{frame}.angle_ref"),
+        "rad",
+        "The drive's reference q_ref(t) at the current time (also when the drive is off)".into(),
+        HingeBinding::AngleRef,
+    ));
+    v.push(out(
+        VR_DRIVE_TORQUE,
+        format!("{frame}.drive_torque"),
+        "N.m",
+        "Torque of the drive about the axis at the current state (0 when drive_on is false)".into(),
+        HingeBinding::DriveTorque,
+    ));
+    v.push(out(
+        VR_GRAVITY_TORQUE,
+        format!("{frame}.gravity_torque"),
+        "N.m",
+        "Torque of the body's weight about the axis at the current angle".into(),
+        HingeBinding::GravityTorque,
+    ));
     v.push(out(VR_LOAD_TORQUE, format!("{frame}.load_torque"), "N.m", format!("Torque about the axis of the current {frame}.force / {frame}.moment inputs (what the next step applies)"), HingeBinding::LoadTorque));
     for c in 0..3 {
         v.push(out(VR_PORT_BASE + c as u32, format!("{frame}.position.{}", AXES[c]), "m",
             format!("Position {} of the frame origin: the hinge point ({}, {}, {}) m, constant (its derivative is 0)", AXES[c], o.x, o.y, o.z), HingeBinding::Position(c)));
     }
     for c in 0..3 {
-        v.push(out(VR_PORT_BASE + 3 + c as u32, format!("{frame}.rotation.{}", AXES[c]), "rad",
-            format!("Rotation vector {} of the body about the frame origin, world axes: q * axis", AXES[c]), HingeBinding::Rotation(c)));
+        v.push(out(
+            VR_PORT_BASE + 3 + c as u32,
+            format!("{frame}.rotation.{}", AXES[c]),
+            "rad",
+            format!(
+                "Rotation vector {} of the body about the frame origin, world axes: q * axis",
+                AXES[c]
+            ),
+            HingeBinding::Rotation(c),
+        ));
     }
     // the wrench inputs: held over the next step
-    let input = |vr: u32, name: String, unit: &'static str, d: String, b: HingeBinding| HingeVariable {
-        name,
-        value_reference: vr,
-        ty: VarType::Real,
-        causality: Causality::Input,
-        variability: Variability::Continuous,
-        initial: None,
-        start: Some(Value::Real(0.0)),
-        unit: Some(unit),
-        min: None,
-        max: None,
-        description: d,
-        binding: b,
-    };
+    let input =
+        |vr: u32, name: String, unit: &'static str, d: String, b: HingeBinding| HingeVariable {
+            name,
+            value_reference: vr,
+            ty: VarType::Real,
+            causality: Causality::Input,
+            variability: Variability::Continuous,
+            initial: None,
+            start: Some(Value::Real(0.0)),
+            unit: Some(unit),
+            min: None,
+            max: None,
+            description: d,
+            binding: b,
+        };
     for c in 0..3 {
         v.push(input(VR_PORT_BASE + 6 + c as u32, format!("{frame}.force.{}", AXES[c]), "N",
             format!("Force {} that the tissue exerts on the body (world axes), held over the next step; only its moment matters on the hinge", AXES[c]), HingeBinding::Force(c)));

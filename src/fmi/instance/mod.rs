@@ -25,7 +25,9 @@ use super::saved_state::SavedState;
 use super::session::{self, FmiError, FmiResult, Session};
 use super::state_machine::{Function, MachineState};
 use super::types::Status;
-use super::variables::{Binding, Causality, Param, Settings, Value, VarType, Variability, Variable};
+use super::variables::{
+    Binding, Causality, Param, Settings, Value, VarType, Variability, Variable,
+};
 use crate::integrator::StepError;
 use crate::sim::{Mode, Simulation};
 use nalgebra::Vector3;
@@ -226,7 +228,10 @@ impl Instance {
                         _ => 0.0,
                     });
                 }
-                if !rk.unwrap_or(self.sim.frame_rates[f].to_array()[k]).is_finite() {
+                if !rk
+                    .unwrap_or(self.sim.frame_rates[f].to_array()[k])
+                    .is_finite()
+                {
                     return Err(FmiError::rejected(format!(
                         "the rate of the pose of frame {:?} (component {k}) is not finite",
                         frame.name
@@ -377,7 +382,13 @@ impl Component for Instance {
                 (Binding::Param(Param::TargetFrame), Value::Integer(f))
                     if f as usize > self.def.model.frames.len() =>
                 {
-                    let names: Vec<_> = self.def.model.frames.iter().map(|f| f.name.as_str()).collect();
+                    let names: Vec<_> = self
+                        .def
+                        .model
+                        .frames
+                        .iter()
+                        .map(|f| f.name.as_str())
+                        .collect();
                     return Err(FmiError::rejected(format!(
                         "target_frame = {f} is invalid: 0 (world) or 1..{} ({})",
                         names.len(),

@@ -12,8 +12,8 @@ fn instance() -> (Instance, Capture) {
         exciters: Exciters::File,
         target_set: "tip".into(),
     };
-    let def = FmuDefinition::from_json(config, &crate::model::tentacle::tentacle().to_json())
-        .unwrap();
+    let def =
+        FmuDefinition::from_json(config, &crate::model::tentacle::tentacle().to_json()).unwrap();
     let cap = Capture::default();
     let logger = Logger::new(Some(Box::new(cap.clone())), false);
     let inst = Instance::new("t", Arc::new(def), logger, "/nowhere".into())
@@ -85,10 +85,17 @@ fn frame_pose_inputs_extrapolate_and_survive_a_saved_state() {
     };
     // a linear motion of 0.1 m/s set as values only
     step(&mut inst, 0, o.x);
-    assert_eq!(inst.sim.state.frames[0].position.x, o.x, "first pose: no rate yet");
+    assert_eq!(
+        inst.sim.state.frames[0].position.x, o.x,
+        "first pose: no rate yet"
+    );
     step(&mut inst, 1, o.x + 0.001);
     let end = inst.sim.state.frames[0];
-    assert!((end.position.x - (o.x + 0.002)).abs() < 1e-15, "{}", end.position.x);
+    assert!(
+        (end.position.x - (o.x + 0.002)).abs() < 1e-15,
+        "{}",
+        end.position.x
+    );
     let saved = inst.save();
     step(&mut inst, 2, o.x + 0.002);
     let frame = &inst.def.model.frames[0];
@@ -99,7 +106,8 @@ fn frame_pose_inputs_extrapolate_and_survive_a_saved_state() {
         assert!((inst.sim.state.q[n] - x).norm() < 1e-15);
     }
     let mut f = [0.0; 3];
-    inst.get_real(&[vr_fz - 2, vr_fz - 1, vr_fz], &mut f).unwrap();
+    inst.get_real(&[vr_fz - 2, vr_fz - 1, vr_fz], &mut f)
+        .unwrap();
     assert!(f.iter().all(|v| v.is_finite()) && f[0] != 0.0, "{f:?}");
     let after = inst.sim.state.q.clone();
     // restored, the same inputs give the same state bit for bit
@@ -107,7 +115,8 @@ fn frame_pose_inputs_extrapolate_and_survive_a_saved_state() {
     step(&mut inst, 2, o.x + 0.002);
     assert_eq!(inst.sim.state.q, after);
     // a rotation rate from the input derivative
-    inst.set_real_input_derivatives(&[vr_ry], &[1], &[0.5]).unwrap();
+    inst.set_real_input_derivatives(&[vr_ry], &[1], &[0.5])
+        .unwrap();
     inst.do_step(3.0 * h, h).unwrap();
     let r = inst.sim.state.frames[0].rotation.y;
     assert!((r - 0.5 * h).abs() < 1e-15, "{r}");
