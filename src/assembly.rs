@@ -316,14 +316,9 @@ impl Assembly {
             }
             if self.attachment.is_boundary_element(e) {
                 k_local *= k_scale;
-                let gradient = (self.n_c > 0).then_some(&g[..]);
-                let (rhs, c) = self.attachment.element(model, e, &k_local, gradient);
-                for (d, v) in rhs {
-                    self.rhs0[d] += v;
-                }
-                if self.n_c > 0 {
-                    self.rhs0[n_u + e] += c;
-                }
+                let constraint = (self.n_c > 0).then_some((&g[..], n_u + e));
+                self.attachment
+                    .element(model, e, &k_local, constraint, &mut self.rhs0);
             }
         }
         self.elastic_energy = energy;
@@ -332,7 +327,8 @@ impl Assembly {
         let alpha_prev = muscle::fibre_activations(model, &state.activation);
         for (f, fib) in model.fibres.iter().enumerate() {
             let tension = alpha_prev[f] * fib.max_force;
-            let block = if tension == 0.0 && fib.damping == 0.0 {
+            let idle = tension == 0.0 && fib.damping == 0.0;
+            let block = if idle {
                 Matrix3::zeros()
             } else {
                 let (n, l) = muscle::direction(q, fib.nodes);
@@ -340,11 +336,9 @@ impl Assembly {
                     + n * n.transpose() * (h * fib.damping)
             };
             if self.attachment.is_boundary_fibre(f) {
-                for (d, v) in self.attachment.fibre(model, f, &block) {
-                    self.rhs0[d] += v;
-                }
+                self.attachment.fibre(model, f, &block, &mut self.rhs0);
             }
-            if tension == 0.0 && fib.damping == 0.0 {
+            if idle {
                 continue;
             }
             let map = &self.fibre_maps[f];

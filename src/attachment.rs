@@ -56,35 +56,21 @@ pub struct Attachment {
     exciter_forces: Vec<Vec<(usize, Vector3<f64>)>>,
     /// per node: the prescribed velocity of the step (attached nodes), m/s
     pub velocity: Vec<Vector3<f64>>,
+    /// per node: the position at the end of the step (attached nodes), m
+    pub position: Vec<Vector3<f64>>,
 }
 
 impl Attachment {
     pub fn new(model: &Model) -> Attachment {
-        let attached = |n: &usize| model.dof_base[*n].is_none();
-        let mut elements = Vec::new();
-        let element_slot = model
-            .elements
-            .iter()
-            .enumerate()
-            .map(|(e, el)| {
-                el.nodes.iter().any(attached).then(|| {
-                    elements.push((e, DMatrix::zeros(0, 0)));
-                    elements.len() - 1
-                })
-            })
-            .collect();
-        let mut fibres = Vec::new();
-        let fibre_slot = model
-            .fibres
-            .iter()
-            .enumerate()
-            .map(|(f, fib)| {
-                fib.nodes.iter().any(attached).then(|| {
-                    fibres.push((f, Matrix3::zeros()));
-                    fibres.len() - 1
-                })
-            })
-            .collect();
+        let attached = |nodes: &[usize]| nodes.iter().any(|&n| model.dof_base[n].is_none());
+        let (element_slot, elements) = slots(
+            model.elements.iter().map(|el| attached(&el.nodes)),
+            DMatrix::zeros(0, 0),
+        );
+        let (fibre_slot, fibres) = slots(
+            model.fibres.iter().map(|fib| attached(&fib.nodes)),
+            Matrix3::zeros(),
+        );
         let n = model.rest.len();
         Attachment {
             element_slot,
@@ -95,15 +81,18 @@ impl Attachment {
             momentum: vec![Vector3::zeros(); n],
             exciter_forces: Vec::new(),
             velocity: vec![Vector3::zeros(); n],
+            position: vec![Vector3::zeros(); n],
         }
     }
 
-    /// Sets the prescribed velocities of the attached nodes for a step of
-    /// `h` s that ends with the frames at `end`.
+    /// Sets the end positions and prescribed velocities of the attached
+    /// nodes for a step of `h` s that ends with the frames at `end`.
     pub fn prescribe(&mut self, model: &Model, q: &[Vector3<f64>], end: &[Pose], h: f64) {
         for (frame, pose) in model.frames.iter().zip(end) {
+            let place = pose.placer(frame.origin);
             for &n in &frame.nodes {
-                self.velocity[n] = (pose.place(&frame.origin, &model.rest[n]) - q[n]) / h;
+                self.position[n] = place(&model.rest[n]);
+                self.velocity[n] = (self.position[n] - q[n]) / h;
             }
         }
     }
@@ -113,19 +102,19 @@ impl Attachment {
     }
 
     /// Keeps a boundary element's scaled stiffness `k` and, with volume
-    /// constraints, its scaled gradient; returns the coupling terms
-    /// `−(A_fa u_a)` of its free local dofs (added by the caller) and
-    /// `−G_a u_a` of its constraint row.
+    /// constraints, its scaled gradient and the index of its constraint
+    /// row; adds the coupling terms `−(A_fa u_a)` of its free local dofs and
+    /// `−G_a u_a` of its constraint row to the right-hand side `rhs`.
     pub fn element(
         &mut self,
         model: &Model,
         e: usize,
         k: &DMatrix<f64>,
-        gradient: Option<&[Vector3<f64>]>,
-    ) -> (Vec<(usize, f64)>, f64) {
+        constraint: Option<(&[Vector3<f64>], usize)>,
+        rhs: &mut [f64],
+    ) {
         let slot = self.element_slot[e].expect("a boundary element");
         let nodes = &model.elements[e].nodes;
-        let mut rhs = Vec::new();
         for (a, &na) in nodes.iter().enumerate() {
             let Some(base) = model.dof_base[na] else {
                 continue;
@@ -140,29 +129,27 @@ impl Attachment {
                             .sum::<f64>();
                     }
                 }
-                rhs.push((base + i, -s));
+                rhs[base + i] -= s;
             }
         }
-        let mut c = 0.0;
-        if let Some(g) = gradient {
+        if let Some((g, row)) = constraint {
             for (b, &nb) in nodes.iter().enumerate() {
                 if model.dof_base[nb].is_none() {
-                    c -= g[b].dot(&self.velocity[nb]);
+                    rhs[row] -= g[b].dot(&self.velocity[nb]);
                 }
             }
-            self.gradients[slot] = g.to_vec();
+            self.gradients[slot].clear();
+            self.gradients[slot].extend_from_slice(g);
         }
         self.elements[slot].1.clone_from(k);
-        (rhs, c)
     }
 
-    /// Keeps a boundary fibre's block `B`; returns the coupling terms of its
-    /// free ends.
-    pub fn fibre(&mut self, model: &Model, f: usize, block: &Matrix3<f64>) -> Vec<(usize, f64)> {
+    /// Keeps a boundary fibre's block `B`; adds the coupling terms of its
+    /// free ends to `rhs`.
+    pub fn fibre(&mut self, model: &Model, f: usize, block: &Matrix3<f64>, rhs: &mut [f64]) {
         let slot = self.fibre_slot[f].expect("a boundary fibre");
         self.fibres[slot].1 = *block;
         let ends = model.fibres[f].nodes;
-        let mut rhs = Vec::new();
         for (i, &ni) in ends.iter().enumerate() {
             let Some(base) = model.dof_base[ni] else {
                 continue;
@@ -170,9 +157,10 @@ impl Attachment {
             // the other end is attached: row i gets −(−B) u_other
             let u = self.velocity[ends[1 - i]];
             let v = block * u;
-            rhs.extend((0..3).map(|c| (base + c, v[c])));
+            for c in 0..3 {
+                rhs[base + c] += v[c];
+            }
         }
-        rhs
     }
 
     pub fn is_boundary_fibre(&self, f: usize) -> bool {
@@ -259,4 +247,23 @@ impl Attachment {
             })
             .collect()
     }
+}
+
+/// For items flagged as touching an attached node: each item's slot (or
+/// `None`) and, per slot, the item's index with an initial `block`.
+fn slots<T: Clone>(
+    flags: impl Iterator<Item = bool>,
+    block: T,
+) -> (Vec<Option<usize>>, Vec<(usize, T)>) {
+    let mut kept = Vec::new();
+    let slot = flags
+        .enumerate()
+        .map(|(i, on)| {
+            on.then(|| {
+                kept.push((i, block.clone()));
+                kept.len() - 1
+            })
+        })
+        .collect();
+    (slot, kept)
 }

@@ -60,7 +60,13 @@ impl Pose {
     /// The world position of a point with rest position `rest` of a frame
     /// whose origin at rest is `origin`.
     pub fn place(&self, origin: &Vector3<f64>, rest: &Vector3<f64>) -> Vector3<f64> {
-        self.position + self.matrix() * (rest - origin)
+        self.placer(*origin)(rest)
+    }
+
+    /// [`Pose::place`] for many points: the rotation is computed once.
+    pub fn placer(&self, origin: Vector3<f64>) -> impl Fn(&Vector3<f64>) -> Vector3<f64> {
+        let (p, r) = (self.position, self.matrix());
+        move |rest| p + r * (rest - origin)
     }
 
     /// `self + rate · dt`.
@@ -102,6 +108,19 @@ impl Wrench {
     /// is about `p`.
     pub fn moment_about(&self, p: &Vector3<f64>, c: &Vector3<f64>) -> Vector3<f64> {
         self.moment + (p - c).cross(&self.force)
+    }
+
+    /// The six numbers (force, moment).
+    pub fn to_array(&self) -> [f64; 6] {
+        let (f, m) = (self.force, self.moment);
+        [f.x, f.y, f.z, m.x, m.y, m.z]
+    }
+
+    pub fn from_array(v: [f64; 6]) -> Wrench {
+        Wrench {
+            force: Vector3::new(v[0], v[1], v[2]),
+            moment: Vector3::new(v[3], v[4], v[5]),
+        }
     }
 
     pub fn scaled(&self, s: f64) -> Wrench {

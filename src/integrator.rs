@@ -194,14 +194,14 @@ impl Integrator {
 
     /// Stage 2 (forward): [u_{k+1}; μ] for activations a, and the solve's
     /// relative residual.
-    pub fn solve_velocities(&mut self, a: &[f64]) -> (Mat<f64>, f64) {
+    pub fn solve_velocities(&mut self, a: &[f64]) -> (Vec<f64>, f64) {
         let t0 = Instant::now();
         let b = self.rhs(a);
         let mut x = b.clone();
         self.assembly.kkt.solve_in_place(x.as_mut());
         let residual = self.assembly.kkt.relative_residual(x.as_ref(), b.as_ref());
         self.timings.solve += t0.elapsed().as_secs_f64();
-        (x, residual)
+        (x.col(0).iter().copied().collect(), residual)
     }
 
     /// Stage 3: q_{k+1} = q_k + h u_{k+1} (attached nodes: at their
@@ -227,10 +227,11 @@ impl Integrator {
                 q[n] += u[n] * h;
             }
         }
-        for (frame, pose) in model.frames.iter().zip(&end) {
+        let attachment = &self.assembly.attachment;
+        for frame in &model.frames {
             for &n in &frame.nodes {
-                u[n] = self.assembly.attachment.velocity[n];
-                q[n] = pose.place(&frame.origin, &model.rest[n]);
+                u[n] = attachment.velocity[n];
+                q[n] = attachment.position[n];
             }
         }
         if let Some(projection) = self
@@ -289,7 +290,6 @@ impl Integrator {
         }
         self.prepare(model, state)?;
         let (x, kkt_residual) = self.solve_velocities(a);
-        let x: Vec<f64> = (0..self.dim()).map(|i| x[(i, 0)]).collect();
         self.commit(model, state, &x, a)?;
         Ok(StepReport {
             kkt_residual,

@@ -134,20 +134,22 @@ impl KktSolver {
             .collect();
         pairs.extend((0..n).map(|i| Pair { row: i, col: i }));
         let symbolic_error = |e: &dyn std::fmt::Debug| KktError::Symbolic(format!("{e:?}"));
-        let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-            ..Default::default()
+        let pattern_of = |pairs: &[Pair<usize, usize>]| {
+            SymbolicSparseColMat::try_new_from_indices(n, n, pairs)
+                .map(|(pattern, _)| pattern)
+                .map_err(|e| symbolic_error(&e))
+        };
+        // faer analyses the upper triangle of a pattern
+        let analyse = |upper: &SymbolicSparseColMat<usize>, ordering| {
+            let params = CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                ..Default::default()
+            };
+            factorize_symbolic_cholesky(upper.as_ref(), Side::Upper, ordering, params)
+                .map_err(|e| symbolic_error(&e))
         };
         // the AMD order of the upper triangle…
-        let (upper, _) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
-            .map_err(|e| symbolic_error(&e))?;
-        let amd = factorize_symbolic_cholesky(
-            upper.as_ref(),
-            Side::Upper,
-            SymmetricOrdering::Amd,
-            params,
-        )
-        .map_err(|e| symbolic_error(&e))?;
+        let amd = analyse(&pattern_of(&pairs)?, SymmetricOrdering::Amd)?;
         let (perm, perm_inv): (Vec<usize>, Vec<usize>) = match amd.perm() {
             Some(p) => {
                 let (fwd, inv) = p.arrays();
@@ -156,35 +158,19 @@ impl KktSolver {
             None => ((0..n).collect(), (0..n).collect()),
         };
         // …and the pattern stored in it, lower triangle, factorised as it is
-        let lower: Vec<Pair<usize, usize>> = pairs
-            .iter()
-            .map(|p| {
-                let (a, b) = (perm_inv[p.row], perm_inv[p.col]);
-                Pair {
-                    row: a.max(b),
-                    col: a.min(b),
-                }
-            })
-            .collect();
-        let (pattern, _) = SymbolicSparseColMat::try_new_from_indices(n, n, &lower)
-            .map_err(|e| symbolic_error(&e))?;
-        // (faer analyses an identity-ordered pattern as its upper triangle)
-        let transposed: Vec<Pair<usize, usize>> = lower
-            .iter()
-            .map(|p| Pair {
-                row: p.col,
-                col: p.row,
-            })
-            .collect();
-        let (permuted_upper, _) = SymbolicSparseColMat::try_new_from_indices(n, n, &transposed)
-            .map_err(|e| symbolic_error(&e))?;
-        let symbolic = factorize_symbolic_cholesky(
-            permuted_upper.as_ref(),
-            Side::Upper,
-            SymmetricOrdering::Identity,
-            params,
-        )
-        .map_err(|e| symbolic_error(&e))?;
+        let permuted = |p: &Pair<usize, usize>, lower: bool| {
+            let (a, b) = (perm_inv[p.row], perm_inv[p.col]);
+            let (hi, lo) = (a.max(b), a.min(b));
+            if lower {
+                Pair { row: hi, col: lo }
+            } else {
+                Pair { row: lo, col: hi }
+            }
+        };
+        let lower: Vec<_> = pairs.iter().map(|p| permuted(p, true)).collect();
+        let upper: Vec<_> = pairs.iter().map(|p| permuted(p, false)).collect();
+        let pattern = pattern_of(&lower)?;
+        let symbolic = analyse(&pattern_of(&upper)?, SymmetricOrdering::Identity)?;
         let nnz = pattern.row_idx().len();
         let l_values = vec![0.0; symbolic.len_val()];
         let factor_mem = MemBuffer::new(

@@ -170,8 +170,8 @@ impl Simulation {
         match self.target_frame {
             None => local,
             Some(f) => {
-                let o = self.model.frames[f].origin;
-                local.iter().map(|x| poses[f].place(&o, x)).collect()
+                let place = poses[f].placer(self.model.frames[f].origin);
+                local.iter().map(place).collect()
             }
         }
     }
@@ -399,10 +399,7 @@ impl Snapshot {
             p.to_array().iter().for_each(|&c| put(&mut out, c));
         }
         for w in &self.wrenches {
-            w.force
-                .iter()
-                .chain(w.moment.iter())
-                .for_each(|&c| put(&mut out, c));
+            w.to_array().iter().for_each(|&c| put(&mut out, c));
         }
         put(&mut out, self.target_time);
         put_u(&mut out, self.last.qp_status as i64 as u64);
@@ -457,13 +454,7 @@ impl Snapshot {
         let frames: Vec<Pose> = sixes(nf)?.into_iter().map(Pose::from_array).collect();
         let frame_poses = sixes(nf)?.into_iter().map(Pose::from_array).collect();
         let frame_rates = sixes(nf)?.into_iter().map(Pose::from_array).collect();
-        let wrenches = sixes(nf)?
-            .into_iter()
-            .map(|v| Wrench {
-                force: Vector3::new(v[0], v[1], v[2]),
-                moment: Vector3::new(v[3], v[4], v[5]),
-            })
-            .collect();
+        let wrenches = sixes(nf)?.into_iter().map(Wrench::from_array).collect();
         let rest = floats(4)?;
         if pos != bytes.len() {
             return Err("saved state has trailing bytes".into());

@@ -13,19 +13,22 @@ fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
+/// The page up to its title heading (`name` already escaped).
+fn page_start(name: &str) -> String {
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{name}</title>\n\
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}}\
+table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left;vertical-align:top}}\
+code{{background:#f4f4f4}}</style>\n</head>\n<body>\n<h1>{name}</h1>\n",
+    )
+}
+
 pub fn index_html(def: &FmuDefinition) -> String {
     let m = &def.model;
     let t = &def.variables;
     let name = esc(&def.config.name);
-    let mut h = String::new();
-    let _ = write!(
-        h,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{name}</title>\n\
-<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}}\
-table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left;vertical-align:top}}\
-code{{background:#f4f4f4}}</style>\n</head>\n<body>\n<h1>{name}</h1>\n<p>{}</p>\n",
-        esc(&m.description)
-    );
+    let mut h = page_start(&name);
+    let _ = writeln!(h, "<p>{}</p>", esc(&m.description));
     let _ = writeln!(
         h,
         "<p>FMI 2.0 co-simulation FMU of the model <b>{}</b>: {} nodes, {} elements, {} fibres, {} exciters ({}), \
@@ -138,14 +141,10 @@ and change nothing.</li>\n</ul>\n",
 pub fn hinge_index_html(def: &hydrostat_fmu::fmi::HingeDefinition) -> String {
     let h = &def.hinge;
     let name = esc(&def.config.name);
-    let mut s = String::new();
+    let mut s = page_start(&name);
     let _ = write!(
         s,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{name}</title>\n\
-<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}}\
-table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left;vertical-align:top}}\
-code{{background:#f4f4f4}}</style>\n</head>\n<body>\n<h1>{name}</h1>\n\
-<p>FMI 2.0 co-simulation FMU of a rigid body (<b>{}</b>, {} kg) on a hinge: axis ({}, {}, {}) through ({}, {}, {}) m, \
+        "<p>FMI 2.0 co-simulation FMU of a rigid body (<b>{}</b>, {} kg) on a hinge: axis ({}, {}, {}) through ({}, {}, {}) m, \
 hinge inertia J = {:.6e} kg m². GUID <code>{}</code>.</p>\n\
 <pre>J q'' = tau_drive(t, q, q') + tau_w(q) + axis . (M + (p - o) x F)\n\
 tau_w(q)    = axis . ((R(q) (c - o)) x m g)\n\

@@ -311,10 +311,12 @@ fn build(o: &Options) -> Result<(), String> {
         let t = fmus.iter().find(|t| t.0.name == sys.tissue);
         match (h, t) {
             (Some(h), Some(t)) => ssp::check(sys, &h.2, &t.2)?,
-            _ => return Err(format!(
+            _ => {
+                return Err(format!(
                 "system {:?} needs the FMUs {:?} and {:?} in the same build (add them to --only)",
                 sys.name, sys.hinge, sys.tissue
-            )),
+            ))
+            }
         }
     }
     let binary = library(o)?;

@@ -645,15 +645,15 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- 154 -->
-    <ScalarVariable name="base.moment.x" valueReference="5000009" description="Moment x about the current origin of frame &quot;base&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="base.moment.x" valueReference="5000009" description="Moment x of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 155 -->
-    <ScalarVariable name="base.moment.y" valueReference="5000010" description="Moment y about the current origin of frame &quot;base&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="base.moment.y" valueReference="5000010" description="Moment y of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 156 -->
-    <ScalarVariable name="base.moment.z" valueReference="5000011" description="Moment z about the current origin of frame &quot;base&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="base.moment.z" valueReference="5000011" description="Moment z of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
   </ModelVariables>

@@ -637,15 +637,15 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- 152 -->
-    <ScalarVariable name="jaw.moment.x" valueReference="5000009" description="Moment x about the current origin of frame &quot;jaw&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="jaw.moment.x" valueReference="5000009" description="Moment x of the tissue&apos;s action on frame &quot;jaw&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 153 -->
-    <ScalarVariable name="jaw.moment.y" valueReference="5000010" description="Moment y about the current origin of frame &quot;jaw&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="jaw.moment.y" valueReference="5000010" description="Moment y of the tissue&apos;s action on frame &quot;jaw&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 154 -->
-    <ScalarVariable name="jaw.moment.z" valueReference="5000011" description="Moment z about the current origin of frame &quot;jaw&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="jaw.moment.z" valueReference="5000011" description="Moment z of the tissue&apos;s action on frame &quot;jaw&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 155 -->
@@ -685,15 +685,15 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- 164 -->
-    <ScalarVariable name="hyoid.moment.x" valueReference="5000025" description="Moment x about the current origin of frame &quot;hyoid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hyoid.moment.x" valueReference="5000025" description="Moment x of the tissue&apos;s action on frame &quot;hyoid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 165 -->
-    <ScalarVariable name="hyoid.moment.y" valueReference="5000026" description="Moment y about the current origin of frame &quot;hyoid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hyoid.moment.y" valueReference="5000026" description="Moment y of the tissue&apos;s action on frame &quot;hyoid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 166 -->
-    <ScalarVariable name="hyoid.moment.z" valueReference="5000027" description="Moment z about the current origin of frame &quot;hyoid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hyoid.moment.z" valueReference="5000027" description="Moment z of the tissue&apos;s action on frame &quot;hyoid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 167 -->
@@ -733,15 +733,15 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- 176 -->
-    <ScalarVariable name="styloid.moment.x" valueReference="5000041" description="Moment x about the current origin of frame &quot;styloid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="styloid.moment.x" valueReference="5000041" description="Moment x of the tissue&apos;s action on frame &quot;styloid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 177 -->
-    <ScalarVariable name="styloid.moment.y" valueReference="5000042" description="Moment y about the current origin of frame &quot;styloid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="styloid.moment.y" valueReference="5000042" description="Moment y of the tissue&apos;s action on frame &quot;styloid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 178 -->
-    <ScalarVariable name="styloid.moment.z" valueReference="5000043" description="Moment z about the current origin of frame &quot;styloid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="styloid.moment.z" valueReference="5000043" description="Moment z of the tissue&apos;s action on frame &quot;styloid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
   </ModelVariables>

@@ -557,15 +557,15 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- 132 -->
-    <ScalarVariable name="jaw.moment.x" valueReference="5000009" description="Moment x about the current origin of frame &quot;jaw&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="jaw.moment.x" valueReference="5000009" description="Moment x of the tissue&apos;s action on frame &quot;jaw&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 133 -->
-    <ScalarVariable name="jaw.moment.y" valueReference="5000010" description="Moment y about the current origin of frame &quot;jaw&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="jaw.moment.y" valueReference="5000010" description="Moment y of the tissue&apos;s action on frame &quot;jaw&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 134 -->
-    <ScalarVariable name="jaw.moment.z" valueReference="5000011" description="Moment z about the current origin of frame &quot;jaw&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="jaw.moment.z" valueReference="5000011" description="Moment z of the tissue&apos;s action on frame &quot;jaw&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 135 -->
@@ -605,15 +605,15 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- 144 -->
-    <ScalarVariable name="hyoid.moment.x" valueReference="5000025" description="Moment x about the current origin of frame &quot;hyoid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hyoid.moment.x" valueReference="5000025" description="Moment x of the tissue&apos;s action on frame &quot;hyoid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 145 -->
-    <ScalarVariable name="hyoid.moment.y" valueReference="5000026" description="Moment y about the current origin of frame &quot;hyoid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hyoid.moment.y" valueReference="5000026" description="Moment y of the tissue&apos;s action on frame &quot;hyoid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 146 -->
-    <ScalarVariable name="hyoid.moment.z" valueReference="5000027" description="Moment z about the current origin of frame &quot;hyoid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hyoid.moment.z" valueReference="5000027" description="Moment z of the tissue&apos;s action on frame &quot;hyoid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 147 -->
@@ -653,15 +653,15 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- 156 -->
-    <ScalarVariable name="styloid.moment.x" valueReference="5000041" description="Moment x about the current origin of frame &quot;styloid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="styloid.moment.x" valueReference="5000041" description="Moment x of the tissue&apos;s action on frame &quot;styloid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 157 -->
-    <ScalarVariable name="styloid.moment.y" valueReference="5000042" description="Moment y about the current origin of frame &quot;styloid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="styloid.moment.y" valueReference="5000042" description="Moment y of the tissue&apos;s action on frame &quot;styloid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- 158 -->
-    <ScalarVariable name="styloid.moment.z" valueReference="5000043" description="Moment z about the current origin of frame &quot;styloid&quot; (world axes) of the tissue&apos;s action on it, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="styloid.moment.z" valueReference="5000043" description="Moment z of the tissue&apos;s action on frame &quot;styloid&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
   </ModelVariables>

@@ -31,7 +31,7 @@ use super::variables::{Value, VarType};
 /// A saved FMU state of either kind of instance.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ComponentState {
-    Tissue(SavedState),
+    Tissue(Box<SavedState>),
     Hinge(HingeSavedState),
 }
 

@@ -39,7 +39,7 @@
 
 #![forbid(unsafe_code)]
 
-use super::variables::{Binding, Causality, Initial, Value, VarType, Variability, Variable};
+use super::variables::{Binding, Variable};
 use crate::model::Model;
 
 pub const VR_FRAME_BASE: u32 = 5_000_000;
@@ -69,27 +69,17 @@ pub fn port_variables(model: &Model) -> Vec<Variable> {
                 0 => ("position", "m", format!("Position {} of the origin of frame {name:?} (at rest ({}, {}, {}) m; its {} attached nodes follow the frame rigidly)", AXES[k % 3], o.x, o.y, o.z, frame.nodes.len())),
                 1 => ("rotation", "rad", format!("Rotation vector {} of frame {name:?} about its origin, world axes (rest 0)", AXES[k % 3])),
                 2 => ("force", "N", format!("Force {} that the tissue exerts on frame {name:?}, mean over the last communication step", AXES[k % 3])),
-                _ => ("moment", "N.m", format!("Moment {} about the current origin of frame {name:?} (world axes) of the tissue's action on it, mean over the last communication step", AXES[k % 3])),
+                _ => ("moment", "N.m", format!("Moment {} of the tissue's action on frame {name:?} about the frame's origin at the end of the last communication step (world axes), mean over that step", AXES[k % 3])),
             };
-            let input = k < 6;
-            v.push(Variable {
-                name: format!("{name}.{quantity}.{}", AXES[k % 3]),
-                value_reference: VR_FRAME_BASE + VR_FRAME_STRIDE * f as u32 + k as u32,
-                ty: VarType::Real,
-                causality: if input {
-                    Causality::Input
-                } else {
-                    Causality::Output
-                },
-                variability: Variability::Continuous,
-                initial: (!input).then_some(Initial::Calculated),
-                start: input.then(|| Value::Real(if k < 3 { o[k] } else { 0.0 })),
-                unit: Some(unit),
-                min: None,
-                max: None,
-                description: what,
-                binding: binding(f, k),
-            });
+            let start = (k < 6).then(|| if k < 3 { o[k] } else { 0.0 });
+            v.push(Variable::continuous_real(
+                format!("{name}.{quantity}.{}", AXES[k % 3]),
+                VR_FRAME_BASE + VR_FRAME_STRIDE * f as u32 + k as u32,
+                unit,
+                start,
+                what,
+                binding(f, k),
+            ));
         }
     }
     v

@@ -230,6 +230,40 @@ pub struct Variable<B = Binding> {
     pub binding: B,
 }
 
+impl<B> Variable<B> {
+    /// A continuous Real variable without bounds: an input when it has a
+    /// start value, else a calculated output (the frame ports of both FMU
+    /// kinds).
+    pub fn continuous_real(
+        name: String,
+        value_reference: u32,
+        unit: &'static str,
+        input_start: Option<f64>,
+        description: String,
+        binding: B,
+    ) -> Variable<B> {
+        let input = input_start.is_some();
+        Variable {
+            name,
+            value_reference,
+            ty: VarType::Real,
+            causality: if input {
+                Causality::Input
+            } else {
+                Causality::Output
+            },
+            variability: Variability::Continuous,
+            initial: (!input).then_some(Initial::Calculated),
+            start: input_start.map(Value::Real),
+            unit: Some(unit),
+            min: None,
+            max: None,
+            description,
+            binding,
+        }
+    }
+}
+
 /// A structured-name component for an exciter name (see the module doc).
 pub fn exciter_component(name: &str) -> String {
     let is_ident = |s: &str| {

@@ -31,6 +31,7 @@
 
 #![forbid(unsafe_code)]
 
+use crate::frame::{Pose, Wrench};
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
@@ -208,11 +209,13 @@ impl Hinge {
         (a.transpose() * self.inertia * a)[0] + self.mass * (d.norm_squared() - a.dot(&d).powi(2))
     }
 
-    /// R(q) x: x turned by q about the axis (Rodrigues).
+    /// R(q) x: x turned by q about the axis (the rotation vector q a).
     pub fn rotate(&self, q: f64, x: Vector3<f64>) -> Vector3<f64> {
-        let a = self.axis;
-        let (s, c) = q.sin_cos();
-        x * c + a.cross(&x) * s + a * a.dot(&x) * (1.0 - c)
+        let pose = Pose {
+            position: Vector3::zeros(),
+            rotation: self.axis * q,
+        };
+        pose.matrix() * x
     }
 
     /// τ_w(q) = a · ((R(q) d) × m g), N m.
@@ -232,8 +235,8 @@ impl Hinge {
         moment: Vector3<f64>,
         about: Vector3<f64>,
     ) -> f64 {
-        self.axis
-            .dot(&(moment + (about - self.point).cross(&force)))
+        let wrench = Wrench { force, moment };
+        self.axis.dot(&wrench.moment_about(&about, &self.point))
     }
 
     /// The drive's torque (N m) at time t and state (q, q̇); `None`: no drive.

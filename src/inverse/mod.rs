@@ -239,7 +239,6 @@ impl Controller {
 
         // the step with the chosen activations: a refined forward solve
         let (x, kkt_residual) = integrator.solve_velocities(&a);
-        let x: Vec<f64> = (0..integrator.dim()).map(|i| x[(i, 0)]).collect();
         let mut velocity_residual = 0.0;
         for i in 0..m {
             let v = v0[i] + (0..n_ex).map(|j| hv[(i, j)] * a[j]).sum::<f64>();

@@ -6,7 +6,7 @@
 
 #![forbid(unsafe_code)]
 
-use crate::fmi::variables::{Causality, Initial, Value, VarType, Variability, Variable, Variables};
+use crate::fmi::variables::{Causality, Initial, Value, Variability, Variable, Variables};
 use crate::hinge::{Drive, Hinge, MAX_STEP};
 
 pub const VR_ANGLE: u32 = 100;
@@ -221,21 +221,9 @@ pub fn hinge_table(frame: &str, hinge: &Hinge) -> Result<HingeTable, String> {
             hinge.drive.kd
         ),
     ));
-    let out =
-        |vr: u32, name: String, unit: &'static str, d: String, b: HingeBinding| HingeVariable {
-            name,
-            value_reference: vr,
-            ty: VarType::Real,
-            causality: Causality::Output,
-            variability: Variability::Continuous,
-            initial: Some(Initial::Calculated),
-            start: None,
-            unit: Some(unit),
-            min: None,
-            max: None,
-            description: d,
-            binding: b,
-        };
+    let out = |vr: u32, name: String, unit: &'static str, d: String, b: HingeBinding| {
+        HingeVariable::continuous_real(name, vr, unit, None, d, b)
+    };
     let a = hinge.axis;
     let o = hinge.point;
     v.push(out(VR_ANGLE, format!("{frame}.angle"), "rad", format!("Hinge angle q, right-handed about the axis ({}, {}, {}); q > 0 opens the jaw; 0 at the start", a.x, a.y, a.z), HingeBinding::Angle));
@@ -268,49 +256,37 @@ pub fn hinge_table(frame: &str, hinge: &Hinge) -> Result<HingeTable, String> {
         HingeBinding::GravityTorque,
     ));
     v.push(out(VR_LOAD_TORQUE, format!("{frame}.load_torque"), "N.m", format!("Torque about the axis of the current {frame}.force / {frame}.moment inputs (what the next step applies)"), HingeBinding::LoadTorque));
-    for c in 0..3 {
-        v.push(out(VR_PORT_BASE + c as u32, format!("{frame}.position.{}", AXES[c]), "m",
-            format!("Position {} of the frame origin: the hinge point ({}, {}, {}) m, constant (its derivative is 0)", AXES[c], o.x, o.y, o.z), HingeBinding::Position(c)));
+    for (c, axis) in AXES.iter().enumerate() {
+        v.push(out(VR_PORT_BASE + c as u32, format!("{frame}.position.{}", axis), "m",
+            format!("Position {} of the frame origin: the hinge point ({}, {}, {}) m, constant (its derivative is 0)", axis, o.x, o.y, o.z), HingeBinding::Position(c)));
     }
-    for c in 0..3 {
+    for (c, axis) in AXES.iter().enumerate() {
         v.push(out(
             VR_PORT_BASE + 3 + c as u32,
-            format!("{frame}.rotation.{}", AXES[c]),
+            format!("{frame}.rotation.{}", axis),
             "rad",
             format!(
                 "Rotation vector {} of the body about the frame origin, world axes: q * axis",
-                AXES[c]
+                axis
             ),
             HingeBinding::Rotation(c),
         ));
     }
     // the wrench inputs: held over the next step
-    let input =
-        |vr: u32, name: String, unit: &'static str, d: String, b: HingeBinding| HingeVariable {
-            name,
-            value_reference: vr,
-            ty: VarType::Real,
-            causality: Causality::Input,
-            variability: Variability::Continuous,
-            initial: None,
-            start: Some(Value::Real(0.0)),
-            unit: Some(unit),
-            min: None,
-            max: None,
-            description: d,
-            binding: b,
-        };
-    for c in 0..3 {
-        v.push(input(VR_PORT_BASE + 6 + c as u32, format!("{frame}.force.{}", AXES[c]), "N",
-            format!("Force {} that the tissue exerts on the body (world axes), held over the next step; only its moment matters on the hinge", AXES[c]), HingeBinding::Force(c)));
+    let input = |vr: u32, name: String, unit: &'static str, d: String, b: HingeBinding| {
+        HingeVariable::continuous_real(name, vr, unit, Some(0.0), d, b)
+    };
+    for (c, axis) in AXES.iter().enumerate() {
+        v.push(input(VR_PORT_BASE + 6 + c as u32, format!("{frame}.force.{}", axis), "N",
+            format!("Force {} that the tissue exerts on the body (world axes), held over the next step; only its moment matters on the hinge", axis), HingeBinding::Force(c)));
     }
-    for c in 0..3 {
-        v.push(input(VR_PORT_BASE + 9 + c as u32, format!("{frame}.moment.{}", AXES[c]), "N.m",
-            format!("Moment {} of the tissue's action on the body about {frame}.position (the hinge point), world axes, held over the next step", AXES[c]), HingeBinding::Moment(c)));
+    for (c, axis) in AXES.iter().enumerate() {
+        v.push(input(VR_PORT_BASE + 9 + c as u32, format!("{frame}.moment.{}", axis), "N.m",
+            format!("Moment {} of the tissue's action on the body about {frame}.position (the hinge point), world axes, held over the next step", axis), HingeBinding::Moment(c)));
     }
-    for c in 0..3 {
-        v.push(out(VR_PORT_BASE + 12 + c as u32, format!("{frame}.rotation_rate.{}", AXES[c]), "rad/s",
-            format!("Time derivative {} of {frame}.rotation: dq/dt * axis (for the input derivatives of a tissue's frame)", AXES[c]), HingeBinding::RotationRate(c)));
+    for (c, axis) in AXES.iter().enumerate() {
+        v.push(out(VR_PORT_BASE + 12 + c as u32, format!("{frame}.rotation_rate.{}", axis), "rad/s",
+            format!("Time derivative {} of {frame}.rotation: dq/dt * axis (for the input derivatives of a tissue's frame)", axis), HingeBinding::RotationRate(c)));
     }
     Variables::new(v)
 }

@@ -166,8 +166,7 @@ impl Instance {
                 Value::Real(self.sim.frame_poses[frame].to_array()[k])
             }
             Binding::FrameWrench { frame, k } => {
-                let w = &self.sim.wrenches[frame];
-                Value::Real(if k < 3 { w.force[k] } else { w.moment[k - 3] })
+                Value::Real(self.sim.wrenches[frame].to_array()[k])
             }
         }
     }
@@ -178,18 +177,14 @@ impl Instance {
     }
 
     fn set_pose_component(&mut self, frame: usize, k: usize, x: f64, rate: bool) {
-        let mut a = if rate {
-            self.sim.frame_rates[frame].to_array()
+        let pose = if rate {
+            &mut self.sim.frame_rates[frame]
         } else {
-            self.sim.frame_poses[frame].to_array()
+            &mut self.sim.frame_poses[frame]
         };
+        let mut a = pose.to_array();
         a[k] = x;
-        let pose = crate::frame::Pose::from_array(a);
-        if rate {
-            self.sim.frame_rates[frame] = pose;
-        } else {
-            self.sim.frame_poses[frame] = pose;
-        }
+        *pose = crate::frame::Pose::from_array(a);
     }
 
     /// May this variable be set now?
@@ -589,7 +584,7 @@ impl Component for Instance {
     }
 
     fn save(&self) -> ComponentState {
-        ComponentState::Tissue(Instance::save(self))
+        ComponentState::Tissue(Box::new(Instance::save(self)))
     }
 
     fn restore(&mut self, s: &ComponentState) -> FmiResult<Status> {
@@ -602,7 +597,7 @@ impl Component for Instance {
     }
 
     fn deserialize(&self, bytes: &[u8]) -> FmiResult<ComponentState> {
-        Instance::deserialize(self, bytes).map(ComponentState::Tissue)
+        Instance::deserialize(self, bytes).map(|s| ComponentState::Tissue(Box::new(s)))
     }
 }
 
