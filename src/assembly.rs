@@ -198,7 +198,7 @@ impl Assembly {
         } else {
             Vec::new()
         };
-        let diagonal = (0..n_u + n_c)
+        let diagonal = (0..n_u)
             .map(|i| kkt.position(i, i).expect("diagonal") as u32)
             .collect();
         Ok(Assembly {

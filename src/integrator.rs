@@ -195,11 +195,35 @@ impl Integrator {
     /// Stage 2 (forward): [u_{k+1}; μ] for activations a, and the solve's
     /// relative residual.
     pub fn solve_velocities(&mut self, a: &[f64]) -> (Vec<f64>, f64) {
+        self.velocities_from(a, None)
+    }
+
+    /// Stage 2 from an approximate solution for activations a (such as a
+    /// combination of unrefined sensitivity columns): refined against the
+    /// right-hand side, which saves the first back-substitution of
+    /// [`Integrator::solve_velocities`]; the same accuracy.
+    pub fn refine_velocities(&mut self, a: &[f64], x0: Vec<f64>) -> (Vec<f64>, f64) {
+        self.velocities_from(a, Some(x0))
+    }
+
+    fn velocities_from(&mut self, a: &[f64], x0: Option<Vec<f64>>) -> (Vec<f64>, f64) {
         let t0 = Instant::now();
         let b = self.rhs(a);
-        let mut x = b.clone();
-        self.assembly.kkt.solve_in_place(x.as_mut());
-        let residual = self.assembly.kkt.relative_residual(x.as_ref(), b.as_ref());
+        let kkt = &mut self.assembly.kkt;
+        let x = match x0 {
+            Some(x0) => {
+                assert_eq!(x0.len(), b.nrows(), "one value per KKT row");
+                let mut x = Mat::from_fn(b.nrows(), 1, |i, _| x0[i]);
+                kkt.refine_in_place(x.as_mut(), b.as_ref());
+                x
+            }
+            None => {
+                let mut x = b.clone();
+                kkt.solve_in_place(x.as_mut());
+                x
+            }
+        };
+        let residual = kkt.relative_residual(x.as_ref(), b.as_ref());
         self.timings.solve += t0.elapsed().as_secs_f64();
         (x.col(0).iter().copied().collect(), residual)
     }

@@ -1,29 +1,48 @@
-//! The sparse symmetric KKT system of one constrained step, factorised with
-//! faer's supernodal LDLᵀ.
+//! The sparse symmetric KKT system of one constrained step: the volume
+//! constraints condensed into the velocity block, which faer's supernodal
+//! LDLᵀ factorises; iterative refinement against the exact system.
 //!
-//! The matrix is
+//! The system is
 //!
 //! ```text
 //!     K = [ A   Gᵀ ]     A = M + h D + h² K_t   (n_u × n_u, symmetric positive definite)
 //!         [ G   0  ]     G = ∂g/∂q              (n_c × n_u, one row per volume constraint)
 //! ```
 //!
-//! It is symmetric indefinite (quasi-definite): LDLᵀ with *dynamic
-//! regularisation by sign* — pivots of velocity rows are expected positive,
-//! pivots of constraint rows negative; a pivot of the wrong sign or of
-//! magnitude below `epsilon` is replaced by `±delta` — factors it without
-//! pivoting. One step of iterative refinement against the exact matrix
-//! removes the regularisation's error (residual ≈ 1e-15 relative).
+//! **Condensation.** K is indefinite; it is not factorised itself. Its
+//! neighbour with the constraint block −W⁻¹, W = w I,
+//!
+//! ```text
+//!     P = [ A   Gᵀ   ]   =   condensed:  A_w = A + w GᵀG  (positive definite, A's pattern)
+//!         [ G   −W⁻¹ ]       P⁻¹ [r_u; r_c]:  u = A_w⁻¹ (r_u + w Gᵀ r_c),  μ = w (G u − r_c)
+//! ```
+//!
+//! is, and it needs only the factors of A_w, whose pattern is A's (each
+//! constraint row couples the nodes of one element, which A couples already):
+//! 3233 → 2493 rows for the tongue, numeric factorisation 7.6 → 6.9 ms and a
+//! solve 0.44 → 0.32 ms measured against factorising K with regularised
+//! pivots. w = 1/(δ s), s the largest diagonal of A and δ = [`PENALTY_DELTA`],
+//! is the constraint pivot the LDLᵀ of K regularised to (−δ s), so one
+//! solve with P is as accurate as one with those factors was: relative
+//! error ≈ 1e-9, which the unrefined sensitivities accept. One step of
+//! iterative refinement against K itself (r = b − K x, x += P⁻¹ r) contracts
+//! that by another ~1e-9, to round-off (residual ≈ 1e-15 relative). A and G
+//! are kept as assembled (A_w is a separate copy), so K x is exact.
+//!
+//! LDLᵀ with *dynamic regularisation by sign*: every pivot of A_w is
+//! expected positive; a pivot of the wrong sign or of magnitude below
+//! `epsilon` (an indefinite material tangent) is replaced by `delta`; the
+//! refinement removes the perturbation.
 //!
 //! The sparsity pattern is fixed per model: the symbolic analysis (AMD
 //! ordering, supernodal structure) is done once in [`KktSolver::new`]; each
 //! step refills the values through positions precomputed by the caller
-//! ([`KktSolver::position`]) and refactorises numerically. The values are
+//! ([`KktSolver::position`]) and refactorises numerically. A's values are
 //! stored already in the AMD order, as the lower triangle, which is the
 //! form the supernodal factorisation works on, so a step never permutes
 //! the matrix (faer would copy it into that form at every factorisation);
-//! right-hand sides are permuted on the way in and out. Everything runs sequentially
-//! (`Par::Seq`): faer's parallel mode is slower at these sizes.
+//! right-hand sides are permuted on the way in and out. Everything runs
+//! sequentially (`Par::Seq`): faer's parallel mode is slower at these sizes.
 
 #![forbid(unsafe_code)]
 
@@ -34,7 +53,7 @@ use faer::sparse::linalg::cholesky::{
     SymmetricOrdering,
 };
 use faer::sparse::linalg::matmul::sparse_dense_matmul;
-use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::linalg::{SupernodalThreshold, SymbolicSupernodalParams};
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
 use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 
@@ -45,12 +64,27 @@ const REG_EPSILON: f64 = 1e-13;
 /// Relative value a regularised pivot is set to (times the largest diagonal
 /// magnitude); iterative refinement removes the perturbation it causes.
 const REG_DELTA: f64 = 1e-9;
+/// The condensation's constraint compliance relative to the largest
+/// diagonal of A (w = 1/(δ s), see the module doc): 1e-9, the pivot the
+/// regularised LDLᵀ of the full KKT matrix gave a constraint row, so an
+/// unrefined solve keeps its measured accuracy (≈ 1e-9 relative); smaller
+/// would make A_w more ill-conditioned for no gain after refinement.
+const PENALTY_DELTA: f64 = 1e-9;
+
+/// Supernode amalgamation of the symbolic analysis: two adjacent supernodes
+/// of together at most `n` columns are merged while the merged block has a
+/// share of explicit zeros below `z`. Looser than faer's default
+/// `[(4, 1.0), (16, 0.8), (48, 0.1), (∞, 0.05)]`: the velocity unknowns come
+/// in triples of one node, so narrow supernodes are common, and a few more
+/// stored zeros cost less than the many small dense kernels they replace
+/// (measured numeric factorisation of the tongue 6.9 → 6.8 ms, of the
+/// tentacle 0.191 → 0.182 ms; more merging than this was slower again).
+const SUPERNODE_RELAX: &[(usize, f64)] = &[(8, 1.0), (32, 0.8), (96, 0.2), (usize::MAX, 0.1)];
 
 /// Steps of iterative refinement after each solve: one removes the
-/// regularisation's perturbation (relative residual ≈ 1e-15 on the
-/// equilibrated tentacle and tongue systems).
+/// condensation's and the regularisation's perturbation (relative residual
+/// ≈ 1e-15 on the equilibrated tentacle and tongue systems).
 const REFINEMENT_STEPS: usize = 1;
-
 /// Why a factorisation failed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum KktError {
@@ -88,22 +122,50 @@ impl std::fmt::Display for KktError {
 
 impl std::error::Error for KktError {}
 
-/// A KKT matrix with a fixed pattern, its values, and its LDLᵀ factors.
+/// The rows of G, stored by constraint: row e holds the entries
+/// `start[e]..start[e + 1]` of `dof` (velocity unknowns, increasing), and
+/// `stored` is each entry's unknown in the AMD order.
+#[derive(Debug)]
+struct ConstraintRows {
+    start: Vec<usize>,
+    dof: Vec<usize>,
+    stored: Vec<usize>,
+}
+
+impl ConstraintRows {
+    fn row(&self, e: usize) -> std::ops::Range<usize> {
+        self.start[e]..self.start[e + 1]
+    }
+}
+
+/// A KKT matrix with a fixed pattern, its values, and the LDLᵀ factors of
+/// its condensed velocity block.
 pub struct KktSolver {
     n_u: usize,
     n_c: usize,
-    /// the lower triangle in the AMD order
+    /// the lower triangle of A in the AMD order
     pattern: SymbolicSparseColMat<usize>,
     symbolic: SymbolicCholesky<usize>,
-    /// new index → original index, and original → new
+    /// new index → original index, and original → new (velocity unknowns)
     perm: Vec<usize>,
     perm_inv: Vec<usize>,
-    /// Values of the permuted lower triangle, in the pattern's CSC order.
+    g_rows: ConstraintRows,
+    /// The stored values: A (permuted lower triangle, in the pattern's CSC
+    /// order), then G (row by row, as `g_rows`).
     values: Vec<f64>,
+    /// per constraint entry pair (k ≤ l of one row): the stored entry of A
+    /// that w g_k g_l is added to in A_w
+    penalty_pairs: Vec<(u32, u32, u32)>,
+    /// A_w = A + w GᵀG (with constraints; else A is factorised as stored)
+    condensed: Vec<f64>,
+    /// the current w (1/(δ s))
+    weight: f64,
     l_values: Vec<f64>,
     signs: Vec<i8>,
-    /// stored position of each diagonal entry (permuted order)
+    /// stored position of each diagonal entry of A, in the permuted order
     diagonal_positions: Vec<usize>,
+    /// largest stored magnitude of the factorised values (residual scale)
+    max_abs: f64,
     factor_mem: MemBuffer,
     factorised: bool,
 }
@@ -121,90 +183,97 @@ impl std::fmt::Debug for KktSolver {
 
 impl KktSolver {
     /// Analyses the pattern given as (row, column) pairs of the upper triangle
-    /// (row ≤ column; duplicates allowed) of an (n_u + n_c)² matrix. The
-    /// diagonal is always part of the pattern.
+    /// (row ≤ column; duplicates allowed) of an (n_u + n_c)² matrix: A's
+    /// entries (both < n_u) and G's (row < n_u ≤ column; the constraint
+    /// block is zero). A's diagonal is always part of the pattern, and so are
+    /// the pairs of unknowns that share a constraint row.
     pub fn new(n_u: usize, n_c: usize, entries: &[(usize, usize)]) -> Result<Self, KktError> {
-        let n = n_u + n_c;
-        let mut pairs: Vec<Pair<usize, usize>> = entries
-            .iter()
-            .map(|&(r, c)| {
-                debug_assert!(r <= c && c < n);
-                Pair { row: r, col: c }
-            })
-            .collect();
-        pairs.extend((0..n).map(|i| Pair { row: i, col: i }));
-        let symbolic_error = |e: &dyn std::fmt::Debug| KktError::Symbolic(format!("{e:?}"));
-        let pattern_of = |pairs: &[Pair<usize, usize>]| {
-            SymbolicSparseColMat::try_new_from_indices(n, n, pairs)
-                .map(|(pattern, _)| pattern)
-                .map_err(|e| symbolic_error(&e))
-        };
-        // faer analyses the upper triangle of a pattern
-        let analyse = |upper: &SymbolicSparseColMat<usize>, ordering| {
-            let params = CholeskySymbolicParams {
-                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-                ..Default::default()
-            };
-            factorize_symbolic_cholesky(upper.as_ref(), Side::Upper, ordering, params)
-                .map_err(|e| symbolic_error(&e))
-        };
-        // the AMD order of the upper triangle…
-        let amd = analyse(&pattern_of(&pairs)?, SymmetricOrdering::Amd)?;
-        let (perm, perm_inv): (Vec<usize>, Vec<usize>) = match amd.perm() {
-            Some(p) => {
-                let (fwd, inv) = p.arrays();
-                (fwd.to_vec(), inv.to_vec())
-            }
-            None => ((0..n).collect(), (0..n).collect()),
-        };
-        // …and the pattern stored in it, lower triangle, factorised as it is
-        let permuted = |p: &Pair<usize, usize>, lower: bool| {
-            let (a, b) = (perm_inv[p.row], perm_inv[p.col]);
-            let (hi, lo) = (a.max(b), a.min(b));
-            if lower {
-                Pair { row: hi, col: lo }
+        let mut pairs: Vec<Pair<usize, usize>> = Vec::with_capacity(entries.len() + n_u);
+        let mut g_entries: Vec<(usize, usize)> = Vec::new();
+        for &(r, c) in entries {
+            debug_assert!(r <= c && c < n_u + n_c);
+            if c < n_u {
+                pairs.push(Pair { row: r, col: c });
+            } else if r < n_u {
+                g_entries.push((c - n_u, r));
             } else {
-                Pair { row: lo, col: hi }
+                return Err(KktError::Symbolic(format!(
+                    "entry ({r}, {c}) in the zero constraint block"
+                )));
             }
+        }
+        g_entries.sort_unstable();
+        g_entries.dedup();
+        let mut start = vec![0; n_c + 1];
+        for &(e, _) in &g_entries {
+            start[e + 1] += 1;
+        }
+        for e in 0..n_c {
+            start[e + 1] += start[e];
+        }
+        let mut g_rows = ConstraintRows {
+            start,
+            dof: g_entries.iter().map(|&(_, d)| d).collect(),
+            stored: Vec::new(),
         };
-        let lower: Vec<_> = pairs.iter().map(|p| permuted(p, true)).collect();
-        let upper: Vec<_> = pairs.iter().map(|p| permuted(p, false)).collect();
-        let pattern = pattern_of(&lower)?;
-        let symbolic = analyse(&pattern_of(&upper)?, SymmetricOrdering::Identity)?;
-        let nnz = pattern.row_idx().len();
-        let l_values = vec![0.0; symbolic.len_val()];
-        let factor_mem = MemBuffer::new(
-            symbolic
-                .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default())
-                .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)),
-        );
-        let signs = perm
-            .iter()
-            .map(|&old| if old < n_u { 1i8 } else { -1 })
-            .collect();
-        let diagonal_positions = (0..n)
-            .map(|c| {
-                let (start, end) = (pattern.col_ptr()[c], pattern.col_ptr()[c + 1]);
-                start
-                    + pattern.row_idx()[start..end]
-                        .binary_search(&c)
-                        .expect("diagonal in pattern")
-            })
-            .collect();
-        Ok(KktSolver {
-            diagonal_positions,
+        // the condensed block couples the unknowns of each constraint row
+        for e in 0..n_c {
+            let dofs = &g_rows.dof[g_rows.row(e)];
+            for (k, &r) in dofs.iter().enumerate() {
+                pairs.extend(dofs[k..].iter().map(|&c| Pair { row: r, col: c }));
+            }
+        }
+        pairs.extend((0..n_u).map(|i| Pair { row: i, col: i }));
+
+        let (pattern, symbolic, perm, perm_inv) = analyse_in_amd_order(n_u, &pairs)?;
+        g_rows.stored = g_rows.dof.iter().map(|&d| perm_inv[d]).collect();
+        let mut solver = KktSolver {
             n_u,
             n_c,
+            diagonal_positions: Vec::new(),
+            l_values: vec![0.0; symbolic.len_val()],
+            factor_mem: MemBuffer::new(
+                symbolic
+                    .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default())
+                    .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)),
+            ),
+            values: vec![0.0; pattern.row_idx().len() + g_rows.dof.len()],
+            condensed: if n_c > 0 {
+                vec![0.0; pattern.row_idx().len()]
+            } else {
+                Vec::new()
+            },
             pattern,
             symbolic,
             perm,
             perm_inv,
-            values: vec![0.0; nnz],
-            l_values,
-            signs,
-            factor_mem,
+            g_rows,
+            penalty_pairs: Vec::new(),
+            weight: 0.0,
+            signs: vec![1; n_u],
+            max_abs: 0.0,
             factorised: false,
-        })
+        };
+        let a_position = |s: &KktSolver, r, c| s.position(r, c).expect("entry in pattern");
+        solver.diagonal_positions = (0..n_u)
+            .map(|k| {
+                let i = solver.perm[k];
+                a_position(&solver, i, i)
+            })
+            .collect();
+        let mut penalty_pairs = Vec::new();
+        for e in 0..n_c {
+            let range = solver.g_rows.row(e);
+            for k in range.clone() {
+                for l in k..range.end {
+                    let (r, c) = (solver.g_rows.dof[k], solver.g_rows.dof[l]);
+                    penalty_pairs.push((k as u32, l as u32, a_position(&solver, r, c) as u32));
+                }
+            }
+        }
+        penalty_pairs.sort_unstable_by_key(|&(_, _, p)| p);
+        solver.penalty_pairs = penalty_pairs;
+        Ok(solver)
     }
 
     /// Number of velocity unknowns.
@@ -227,9 +296,26 @@ impl KktSolver {
         self.l_values.len()
     }
 
+    fn nnz_a(&self) -> usize {
+        self.pattern.row_idx().len()
+    }
+
     /// Index into [`Self::values_mut`] of the entry (row, col), given in
-    /// either order; `None` if it is not in the pattern.
+    /// either order; `None` if it is not in the pattern (the constraint
+    /// block is not stored: it is zero).
     pub fn position(&self, row: usize, col: usize) -> Option<usize> {
+        let (lo, hi) = (row.min(col), row.max(col));
+        if hi >= self.n_u {
+            if lo >= self.n_u {
+                return None;
+            }
+            let range = self.g_rows.row(hi - self.n_u);
+            let start = range.start;
+            return self.g_rows.dof[range]
+                .binary_search(&lo)
+                .ok()
+                .map(|k| self.nnz_a() + start + k);
+        }
         let (a, b) = (self.perm_inv[row], self.perm_inv[col]);
         let (r, c) = (a.max(b), a.min(b));
         let start = self.pattern.col_ptr()[c];
@@ -240,22 +326,39 @@ impl KktSolver {
             .map(|k| start + k)
     }
 
-    /// The stored values (permuted lower triangle, CSC order), for the
-    /// caller to fill through [`Self::position`].
+    /// The stored values (A's permuted lower triangle in CSC order, then
+    /// G's rows), for the caller to fill through [`Self::position`].
     /// Writing them invalidates the factorisation.
     pub fn values_mut(&mut self) -> &mut [f64] {
         self.factorised = false;
         &mut self.values
     }
 
-    /// Numeric LDLᵀ factorisation of the current values.
+    /// Condenses the constraints into A_w and factorises it (LDLᵀ).
     pub fn factorise(&mut self) -> Result<(), KktError> {
         self.factorised = false;
-        if let Some(position) = self.values.iter().position(|v| !v.is_finite()) {
-            return Err(KktError::NonFinite { position });
+        let (finite, max_abs) = finite_and_max_abs(&self.values);
+        if !finite {
+            let position = self.values.iter().position(|v| !v.is_finite());
+            return Err(KktError::NonFinite {
+                position: position.unwrap_or(0),
+            });
         }
+        self.max_abs = max_abs;
         let scale = self.diagonal_scale();
-        let matrix = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
+        let nnz_a = self.nnz_a();
+        let a_values = if self.n_c > 0 {
+            self.weight = 1.0 / (PENALTY_DELTA * scale);
+            let (a, g) = self.values.split_at(nnz_a);
+            self.condensed.copy_from_slice(a);
+            for &(k, l, p) in &self.penalty_pairs {
+                self.condensed[p as usize] += self.weight * g[k as usize] * g[l as usize];
+            }
+            &self.condensed[..]
+        } else {
+            &self.values[..nnz_a]
+        };
+        let matrix = SparseColMatRef::new(self.pattern.as_ref(), a_values);
         let regularization = LdltRegularization {
             dynamic_regularization_signs: Some(&self.signs),
             dynamic_regularization_delta: REG_DELTA * scale,
@@ -278,8 +381,7 @@ impl KktSolver {
                     }
                 }
             })?;
-        // one vectorised pass: v·0 is 0 for a finite v and NaN for NaN or ±∞
-        if self.l_values.iter().map(|v| v * 0.0).sum::<f64>() != 0.0 {
+        if !finite_and_max_abs(&self.l_values).0 {
             return Err(KktError::NonFiniteFactor);
         }
         self.factorised = true;
@@ -307,58 +409,106 @@ impl KktSolver {
         );
         let b = rhs.to_owned();
         self.back_substitute(rhs.as_mut());
+        self.refine_in_place(rhs, b.as_ref());
+    }
+
+    /// Iterative refinement of an approximate solution `x` of K x = b, such
+    /// as one back-substitution or a combination of them:
+    /// `REFINEMENT_STEPS` times r = b − K x, x += P⁻¹ r.
+    pub fn refine_in_place(&mut self, mut x: MatMut<'_, f64>, b: MatRef<'_, f64>) {
+        assert!(
+            self.factorised,
+            "KKT refinement before a successful factorisation"
+        );
         for _ in 0..REFINEMENT_STEPS {
-            // r = b − K x, then x += K⁻¹ r
-            let mut r = b.clone();
-            self.multiply_sub(rhs.as_ref(), r.as_mut());
+            let mut r = b.to_owned();
+            self.multiply_sub(x.as_ref(), r.as_mut());
             self.back_substitute(r.as_mut());
-            rhs += &r;
+            x += &r;
         }
     }
 
-    /// One solve with the factors, no refinement: the regularised pivots
-    /// leave a relative residual of about 1e-9.
+    /// One solve with P (module doc), no refinement: relative error ≈ 1e-9.
     pub fn back_substitute(&mut self, mut rhs: MatMut<'_, f64>) {
         let ncols = rhs.ncols();
-        let mut permuted = self.permuted(rhs.as_ref());
+        let (n_u, n_c, w) = (self.n_u, self.n_c, self.weight);
+        // r_u + w Gᵀ r_c, in the stored order
+        let mut xp = self.permuted(rhs.as_ref());
+        let rc = Mat::from_fn(n_c, ncols, |e, j| rhs[(n_u + e, j)]);
+        for j in 0..ncols {
+            self.add_g_transpose(w, rc.col_as_slice(j), xp.col_as_slice_mut(j));
+        }
         let ldlt = LdltRef::new(&self.symbolic, &self.l_values);
         let req = self.symbolic.solve_in_place_scratch::<f64>(ncols, Par::Seq);
-        if req.size_bytes() <= self.factor_mem.len() {
-            ldlt.solve_in_place_with_conj(
-                faer::Conj::No,
-                permuted.as_mut(),
-                Par::Seq,
-                MemStack::new(&mut self.factor_mem),
-            );
+        let mut scratch;
+        let mem = if req.size_bytes() <= self.factor_mem.len() {
+            &mut self.factor_mem
         } else {
-            let mut mem = MemBuffer::new(req);
-            ldlt.solve_in_place_with_conj(
-                faer::Conj::No,
-                permuted.as_mut(),
-                Par::Seq,
-                MemStack::new(&mut mem),
-            );
-        }
-        for (k, &old) in self.perm.iter().enumerate() {
-            for j in 0..ncols {
-                rhs[(old, j)] = permuted[(k, j)];
+            scratch = MemBuffer::new(req);
+            &mut scratch
+        };
+        ldlt.solve_in_place_with_conj(faer::Conj::No, xp.as_mut(), Par::Seq, MemStack::new(mem));
+        // μ = w (G u − r_c)
+        let mut gu = vec![0.0; n_c];
+        for j in 0..ncols {
+            let x = xp.col_as_slice(j);
+            self.multiply_g(x, &mut gu);
+            for (e, gue) in gu.iter().enumerate() {
+                rhs[(n_u + e, j)] = w * (gue - rc[(e, j)]);
+            }
+            let mut col = rhs.as_mut().col_mut(j);
+            for (&old, &v) in self.perm.iter().zip(x) {
+                col[old] = v;
             }
         }
     }
 
-    /// Rows of `x` in the stored (AMD) order.
-    fn permuted(&self, x: MatRef<'_, f64>) -> Mat<f64> {
-        Mat::from_fn(x.nrows(), x.ncols(), |k, j| x[(self.perm[k], j)])
+    /// out += s Gᵀ y, with `out` in the stored order.
+    fn add_g_transpose(&self, s: f64, y: &[f64], out: &mut [f64]) {
+        let g = &self.values[self.nnz_a()..];
+        for (e, ye) in y.iter().enumerate() {
+            let se = s * ye;
+            for k in self.g_rows.row(e) {
+                out[self.g_rows.stored[k]] += g[k] * se;
+            }
+        }
     }
 
-    /// out −= K x, with K the full symmetric matrix of the stored
-    /// (permuted lower) triangle; `x` and `out` in the original order.
+    /// out = G x, with `x` in the stored order.
+    fn multiply_g(&self, x: &[f64], out: &mut [f64]) {
+        let g = &self.values[self.nnz_a()..];
+        for (e, oe) in out.iter_mut().enumerate() {
+            *oe = self
+                .g_rows
+                .row(e)
+                .map(|k| g[k] * x[self.g_rows.stored[k]])
+                .sum();
+        }
+    }
+
+    /// The velocity rows of `x` in the stored (AMD) order.
+    fn permuted(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        let mut xp = Mat::zeros(self.n_u, x.ncols());
+        for j in 0..x.ncols() {
+            let col = x.col(j);
+            for (v, &old) in xp.col_as_slice_mut(j).iter_mut().zip(&self.perm) {
+                *v = col[old];
+            }
+        }
+        xp
+    }
+
+    /// out −= K x, with K = [A Gᵀ; G 0] as stored; `x` and `out` in the
+    /// original order.
     pub fn multiply_sub(&self, x: MatRef<'_, f64>, mut out: MatMut<'_, f64>) {
-        // K' = L + Lᵀ − diag(L) in the stored order: two sparse products,
-        // then the diagonal back
+        // A = L + Lᵀ − diag(L) in the stored order: two sparse products,
+        // then the diagonal back; Gᵀ μ added there too
+        let (n_u, n_c) = (self.n_u, self.n_c);
+        let ncols = x.ncols();
         let xp = self.permuted(x);
-        let mut yp = Mat::<f64>::zeros(x.nrows(), x.ncols());
-        let lower = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
+        let mut yp = Mat::<f64>::zeros(n_u, ncols);
+        let a_values = &self.values[..self.nnz_a()];
+        let lower = SparseColMatRef::new(self.pattern.as_ref(), a_values);
         sparse_dense_matmul(yp.as_mut(), Accum::Add, lower, xp.as_ref(), 1.0, Par::Seq);
         sparse_dense_matmul(
             yp.as_mut(),
@@ -368,15 +518,22 @@ impl KktSolver {
             1.0,
             Par::Seq,
         );
-        for (k, &p) in self.diagonal_positions.iter().enumerate() {
-            let d = self.values[p];
-            for j in 0..x.ncols() {
-                yp[(k, j)] -= d * xp[(k, j)];
+        let mut gu = vec![0.0; n_c];
+        for j in 0..ncols {
+            let y = yp.col_as_slice_mut(j);
+            let xj = xp.col_as_slice(j);
+            for ((yk, &p), xk) in y.iter_mut().zip(&self.diagonal_positions).zip(xj) {
+                *yk -= a_values[p] * xk;
             }
-        }
-        for (k, &old) in self.perm.iter().enumerate() {
-            for j in 0..x.ncols() {
-                out[(old, j)] -= yp[(k, j)];
+            let mu: Vec<f64> = (0..n_c).map(|e| x[(n_u + e, j)]).collect();
+            self.add_g_transpose(1.0, &mu, y);
+            self.multiply_g(xj, &mut gu);
+            let mut col = out.as_mut().col_mut(j);
+            for (&old, yk) in self.perm.iter().zip(y.iter()) {
+                col[old] -= yk;
+            }
+            for (e, gue) in gu.iter().enumerate() {
+                col[n_u + e] -= gue;
             }
         }
     }
@@ -386,7 +543,11 @@ impl KktSolver {
     pub fn relative_residual(&self, x: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
         let mut r = b.to_owned();
         self.multiply_sub(x, r.as_mut());
-        let kmax = self.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let kmax = if self.factorised {
+            self.max_abs
+        } else {
+            self.values.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+        };
         let mut worst: f64 = 0.0;
         for k in 0..x.ncols() {
             let rn = (0..r.nrows()).fold(0.0f64, |m, i| m.max(r[(i, k)].abs()));
@@ -401,13 +562,90 @@ impl KktSolver {
     }
 }
 
+/// Whether every value is finite, and the largest magnitude, in one pass
+/// that vectorises: eight independent lanes (a single running sum or
+/// maximum would be a chain of dependent additions, 0.8 ms over the
+/// tongue's factor); v·0 is 0 for a finite v and NaN for NaN or ±∞.
+fn finite_and_max_abs(values: &[f64]) -> (bool, f64) {
+    const LANES: usize = 8;
+    let mut zero = [0.0f64; LANES];
+    let mut max = [0.0f64; LANES];
+    let chunks = values.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for i in 0..LANES {
+            zero[i] += chunk[i] * 0.0;
+            max[i] = max[i].max(chunk[i].abs());
+        }
+    }
+    for (i, v) in rest.iter().enumerate() {
+        zero[i] += v * 0.0;
+        max[i] = max[i].max(v.abs());
+    }
+    let finite = zero.iter().all(|&z| z == 0.0);
+    (finite, max.iter().fold(0.0, |m, &v| m.max(v)))
+}
+
+/// The AMD order of an n × n symmetric pattern (upper-triangle pairs), the
+/// pattern's lower triangle in that order, and its symbolic analysis.
+type Analysis = (
+    SymbolicSparseColMat<usize>,
+    SymbolicCholesky<usize>,
+    Vec<usize>,
+    Vec<usize>,
+);
+
+fn analyse_in_amd_order(n: usize, pairs: &[Pair<usize, usize>]) -> Result<Analysis, KktError> {
+    let symbolic_error = |e: &dyn std::fmt::Debug| KktError::Symbolic(format!("{e:?}"));
+    let pattern_of = |pairs: &[Pair<usize, usize>]| {
+        SymbolicSparseColMat::try_new_from_indices(n, n, pairs)
+            .map(|(pattern, _)| pattern)
+            .map_err(|e| symbolic_error(&e))
+    };
+    // faer analyses the upper triangle of a pattern
+    let analyse = |upper: &SymbolicSparseColMat<usize>, ordering| {
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+            supernodal_params: SymbolicSupernodalParams {
+                relax: Some(SUPERNODE_RELAX),
+            },
+            ..Default::default()
+        };
+        factorize_symbolic_cholesky(upper.as_ref(), Side::Upper, ordering, params)
+            .map_err(|e| symbolic_error(&e))
+    };
+    // the AMD order of the upper triangle…
+    let amd = analyse(&pattern_of(pairs)?, SymmetricOrdering::Amd)?;
+    let (perm, perm_inv): (Vec<usize>, Vec<usize>) = match amd.perm() {
+        Some(p) => {
+            let (fwd, inv) = p.arrays();
+            (fwd.to_vec(), inv.to_vec())
+        }
+        None => ((0..n).collect(), (0..n).collect()),
+    };
+    // …and the pattern stored in it, lower triangle, factorised as it is
+    let permuted = |p: &Pair<usize, usize>, lower: bool| {
+        let (a, b) = (perm_inv[p.row], perm_inv[p.col]);
+        let (hi, lo) = (a.max(b), a.min(b));
+        if lower {
+            Pair { row: hi, col: lo }
+        } else {
+            Pair { row: lo, col: hi }
+        }
+    };
+    let lower: Vec<_> = pairs.iter().map(|p| permuted(p, true)).collect();
+    let upper: Vec<_> = pairs.iter().map(|p| permuted(p, false)).collect();
+    let pattern = pattern_of(&lower)?;
+    let symbolic = analyse(&pattern_of(&upper)?, SymmetricOrdering::Identity)?;
+    Ok((pattern, symbolic, perm, perm_inv))
+}
 #[cfg(test)]
 mod tests {
     use super::*;
     use faer::Mat;
 
     /// A small saddle-point system: A = tridiagonal SPD, one constraint row
-    /// coupling all velocities.
+    /// on the first three velocities.
     fn small_system() -> (KktSolver, Vec<(usize, usize, f64)>) {
         let n_u = 6;
         let mut entries = Vec::new();
@@ -416,7 +654,9 @@ mod tests {
             if i + 1 < n_u {
                 entries.push((i, i + 1, -1.0));
             }
-            entries.push((i, n_u, 1.0 + 0.1 * i as f64));
+            if i < 3 {
+                entries.push((i, n_u, 1.0 + 0.1 * i as f64));
+            }
         }
         let pattern: Vec<_> = entries.iter().map(|&(r, c, _)| (r, c)).collect();
         let mut kkt = KktSolver::new(n_u, 1, &pattern).unwrap();
@@ -442,7 +682,14 @@ mod tests {
     fn position_is_symmetric_and_none_outside_pattern() {
         let (kkt, _) = small_system();
         assert_eq!(kkt.position(0, 1), kkt.position(1, 0));
-        assert!(kkt.position(0, 3).is_none());
+        assert_eq!(kkt.position(0, 6), kkt.position(6, 0));
+        assert!(kkt.position(0, 4).is_none());
+        assert!(
+            kkt.position(6, 6).is_none(),
+            "the constraint block is not stored"
+        );
+        // the condensation couples the unknowns of a constraint row
+        assert!(kkt.position(0, 2).is_some());
     }
 
     #[test]

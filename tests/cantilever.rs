@@ -108,7 +108,12 @@ fn tip_deflection(nx: usize, ny: usize) -> f64 {
     }
     let mut x = b.clone();
     asm.kkt.solve_in_place(x.as_mut());
-    assert!(asm.kkt.relative_residual(x.as_ref(), b.as_ref()) < 1e-12);
+    let residual = asm.kkt.relative_residual(x.as_ref(), b.as_ref());
+    assert!(
+        residual < 1e-12,
+        "relative residual {residual:e} (n_c {})",
+        asm.kkt.n_c()
+    );
     let u: Vec<Vector3<f64>> = tip
         .iter()
         .map(|&(n, _)| Vector3::new(0.0, 0.0, x[(m.dof_base[n].unwrap() + 2, 0)]))

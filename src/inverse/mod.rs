@@ -220,7 +220,7 @@ impl Controller {
             Sensitivity::Direct => false,
             Sensitivity::Adjoint => true,
         };
-        let (hv, v0) = sensitivities(
+        let (hv, v0, direct) = sensitivities(
             model,
             set,
             integrator,
@@ -237,8 +237,23 @@ impl Controller {
         let (a, qp_report) = a;
         integrator.timings.qp = t1.elapsed().as_secs_f64();
 
-        // the step with the chosen activations: a refined forward solve
-        let (x, kkt_residual) = integrator.solve_velocities(&a);
+        // the step with the chosen activations: a refined forward solve,
+        // started from the direct sensitivities' combination when there is one
+        let (x, kkt_residual) = match direct {
+            Some(xs) => {
+                let x0 = (0..xs.nrows())
+                    .map(|d| {
+                        xs[(d, 0)]
+                            + a.iter()
+                                .enumerate()
+                                .map(|(j, aj)| aj * xs[(d, j + 1)])
+                                .sum::<f64>()
+                    })
+                    .collect();
+                integrator.refine_velocities(&a, x0)
+            }
+            None => integrator.solve_velocities(&a),
+        };
         let mut velocity_residual = 0.0;
         for i in 0..m {
             let v = v0[i] + (0..n_ex).map(|j| hv[(i, j)] * a[j]).sum::<f64>();
@@ -317,7 +332,8 @@ impl Controller {
     }
 }
 
-/// H_v (m × n) and v₀ (m), by m adjoint solves or n + 1 direct ones.
+/// H_v (m × n) and v₀ (m), by m adjoint solves or n + 1 direct ones; the
+/// direct ones also return their solutions, [K⁻¹ b₀, K⁻¹ hΛ] (dim × (n + 1)).
 fn sensitivities(
     model: &Model,
     set: usize,
@@ -325,7 +341,7 @@ fn sensitivities(
     n_ex: usize,
     adjoint: bool,
     refine: bool,
-) -> (Mat<f64>, Vec<f64>) {
+) -> (Mat<f64>, Vec<f64>, Option<Mat<f64>>) {
     let h = integrator.params.h;
     let dim = integrator.dim();
     let points = &model.target_sets[set].points;
@@ -361,7 +377,7 @@ fn sensitivities(
         let v0 = (0..m)
             .map(|i| v_attached[i] + (0..dim).map(|d| y[(d, i)] * rhs0[d]).sum::<f64>())
             .collect();
-        (hv, v0)
+        (hv, v0, None)
     } else {
         let mut x = Mat::zeros(dim, n_ex + 1);
         for (d, &b) in integrator.assembly.rhs0.iter().enumerate() {
@@ -381,6 +397,6 @@ fn sensitivities(
                 hv[(r, j)] += w * x[(d, j + 1)];
             }
         }
-        (hv, v0)
+        (hv, v0, Some(x))
     }
 }
