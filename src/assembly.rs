@@ -271,16 +271,16 @@ impl Assembly {
                 law
             };
             // with volume constraints, V and ∂V/∂x from the same pass
-            let mut g = Vec::new();
+            let mut g_buf = [Vector3::zeros(); element::MAX_NODES];
+            let g = &mut g_buf[..nn];
             let volume = if self.n_c > 0 {
-                g = vec![Vector3::zeros(); nn];
                 let (w, v) = element::internal_force_and_volume(
                     &el.quadrature,
                     x,
                     &Definite(material),
                     f_local,
                     Some(&mut k_local),
-                    &mut g,
+                    g,
                 );
                 energy += w;
                 v

@@ -381,7 +381,7 @@ impl KktSolver {
                     }
                 }
             })?;
-        if !finite_and_max_abs(&self.l_values).0 {
+        if !all_finite(&self.l_values) {
             return Err(KktError::NonFiniteFactor);
         }
         self.factorised = true;
@@ -463,13 +463,17 @@ impl KktSolver {
         }
     }
 
-    /// out += s Gᵀ y, with `out` in the stored order.
+    /// out += s Gᵀ y, with `out` in the stored order (nothing for y = 0, the
+    /// constraint part of every sensitivity right-hand side).
     fn add_g_transpose(&self, s: f64, y: &[f64], out: &mut [f64]) {
         let g = &self.values[self.nnz_a()..];
-        for (e, ye) in y.iter().enumerate() {
-            let se = s * ye;
-            for k in self.g_rows.row(e) {
-                out[self.g_rows.stored[k]] += g[k] * se;
+        for (e, &ye) in y.iter().enumerate() {
+            if ye != 0.0 {
+                let se = s * ye;
+                let row = self.g_rows.row(e);
+                for (gk, &i) in g[row.clone()].iter().zip(&self.g_rows.stored[row]) {
+                    out[i] += gk * se;
+                }
             }
         }
     }
@@ -478,10 +482,11 @@ impl KktSolver {
     fn multiply_g(&self, x: &[f64], out: &mut [f64]) {
         let g = &self.values[self.nnz_a()..];
         for (e, oe) in out.iter_mut().enumerate() {
-            *oe = self
-                .g_rows
-                .row(e)
-                .map(|k| g[k] * x[self.g_rows.stored[k]])
+            let row = self.g_rows.row(e);
+            *oe = g[row.clone()]
+                .iter()
+                .zip(&self.g_rows.stored[row])
+                .map(|(gk, &i)| gk * x[i])
                 .sum();
         }
     }
@@ -564,10 +569,9 @@ impl KktSolver {
 
 /// Whether every value is finite, and the largest magnitude, in one pass
 /// that vectorises: eight independent lanes (a single running sum or
-/// maximum would be a chain of dependent additions, 0.8 ms over the
+/// maximum would be a chain of dependent operations, 0.8 ms over the
 /// tongue's factor); v·0 is 0 for a finite v and NaN for NaN or ±∞.
 fn finite_and_max_abs(values: &[f64]) -> (bool, f64) {
-    const LANES: usize = 8;
     let mut zero = [0.0f64; LANES];
     let mut max = [0.0f64; LANES];
     let chunks = values.chunks_exact(LANES);
@@ -575,7 +579,9 @@ fn finite_and_max_abs(values: &[f64]) -> (bool, f64) {
     for chunk in chunks {
         for i in 0..LANES {
             zero[i] += chunk[i] * 0.0;
-            max[i] = max[i].max(chunk[i].abs());
+            // a comparison, not f64::max, whose NaN rule costs a blend
+            let a = chunk[i].abs();
+            max[i] = if a > max[i] { a } else { max[i] };
         }
     }
     for (i, v) in rest.iter().enumerate() {
@@ -585,6 +591,22 @@ fn finite_and_max_abs(values: &[f64]) -> (bool, f64) {
     let finite = zero.iter().all(|&z| z == 0.0);
     (finite, max.iter().fold(0.0, |m, &v| m.max(v)))
 }
+
+/// Whether every value is finite (the v·0 lanes of [`finite_and_max_abs`]).
+fn all_finite(values: &[f64]) -> bool {
+    let mut zero = [0.0f64; LANES];
+    let chunks = values.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for i in 0..LANES {
+            zero[i] += chunk[i] * 0.0;
+        }
+    }
+    zero.iter().chain(rest).all(|&z| (z * 0.0) == 0.0)
+}
+
+/// Independent accumulators of the vectorised passes.
+const LANES: usize = 8;
 
 /// The AMD order of an n × n symmetric pattern (upper-triangle pairs), the
 /// pattern's lower triangle in that order, and its symbolic analysis.

@@ -3,22 +3,24 @@
 //!
 //! The linearised constraint of the step leaves a second-order volume error.
 //! Each projection iteration is a Gauss–Newton step with the lumped mass as
-//! metric and the constraint gradients at the *current* positions:
+//! metric:
 //!
 //! ```text
-//!   S λ = −g(q),   S = G M⁻¹ Gᵀ   (m⁶/kg, one row per element)
-//!   q ← q + M⁻¹ Gᵀ λ               (only free nodes move)
+//!   S λ = −g(q),   S = G₀ M⁻¹ G₀ᵀ   (m⁶/kg, one row per element)
+//!   q ← q + M⁻¹ G₀ᵀ λ               (only free nodes move)
 //! ```
 //!
-//! S is sparse (elements that share a free node), symmetric positive
-//! definite, with a pattern fixed per model: its symbolic Cholesky analysis
-//! is done once. S is factorised at the first iteration of a projection
-//! only; later iterations reuse that factor with the current g and
-//! gradients (a chord iteration: S changes by the size of the correction,
-//! ~1e-4 relative, so each iteration still gains about four orders; the
-//! tongue's second factorisation per step cost 0.76 ms). It stops when
-//! every element's relative volume error is below the tolerance or after
-//! the iteration limit. Velocities are not changed.
+//! with g at the current positions and G₀ = ∂g/∂q at the positions the
+//! projection starts from (a chord iteration: G changes by the size of the
+//! correction, ~1e-4 relative, so each iteration still gains about four
+//! orders). S is sparse (elements that share a free node), symmetric
+//! positive definite, with a pattern fixed per model: its symbolic
+//! Cholesky analysis is done once, its numeric one once per projection, and
+//! later iterations evaluate the volumes only (measured on the tongue: a
+//! second factorisation would cost 0.76 ms per step, the gradients of a
+//! later iteration 0.15 ms). It stops when every element's relative volume
+//! error is below the tolerance or after the iteration limit. Velocities
+//! are not changed.
 
 #![forbid(unsafe_code)]
 
@@ -151,7 +153,12 @@ impl VolumeProjection {
                 for (xa, &n) in x.iter_mut().zip(&el.nodes) {
                     *xa = q[n];
                 }
-                let v = element::volume_and_gradient(&el.quadrature, &x[..nn], &mut grads[e][..nn]);
+                let x = &x[..nn];
+                let v = if iteration == 0 {
+                    element::volume_and_gradient(&el.quadrature, x, &mut grads[e][..nn])
+                } else {
+                    element::volume(&el.quadrature, x)
+                };
                 g[e] = v - el.rest_volume;
                 worst = worst.max((g[e] / el.rest_volume).abs());
             }
