@@ -19,9 +19,10 @@
 //!
 //! is, and it needs only the factors of A_w, whose pattern is A's (each
 //! constraint row couples the nodes of one element, which A couples already):
-//! 3233 → 2493 rows for the tongue, numeric factorisation 7.6 → 6.9 ms and a
-//! solve 0.44 → 0.32 ms measured against factorising K with regularised
-//! pivots. w = 1/(δ s), s the largest diagonal of A and δ = [`PENALTY_DELTA`],
+//! 3233 → 2493 rows for the tongue; measured in isolation against
+//! factorising K itself with regularised pivots, the numeric factorisation
+//! 7.6 → 6.9 ms and one solve 0.44 → 0.32 ms, while forming A_w (a copy and
+//! w GᵀG) costs about 0.2 ms. w = 1/(δ s), s the largest diagonal of A and δ = [`PENALTY_DELTA`],
 //! is the constraint pivot the LDLᵀ of K regularised to (−δ s), so one
 //! solve with P is as accurate as one with those factors was: relative
 //! error ≈ 1e-9, which the unrefined sensitivities accept. One step of
@@ -698,6 +699,68 @@ mod tests {
         kkt.solve_in_place(x.as_mut());
         let res = kkt.relative_residual(x.as_ref(), b.as_ref());
         assert!(res < 1e-14, "residual {res}");
+    }
+
+    /// The condensed solve against a dense LU solution of the full KKT
+    /// matrix: a 2-D grid Laplacian plus mass (SPD A, 30 unknowns, in a
+    /// scrambled numbering so that the AMD order is not the identity) and 5
+    /// overlapping constraint rows of 6 unknowns each.
+    #[test]
+    fn condensed_solve_matches_the_dense_kkt_solution() {
+        let (nx, n_c) = (6, 5);
+        let n_u = nx * 5;
+        let id = |i: usize, j: usize| (7 * (i * nx + j)) % n_u; // 7 ⟂ 30
+        let mut entries: Vec<(usize, usize, f64)> = Vec::new();
+        for i in 0..5 {
+            for j in 0..nx {
+                entries.push((id(i, j), id(i, j), 4.5 + 0.1 * j as f64));
+                if j + 1 < nx {
+                    entries.push((id(i, j), id(i, j + 1), -1.0));
+                }
+                if i + 1 < 5 {
+                    entries.push((id(i, j), id(i + 1, j), -1.0));
+                }
+            }
+        }
+        for e in 0..n_c {
+            for k in 0..6 {
+                let u = (5 * e + k) % n_u;
+                entries.push((u, n_u + e, 0.5 + 0.25 * k as f64 - 0.1 * e as f64));
+            }
+        }
+        let upper = |&(r, c, v): &(usize, usize, f64)| (r.min(c), r.max(c), v);
+        let entries: Vec<_> = entries.iter().map(upper).collect();
+        let pattern: Vec<_> = entries.iter().map(|&(r, c, _)| (r, c)).collect();
+        let mut kkt = KktSolver::new(n_u, n_c, &pattern).unwrap();
+        let n = n_u + n_c;
+        let mut dense = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for &(r, c, v) in &entries {
+            let p = kkt.position(r, c).unwrap();
+            kkt.values_mut()[p] += v;
+            dense[(r, c)] += v;
+            if r != c {
+                dense[(c, r)] += v;
+            }
+        }
+        kkt.factorise().unwrap();
+        let b = Mat::from_fn(n, 3, |i, j| ((3 * i + 5 * j) % 11) as f64 - 5.0);
+        let mut x = b.clone();
+        kkt.solve_in_place(x.as_mut());
+        let mut unrefined = b.clone();
+        kkt.back_substitute(unrefined.as_mut());
+        let lu = dense.lu();
+        for j in 0..3 {
+            let bj = nalgebra::DVector::from_fn(n, |i, _| b[(i, j)]);
+            let reference = lu.solve(&bj).unwrap();
+            let scale = reference.amax();
+            let err = (0..n).fold(0.0f64, |m, i| m.max((x[(i, j)] - reference[i]).abs()));
+            let err0 = (0..n).fold(0.0f64, |m, i| {
+                m.max((unrefined[(i, j)] - reference[i]).abs())
+            });
+            assert!(err <= 1e-13 * scale, "column {j}: refined error {err:e}");
+            // measured 6e-16 refined, 6e-8 unrefined (the compliance w⁻¹)
+            assert!(err0 <= 1e-6 * scale, "column {j}: unrefined error {err0:e}");
+        }
     }
 
     #[test]
