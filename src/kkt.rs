@@ -49,8 +49,13 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::linalg::matmul::matmul;
+use faer::linalg::triangular_solve::{
+    solve_unit_lower_triangular_in_place, solve_unit_upper_triangular_in_place,
+};
+use faer::sparse::linalg::cholesky::supernodal::SupernodalLdltRef;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, SymbolicCholesky,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
     SymmetricOrdering,
 };
 use faer::sparse::linalg::matmul::sparse_dense_matmul;
@@ -167,6 +172,10 @@ pub struct KktSolver {
     diagonal_positions: Vec<usize>,
     /// largest stored magnitude of the factorised values (residual scale)
     max_abs: f64,
+    /// the supernode of each stored unknown, and each supernode's parent in
+    /// the elimination tree (`u32::MAX` for a root)
+    supernode_of: Vec<u32>,
+    supernode_parent: Vec<u32>,
     factor_mem: MemBuffer,
     factorised: bool,
 }
@@ -253,8 +262,11 @@ impl KktSolver {
             weight: 0.0,
             signs: vec![1; n_u],
             max_abs: 0.0,
+            supernode_of: Vec::new(),
+            supernode_parent: Vec::new(),
             factorised: false,
         };
+        (solver.supernode_of, solver.supernode_parent) = supernode_tree(&solver.symbolic)?;
         let a_position = |s: &KktSolver, r, c| s.position(r, c).expect("entry in pattern");
         solver.diagonal_positions = (0..n_u)
             .map(|k| {
@@ -430,7 +442,41 @@ impl KktSolver {
     }
 
     /// One solve with P (module doc), no refinement: relative error ≈ 1e-9.
-    pub fn back_substitute(&mut self, mut rhs: MatMut<'_, f64>) {
+    pub fn back_substitute(&mut self, rhs: MatMut<'_, f64>) {
+        self.solve_condensed(rhs, None);
+    }
+
+    /// [`Self::back_substitute`] for right-hand sides whose velocity rows
+    /// vanish outside `support` (unknowns, original numbering) and whose
+    /// constraint rows vanish (e.g. the adjoint right-hand sides J_mᵀ): the
+    /// forward substitution visits only the supernodes on the paths from
+    /// `support` to the roots of the elimination tree (measured on the
+    /// tongue's 14 target nodes: 60% of L). The same result as
+    /// [`Self::back_substitute`] up to round-off. A nonzero outside the
+    /// support is a programming error (checked in debug builds).
+    pub fn back_substitute_supported(&mut self, rhs: MatMut<'_, f64>, support: &[usize]) {
+        debug_assert!({
+            let mut inside = vec![false; self.n_u];
+            support.iter().for_each(|&d| inside[d] = true);
+            (0..rhs.ncols()).all(|j| {
+                (0..rhs.nrows()).all(|i| rhs[(i, j)] == 0.0 || (i < self.n_u && inside[i]))
+            })
+        });
+        let mut on_path = vec![false; self.supernode_parent.len()];
+        for &d in support {
+            let mut s = self.supernode_of[self.perm_inv[d]];
+            while s != u32::MAX && !on_path[s as usize] {
+                on_path[s as usize] = true;
+                s = self.supernode_parent[s as usize];
+            }
+        }
+        let path: Vec<usize> = (0..on_path.len()).filter(|&s| on_path[s]).collect();
+        self.solve_condensed(rhs, Some(&path));
+    }
+
+    /// P⁻¹ rhs (module doc); the forward substitution over `forward` only
+    /// (supernodes in increasing order), or over all.
+    fn solve_condensed(&mut self, mut rhs: MatMut<'_, f64>, forward: Option<&[usize]>) {
         let ncols = rhs.ncols();
         let (n_u, n_c, w) = (self.n_u, self.n_c, self.weight);
         // r_u + w Gᵀ r_c, in the stored order
@@ -439,28 +485,126 @@ impl KktSolver {
         for j in 0..ncols {
             self.add_g_transpose(w, rc.col_as_slice(j), xp.col_as_slice_mut(j));
         }
-        let ldlt = LdltRef::new(&self.symbolic, &self.l_values);
-        let req = self.symbolic.solve_in_place_scratch::<f64>(ncols, Par::Seq);
-        let mut scratch;
-        let mem = if req.size_bytes() <= self.factor_mem.len() {
-            &mut self.factor_mem
-        } else {
-            scratch = MemBuffer::new(req);
-            &mut scratch
-        };
-        ldlt.solve_in_place_with_conj(faer::Conj::No, xp.as_mut(), Par::Seq, MemStack::new(mem));
+        self.solve_factored(xp.as_mut(), forward);
         // μ = w (G u − r_c)
-        let mut gu = vec![0.0; n_c];
+        let gu = self.multiply_g_columns(xp.as_ref());
         for j in 0..ncols {
-            let x = xp.col_as_slice(j);
-            self.multiply_g(x, &mut gu);
-            for (e, gue) in gu.iter().enumerate() {
-                rhs[(n_u + e, j)] = w * (gue - rc[(e, j)]);
+            for e in 0..n_c {
+                rhs[(n_u + e, j)] = w * (gu[(j, e)] - rc[(e, j)]);
             }
             let mut col = rhs.as_mut().col_mut(j);
-            for (&old, &v) in self.perm.iter().zip(x) {
+            for (&old, &v) in self.perm.iter().zip(xp.col_as_slice(j)) {
                 col[old] = v;
             }
+        }
+    }
+
+    /// (G X)ᵀ for the columns of `x` (stored order): one row of the result
+    /// per column. With many columns X is transposed first, so that each
+    /// entry of G scales a contiguous row of X (the 42 adjoint columns of
+    /// the tongue: 0.7 → 0.1 ms).
+    fn multiply_g_columns(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        let (k, n_c) = (x.ncols(), self.n_c);
+        let mut out = Mat::<f64>::zeros(k, n_c);
+        if k < 4 {
+            let mut gu = vec![0.0; n_c];
+            for j in 0..k {
+                self.multiply_g(
+                    x.col(j).try_as_col_major().expect("contiguous").as_slice(),
+                    &mut gu,
+                );
+                for (e, v) in gu.iter().enumerate() {
+                    out[(j, e)] = *v;
+                }
+            }
+            return out;
+        }
+        let rows = x.transpose().to_owned();
+        let g = &self.values[self.nnz_a()..];
+        for e in 0..n_c {
+            let row = self.g_rows.row(e);
+            let acc = out.col_as_slice_mut(e);
+            for (gk, &i) in g[row.clone()].iter().zip(&self.g_rows.stored[row]) {
+                for (a, xv) in acc.iter_mut().zip(rows.col_as_slice(i)) {
+                    *a += gk * xv;
+                }
+            }
+        }
+        out
+    }
+
+    /// A_w⁻¹ x in the stored order with the supernodal factors L D Lᵀ:
+    /// forward substitution (over `forward` only, if given), D⁻¹, backward
+    /// substitution, each supernode a dense triangular solve and product.
+    fn solve_factored(&self, mut x: MatMut<'_, f64>, forward: Option<&[usize]>) {
+        let SymbolicCholeskyRaw::Supernodal(symbolic) = self.symbolic.raw() else {
+            unreachable!("the analysis is forced supernodal")
+        };
+        let factor = SupernodalLdltRef::new(symbolic, &self.l_values);
+        let (ns, k) = (symbolic.n_supernodes(), x.ncols());
+        let widest = symbolic.nnz_per_super().iter().max().copied().unwrap_or(0);
+        let mut tmp = Mat::<f64>::zeros(widest, k);
+        let all: Vec<usize>;
+        let forward = match forward {
+            Some(f) => f,
+            None => {
+                all = (0..ns).collect();
+                &all
+            }
+        };
+        for &s in forward {
+            let node = factor.supernode(s);
+            let (size, pattern) = (node.val().ncols(), node.pattern());
+            let (top, bottom) = node.val().split_at_row(size);
+            let mut xs = x.as_mut().subrows_mut(node.start(), size);
+            solve_unit_lower_triangular_in_place(top, xs.as_mut(), Par::Seq);
+            let mut t = tmp.as_mut().subrows_mut(0, pattern.len());
+            matmul(
+                t.as_mut(),
+                Accum::Replace,
+                bottom,
+                xs.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            for j in 0..k {
+                let (xj, tj) = (column(x.as_mut(), j), t.as_ref().col(j));
+                for (&i, tv) in pattern.iter().zip(tj.iter()) {
+                    xj[i] -= tv;
+                }
+            }
+        }
+        for s in 0..ns {
+            let node = factor.supernode(s);
+            let d = node.val().diagonal().column_vector();
+            for j in 0..k {
+                let xj = &mut column(x.as_mut(), j)[node.start()..];
+                for (xv, dv) in xj.iter_mut().zip(d.iter()) {
+                    *xv /= dv;
+                }
+            }
+        }
+        for s in (0..ns).rev() {
+            let node = factor.supernode(s);
+            let (size, pattern) = (node.val().ncols(), node.pattern());
+            let (top, bottom) = node.val().split_at_row(size);
+            let mut t = tmp.as_mut().subrows_mut(0, pattern.len());
+            for j in 0..k {
+                let xj = column(x.as_mut(), j);
+                for (tv, &i) in t.as_mut().col_mut(j).iter_mut().zip(pattern) {
+                    *tv = xj[i];
+                }
+            }
+            let mut xs = x.as_mut().subrows_mut(node.start(), size);
+            matmul(
+                xs.as_mut(),
+                Accum::Add,
+                bottom.transpose(),
+                t.as_ref(),
+                -1.0,
+                Par::Seq,
+            );
+            solve_unit_upper_triangular_in_place(top.transpose(), xs.as_mut(), Par::Seq);
         }
     }
 
@@ -608,6 +752,35 @@ fn all_finite(values: &[f64]) -> bool {
 
 /// Independent accumulators of the vectorised passes.
 const LANES: usize = 8;
+
+/// Column `j` of a column-major matrix as a slice.
+fn column(x: MatMut<'_, f64>, j: usize) -> &mut [f64] {
+    x.col_mut(j)
+        .try_as_col_major_mut()
+        .expect("a column-major right-hand side")
+        .as_slice_mut()
+}
+
+/// The supernode of each column and each supernode's parent (the supernode
+/// of the first row below its diagonal block; `u32::MAX` for a root).
+type SupernodeTree = (Vec<u32>, Vec<u32>);
+
+fn supernode_tree(symbolic: &SymbolicCholesky<usize>) -> Result<SupernodeTree, KktError> {
+    let SymbolicCholeskyRaw::Supernodal(s) = symbolic.raw() else {
+        return Err(KktError::Symbolic("the analysis is not supernodal".into()));
+    };
+    let mut of = vec![0u32; s.nrows()];
+    for k in 0..s.n_supernodes() {
+        of[s.supernode_begin()[k]..s.supernode_end()[k]].fill(k as u32);
+    }
+    let parent = (0..s.n_supernodes())
+        .map(|k| {
+            let below = &s.row_idx()[s.col_ptr_for_row_idx()[k]..][..s.nnz_per_super()[k]];
+            below.first().map_or(u32::MAX, |&r| of[r])
+        })
+        .collect();
+    Ok((of, parent))
+}
 
 /// The AMD order of an n × n symmetric pattern (upper-triangle pairs), the
 /// pattern's lower triangle in that order, and its symbolic analysis.
@@ -761,6 +934,22 @@ mod tests {
             // measured 6e-16 refined, 6e-8 unrefined (the compliance w⁻¹)
             assert!(err0 <= 1e-6 * scale, "column {j}: unrefined error {err0:e}");
         }
+        // right-hand sides on a few unknowns only: the pruned forward
+        // substitution gives the full one's result
+        let support = [id(0, 0), id(4, 5), id(2, 3)];
+        let b = Mat::from_fn(
+            n,
+            3,
+            |i, j| if i == support[j] { 1.0 + j as f64 } else { 0.0 },
+        );
+        let (mut full, mut pruned) = (b.clone(), b.clone());
+        kkt.back_substitute(full.as_mut());
+        kkt.back_substitute_supported(pruned.as_mut(), &support);
+        let diff = (&full - &pruned).norm_max();
+        assert!(
+            diff <= 1e-14 * full.norm_max(),
+            "pruned solve differs by {diff:e}"
+        );
     }
 
     #[test]

@@ -8,8 +8,10 @@
 //!   and 1e-5 m (measured 7.6e-5 and 1.1e-6 m, against a tracking error of
 //!   0.5 mm): its factorisation regularises constraint pivots, so the
 //!   unrefined H_v is off by ~1e-9 relative, and the QP (weakly
-//!   regularised, L2 0.01/Σw) amplifies that into the activations. The
-//!   step itself is always a refined solve.
+//!   regularised, L2 0.01/Σw) amplifies that into the activations. Its
+//!   1574 per-fibre exciters (20 steps, the adjoint path with the pruned
+//!   forward substitution): within 2e-3 and 1e-5 m (measured 5.8e-4 and
+//!   1.3e-7 m). The step itself is always a refined solve.
 
 use hydrostat_fmu::model::tongue::{models_dir, Tongue};
 use hydrostat_fmu::model::{tentacle, ExciterMode, Model};
@@ -72,5 +74,26 @@ fn unrefined_sensitivities_match_refined_ones_on_the_tongue() {
         40,
         "tongue /r/ 21 muscles",
         (5e-4, 1e-5),
+    );
+}
+
+/// The 1574 per-fibre exciters take the adjoint path, whose unrefined
+/// solves also prune the forward substitution to the targets' supernodes.
+/// Measured: activations 5.8e-4, markers 1.3e-7 m, the same with the
+/// unpruned substitution (so the pruning adds only round-off): single
+/// fibres of a muscle are nearly interchangeable for the QP, which turns
+/// the unrefined H_v's ~1e-9 into that spread of individual activations.
+#[test]
+fn unrefined_adjoint_sensitivities_match_refined_ones_on_the_tongue() {
+    let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
+    let model = Arc::new(Model::from_json(&text, ExciterMode::PerFibre).unwrap());
+    let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
+    compare(
+        model,
+        "tip14",
+        &traj,
+        20,
+        "tongue /r/ 1574 fibres",
+        (2e-3, 1e-5),
     );
 }

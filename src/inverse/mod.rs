@@ -368,7 +368,15 @@ fn sensitivities(
         for &(r, d, w) in &jm {
             y[(d, r)] += w;
         }
-        integrator.solve_in_place_with(y.as_mut(), refine);
+        if refine {
+            integrator.solve_in_place_with(y.as_mut(), true);
+        } else {
+            let support: Vec<usize> = jm.iter().map(|&(_, d, _)| d).collect();
+            integrator
+                .assembly
+                .kkt
+                .back_substitute_supported(y.as_mut(), &support);
+        }
         let rhs0 = &integrator.assembly.rhs0;
         let cols = &integrator.assembly.exciter_columns;
         let hv = Mat::from_fn(m, n_ex, |i, j| {
