@@ -42,7 +42,11 @@
 //! stored already in the AMD order, as the lower triangle, which is the
 //! form the supernodal factorisation works on, so a step never permutes
 //! the matrix (faer would copy it into that form at every factorisation);
-//! right-hand sides are permuted on the way in and out. Everything runs
+//! right-hand sides are permuted on the way in and out. The substitutions
+//! are done here, supernode by supernode with faer's dense kernels (the
+//! operations of faer's own supernodal solve), so that a forward
+//! substitution can skip the supernodes a sparse right-hand side never
+//! reaches ([`KktSolver::back_substitute_supported`]). Everything runs
 //! sequentially (`Par::Seq`): faer's parallel mode is slower at these sizes.
 
 #![forbid(unsafe_code)]
@@ -236,6 +240,10 @@ impl KktSolver {
         pairs.extend((0..n_u).map(|i| Pair { row: i, col: i }));
 
         let (pattern, symbolic, perm, perm_inv) = analyse_in_amd_order(n_u, &pairs)?;
+        // the scatter lists index with u32
+        if pattern.row_idx().len() + g_entries.len() > u32::MAX as usize {
+            return Err(KktError::Symbolic("more than 2³² stored entries".into()));
+        }
         g_rows.stored = g_rows.dof.iter().map(|&d| perm_inv[d]).collect();
         let mut solver = KktSolver {
             n_u,
@@ -243,9 +251,7 @@ impl KktSolver {
             diagonal_positions: Vec::new(),
             l_values: vec![0.0; symbolic.len_val()],
             factor_mem: MemBuffer::new(
-                symbolic
-                    .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default())
-                    .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)),
+                symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
             ),
             values: vec![0.0; pattern.row_idx().len() + g_rows.dof.len()],
             condensed: if n_c > 0 {
@@ -500,28 +506,14 @@ impl KktSolver {
     }
 
     /// (G X)ᵀ for the columns of `x` (stored order): one row of the result
-    /// per column. With many columns X is transposed first, so that each
-    /// entry of G scales a contiguous row of X (the 42 adjoint columns of
-    /// the tongue: 0.7 → 0.1 ms).
+    /// per column. X is transposed first, so that each entry of G scales a
+    /// contiguous row of X (for the tongue's 42 adjoint columns, measured
+    /// sensitivities 4.06 → 3.93 ms against gathering column by column).
     fn multiply_g_columns(&self, x: MatRef<'_, f64>) -> Mat<f64> {
-        let (k, n_c) = (x.ncols(), self.n_c);
-        let mut out = Mat::<f64>::zeros(k, n_c);
-        if k < 4 {
-            let mut gu = vec![0.0; n_c];
-            for j in 0..k {
-                self.multiply_g(
-                    x.col(j).try_as_col_major().expect("contiguous").as_slice(),
-                    &mut gu,
-                );
-                for (e, v) in gu.iter().enumerate() {
-                    out[(j, e)] = *v;
-                }
-            }
-            return out;
-        }
+        let mut out = Mat::<f64>::zeros(x.ncols(), self.n_c);
         let rows = x.transpose().to_owned();
         let g = &self.values[self.nnz_a()..];
-        for e in 0..n_c {
+        for e in 0..self.n_c {
             let row = self.g_rows.row(e);
             let acc = out.col_as_slice_mut(e);
             for (gk, &i) in g[row.clone()].iter().zip(&self.g_rows.stored[row]) {
@@ -623,19 +615,6 @@ impl KktSolver {
         }
     }
 
-    /// out = G x, with `x` in the stored order.
-    fn multiply_g(&self, x: &[f64], out: &mut [f64]) {
-        let g = &self.values[self.nnz_a()..];
-        for (e, oe) in out.iter_mut().enumerate() {
-            let row = self.g_rows.row(e);
-            *oe = g[row.clone()]
-                .iter()
-                .zip(&self.g_rows.stored[row])
-                .map(|(gk, &i)| gk * x[i])
-                .sum();
-        }
-    }
-
     /// The velocity rows of `x` in the stored (AMD) order.
     fn permuted(&self, x: MatRef<'_, f64>) -> Mat<f64> {
         let mut xp = Mat::zeros(self.n_u, x.ncols());
@@ -668,7 +647,7 @@ impl KktSolver {
             1.0,
             Par::Seq,
         );
-        let mut gu = vec![0.0; n_c];
+        let gu = self.multiply_g_columns(xp.as_ref());
         for j in 0..ncols {
             let y = yp.col_as_slice_mut(j);
             let xj = xp.col_as_slice(j);
@@ -677,13 +656,12 @@ impl KktSolver {
             }
             let mu: Vec<f64> = (0..n_c).map(|e| x[(n_u + e, j)]).collect();
             self.add_g_transpose(1.0, &mu, y);
-            self.multiply_g(xj, &mut gu);
             let mut col = out.as_mut().col_mut(j);
             for (&old, yk) in self.perm.iter().zip(y.iter()) {
                 col[old] -= yk;
             }
-            for (e, gue) in gu.iter().enumerate() {
-                col[n_u + e] -= gue;
+            for e in 0..n_c {
+                col[n_u + e] -= gu[(j, e)];
             }
         }
     }
@@ -712,42 +690,36 @@ impl KktSolver {
     }
 }
 
-/// Whether every value is finite, and the largest magnitude, in one pass
-/// that vectorises: eight independent lanes (a single running sum or
-/// maximum would be a chain of dependent operations, 0.8 ms over the
-/// tongue's factor); v·0 is 0 for a finite v and NaN for NaN or ±∞.
-fn finite_and_max_abs(values: &[f64]) -> (bool, f64) {
-    let mut zero = [0.0f64; LANES];
-    let mut max = [0.0f64; LANES];
+/// `f` folded over `values` in `LANES` independent accumulators, which
+/// vectorises (a single running sum or maximum is a chain of dependent
+/// operations: 0.8 ms over the tongue's factor).
+fn fold_lanes(values: &[f64], f: impl Fn(f64, f64) -> f64) -> [f64; LANES] {
+    let mut acc = [0.0f64; LANES];
     let chunks = values.chunks_exact(LANES);
     let rest = chunks.remainder();
     for chunk in chunks {
         for i in 0..LANES {
-            zero[i] += chunk[i] * 0.0;
-            // a comparison, not f64::max, whose NaN rule costs a blend
-            let a = chunk[i].abs();
-            max[i] = if a > max[i] { a } else { max[i] };
+            acc[i] = f(acc[i], chunk[i]);
         }
     }
-    for (i, v) in rest.iter().enumerate() {
-        zero[i] += v * 0.0;
-        max[i] = max[i].max(v.abs());
+    for (a, &v) in acc.iter_mut().zip(rest) {
+        *a = f(*a, v);
     }
-    let finite = zero.iter().all(|&z| z == 0.0);
-    (finite, max.iter().fold(0.0, |m, &v| m.max(v)))
+    acc
 }
 
-/// Whether every value is finite (the v·0 lanes of [`finite_and_max_abs`]).
+/// Whether every value is finite: v·0 is 0 for a finite v, NaN for NaN or ±∞.
 fn all_finite(values: &[f64]) -> bool {
-    let mut zero = [0.0f64; LANES];
-    let chunks = values.chunks_exact(LANES);
-    let rest = chunks.remainder();
-    for chunk in chunks {
-        for i in 0..LANES {
-            zero[i] += chunk[i] * 0.0;
-        }
-    }
-    zero.iter().chain(rest).all(|&z| (z * 0.0) == 0.0)
+    fold_lanes(values, |z, v| z + v * 0.0)
+        .iter()
+        .all(|&z| z == 0.0)
+}
+
+/// Whether every value is finite, and the largest magnitude.
+fn finite_and_max_abs(values: &[f64]) -> (bool, f64) {
+    // a comparison, not f64::max, whose NaN rule costs a blend per lane
+    let max = fold_lanes(values, |m, v| if v.abs() > m { v.abs() } else { m });
+    (all_finite(values), max.iter().fold(0.0, |m, &v| m.max(v)))
 }
 
 /// Independent accumulators of the vectorised passes.

@@ -62,19 +62,17 @@ fn unrefined_sensitivities_match_refined_ones_on_the_tentacle() {
     }
 }
 
+/// The tongue's /r/ on tip14 with the exciters of `mode`.
+fn compare_tongue(mode: ExciterMode, steps: usize, label: &str, tolerance: (f64, f64)) {
+    let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
+    let model = Arc::new(Model::from_json(&text, mode).unwrap());
+    let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
+    compare(model, "tip14", &traj, steps, label, tolerance);
+}
+
 #[test]
 fn unrefined_sensitivities_match_refined_ones_on_the_tongue() {
-    let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
-    let model = Arc::new(Model::from_json(&text, ExciterMode::File).unwrap());
-    let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
-    compare(
-        model,
-        "tip14",
-        &traj,
-        40,
-        "tongue /r/ 21 muscles",
-        (5e-4, 1e-5),
-    );
+    compare_tongue(ExciterMode::File, 40, "tongue /r/ 21 muscles", (5e-4, 1e-5));
 }
 
 /// The 1574 per-fibre exciters take the adjoint path, whose unrefined
@@ -85,13 +83,8 @@ fn unrefined_sensitivities_match_refined_ones_on_the_tongue() {
 /// the unrefined H_v's ~1e-9 into that spread of individual activations.
 #[test]
 fn unrefined_adjoint_sensitivities_match_refined_ones_on_the_tongue() {
-    let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
-    let model = Arc::new(Model::from_json(&text, ExciterMode::PerFibre).unwrap());
-    let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
-    compare(
-        model,
-        "tip14",
-        &traj,
+    compare_tongue(
+        ExciterMode::PerFibre,
         20,
         "tongue /r/ 1574 fibres",
         (2e-3, 1e-5),
