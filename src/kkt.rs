@@ -505,18 +505,35 @@ impl KktSolver {
         }
     }
 
-    /// (G X)ᵀ for the columns of `x` (stored order): one row of the result
-    /// per column. X is transposed first, so that each entry of G scales a
+    /// (G X)ᵀ for the columns of `x` (stored order, contiguous columns):
+    /// one row of the result per column. A few columns are gathered one by
+    /// one; many are transposed first, so that each entry of G scales a
     /// contiguous row of X (for the tongue's 42 adjoint columns, measured
-    /// sensitivities 4.06 → 3.93 ms against gathering column by column).
+    /// sensitivities 4.06 → 3.93 ms; for one column the transposition costs
+    /// more than it saves).
     fn multiply_g_columns(&self, x: MatRef<'_, f64>) -> Mat<f64> {
         let mut out = Mat::<f64>::zeros(x.ncols(), self.n_c);
-        let rows = x.transpose().to_owned();
         let g = &self.values[self.nnz_a()..];
+        let stored = &self.g_rows.stored;
+        if x.ncols() < 4 {
+            for j in 0..x.ncols() {
+                let xj = x.col(j).try_as_col_major().expect("contiguous").as_slice();
+                for e in 0..self.n_c {
+                    let row = self.g_rows.row(e);
+                    out[(j, e)] = g[row.clone()]
+                        .iter()
+                        .zip(&stored[row])
+                        .map(|(gk, &i)| gk * xj[i])
+                        .sum();
+                }
+            }
+            return out;
+        }
+        let rows = x.transpose().to_owned();
         for e in 0..self.n_c {
             let row = self.g_rows.row(e);
             let acc = out.col_as_slice_mut(e);
-            for (gk, &i) in g[row.clone()].iter().zip(&self.g_rows.stored[row]) {
+            for (gk, &i) in g[row.clone()].iter().zip(&stored[row]) {
                 for (a, xv) in acc.iter_mut().zip(rows.col_as_slice(i)) {
                     *a += gk * xv;
                 }
