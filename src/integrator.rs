@@ -202,18 +202,17 @@ impl Integrator {
     /// combination of unrefined sensitivity columns): refined against the
     /// right-hand side, which saves the first back-substitution of
     /// [`Integrator::solve_velocities`]; the same accuracy.
-    pub fn refine_velocities(&mut self, a: &[f64], x0: Vec<f64>) -> (Vec<f64>, f64) {
+    pub fn refine_velocities(&mut self, a: &[f64], x0: Mat<f64>) -> (Vec<f64>, f64) {
         self.velocities_from(a, Some(x0))
     }
 
-    fn velocities_from(&mut self, a: &[f64], x0: Option<Vec<f64>>) -> (Vec<f64>, f64) {
+    fn velocities_from(&mut self, a: &[f64], x0: Option<Mat<f64>>) -> (Vec<f64>, f64) {
         let t0 = Instant::now();
         let b = self.rhs(a);
         let kkt = &mut self.assembly.kkt;
         let x = match x0 {
-            Some(x0) => {
-                assert_eq!(x0.len(), b.nrows(), "one value per KKT row");
-                let mut x = Mat::from_fn(b.nrows(), 1, |i, _| x0[i]);
+            Some(mut x) => {
+                assert_eq!(x.shape(), b.shape(), "one value per KKT row");
                 kkt.refine_in_place(x.as_mut(), b.as_ref());
                 x
             }

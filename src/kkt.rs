@@ -245,6 +245,7 @@ impl KktSolver {
             return Err(KktError::Symbolic("more than 2³² stored entries".into()));
         }
         g_rows.stored = g_rows.dof.iter().map(|&d| perm_inv[d]).collect();
+        let (supernode_of, supernode_parent) = supernode_tree(&symbolic)?;
         let mut solver = KktSolver {
             n_u,
             n_c,
@@ -268,11 +269,10 @@ impl KktSolver {
             weight: 0.0,
             signs: vec![1; n_u],
             max_abs: 0.0,
-            supernode_of: Vec::new(),
-            supernode_parent: Vec::new(),
+            supernode_of,
+            supernode_parent,
             factorised: false,
         };
-        (solver.supernode_of, solver.supernode_parent) = supernode_tree(&solver.symbolic)?;
         let a_position = |s: &KktSolver, r, c| s.position(r, c).expect("entry in pattern");
         solver.diagonal_positions = (0..n_u)
             .map(|k| {

@@ -241,16 +241,8 @@ impl Controller {
         // started from the direct sensitivities' combination when there is one
         let (x, kkt_residual) = match direct {
             Some(xs) => {
-                let x0 = (0..xs.nrows())
-                    .map(|d| {
-                        xs[(d, 0)]
-                            + a.iter()
-                                .enumerate()
-                                .map(|(j, aj)| aj * xs[(d, j + 1)])
-                                .sum::<f64>()
-                    })
-                    .collect();
-                integrator.refine_velocities(&a, x0)
+                let weights = Mat::from_fn(n_ex + 1, 1, |j, _| if j == 0 { 1.0 } else { a[j - 1] });
+                integrator.refine_velocities(&a, &xs * &weights)
             }
             None => integrator.solve_velocities(&a),
         };
