@@ -1,6 +1,6 @@
 //! The sparse symmetric KKT system of one constrained step: the volume
 //! constraints condensed into the velocity block, which faer's supernodal
-//! LDLᵀ factorises; iterative refinement against the exact system.
+//! Cholesky LLᵀ factorises; iterative refinement against the exact system.
 //!
 //! The system is
 //!
@@ -30,10 +30,13 @@
 //! that by another ~1e-9, to round-off (residual ≈ 1e-15 relative). A and G
 //! are kept as assembled (A_w is a separate copy), so K x is exact.
 //!
-//! LDLᵀ with *dynamic regularisation by sign*: every pivot of A_w is
-//! expected positive; a pivot of the wrong sign or of magnitude below
-//! `epsilon` (an indefinite material tangent) is replaced by `delta`; the
-//! refinement removes the perturbation.
+//! Cholesky LLᵀ with *dynamic regularisation*: every pivot of A_w is
+//! expected positive; a pivot below `epsilon` (negative or tiny: an
+//! indefinite material tangent) is replaced by `delta`; the refinement
+//! removes the perturbation. (faer's LDLᵀ with every pivot's sign given as
+//! positive applies the same rule; the LLᵀ has no D to scale by, measured
+//! numeric factorisation of the tongue 6.8 → 6.5 ms, of the tentacle
+//! 0.183 → 0.169 ms.)
 //!
 //! The sparsity pattern is fixed per model: the symbolic analysis (AMD
 //! ordering, supernodal structure) is done once in [`KktSolver::new`]; each
@@ -52,12 +55,12 @@
 #![forbid(unsafe_code)]
 
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization};
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::{
-    solve_unit_lower_triangular_in_place, solve_unit_upper_triangular_in_place,
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
 };
-use faer::sparse::linalg::cholesky::supernodal::SupernodalLdltRef;
+use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
     SymmetricOrdering,
@@ -103,7 +106,7 @@ pub enum KktError {
     /// The factors came out NaN or infinite (a matrix too ill-conditioned
     /// for the regularised factorisation, e.g. after inverted elements).
     NonFiniteFactor,
-    /// faer reported a zero pivot.
+    /// A pivot was not a positive number even after regularisation (NaN).
     ZeroPivot { index: usize },
     /// The symbolic analysis failed (out of memory or bad pattern).
     Symbolic(String),
@@ -148,7 +151,7 @@ impl ConstraintRows {
     }
 }
 
-/// A KKT matrix with a fixed pattern, its values, and the LDLᵀ factors of
+/// A KKT matrix with a fixed pattern, its values, and the LLᵀ factors of
 /// its condensed velocity block.
 pub struct KktSolver {
     n_u: usize,
@@ -171,7 +174,6 @@ pub struct KktSolver {
     /// the current w (1/(δ s))
     weight: f64,
     l_values: Vec<f64>,
-    signs: Vec<i8>,
     /// stored position of each diagonal entry of A, in the permuted order
     diagonal_positions: Vec<usize>,
     /// largest stored magnitude of the factorised values (residual scale)
@@ -252,7 +254,7 @@ impl KktSolver {
             diagonal_positions: Vec::new(),
             l_values: vec![0.0; symbolic.len_val()],
             factor_mem: MemBuffer::new(
-                symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+                symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             ),
             values: vec![0.0; pattern.row_idx().len() + g_rows.dof.len()],
             condensed: if n_c > 0 {
@@ -267,7 +269,6 @@ impl KktSolver {
             g_rows,
             penalty_pairs: Vec::new(),
             weight: 0.0,
-            signs: vec![1; n_u],
             max_abs: 0.0,
             supernode_of,
             supernode_parent,
@@ -353,7 +354,7 @@ impl KktSolver {
         &mut self.values
     }
 
-    /// Condenses the constraints into A_w and factorises it (LDLᵀ).
+    /// Condenses the constraints into A_w and factorises it (LLᵀ).
     pub fn factorise(&mut self) -> Result<(), KktError> {
         self.factorised = false;
         let (finite, max_abs) = finite_and_max_abs(&self.values);
@@ -378,13 +379,12 @@ impl KktSolver {
             &self.values[..nnz_a]
         };
         let matrix = SparseColMatRef::new(self.pattern.as_ref(), a_values);
-        let regularization = LdltRegularization {
-            dynamic_regularization_signs: Some(&self.signs),
+        let regularization = LltRegularization {
             dynamic_regularization_delta: REG_DELTA * scale,
             dynamic_regularization_epsilon: REG_EPSILON * scale,
         };
         self.symbolic
-            .factorize_numeric_ldlt(
+            .factorize_numeric_llt(
                 &mut self.l_values,
                 matrix,
                 Side::Lower,
@@ -394,11 +394,9 @@ impl KktSolver {
                 Default::default(),
             )
             .map_err(|e| match e {
-                faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } => {
-                    KktError::ZeroPivot {
-                        index: self.perm.get(index).copied().unwrap_or(index),
-                    }
-                }
+                LltError::NonPositivePivot { index } => KktError::ZeroPivot {
+                    index: self.perm.get(index).copied().unwrap_or(index),
+                },
             })?;
         if !all_finite(&self.l_values) {
             return Err(KktError::NonFiniteFactor);
@@ -542,14 +540,14 @@ impl KktSolver {
         out
     }
 
-    /// A_w⁻¹ x in the stored order with the supernodal factors L D Lᵀ:
-    /// forward substitution (over `forward` only, if given), D⁻¹, backward
+    /// A_w⁻¹ x in the stored order with the supernodal factor L Lᵀ:
+    /// forward substitution (over `forward` only, if given), then backward
     /// substitution, each supernode a dense triangular solve and product.
     fn solve_factored(&self, mut x: MatMut<'_, f64>, forward: Option<&[usize]>) {
         let SymbolicCholeskyRaw::Supernodal(symbolic) = self.symbolic.raw() else {
             unreachable!("the analysis is forced supernodal")
         };
-        let factor = SupernodalLdltRef::new(symbolic, &self.l_values);
+        let factor = SupernodalLltRef::new(symbolic, &self.l_values);
         let (ns, k) = (symbolic.n_supernodes(), x.ncols());
         let widest = symbolic.nnz_per_super().iter().max().copied().unwrap_or(0);
         let mut tmp = Mat::<f64>::zeros(widest, k);
@@ -566,7 +564,7 @@ impl KktSolver {
             let (size, pattern) = (node.val().ncols(), node.pattern());
             let (top, bottom) = node.val().split_at_row(size);
             let mut xs = x.as_mut().subrows_mut(node.start(), size);
-            solve_unit_lower_triangular_in_place(top, xs.as_mut(), Par::Seq);
+            solve_lower_triangular_in_place(top, xs.as_mut(), Par::Seq);
             let mut t = tmp.as_mut().subrows_mut(0, pattern.len());
             matmul(
                 t.as_mut(),
@@ -580,16 +578,6 @@ impl KktSolver {
                 let (xj, tj) = (column(x.as_mut(), j), t.as_ref().col(j));
                 for (&i, tv) in pattern.iter().zip(tj.iter()) {
                     xj[i] -= tv;
-                }
-            }
-        }
-        for s in 0..ns {
-            let node = factor.supernode(s);
-            let d = node.val().diagonal().column_vector();
-            for j in 0..k {
-                let xj = &mut column(x.as_mut(), j)[node.start()..];
-                for (xv, dv) in xj.iter_mut().zip(d.iter()) {
-                    *xv /= dv;
                 }
             }
         }
@@ -613,7 +601,7 @@ impl KktSolver {
                 -1.0,
                 Par::Seq,
             );
-            solve_unit_upper_triangular_in_place(top.transpose(), xs.as_mut(), Par::Seq);
+            solve_upper_triangular_in_place(top.transpose(), xs.as_mut(), Par::Seq);
         }
     }
 
