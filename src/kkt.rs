@@ -65,7 +65,6 @@ use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
     SymmetricOrdering,
 };
-use faer::sparse::linalg::matmul::sparse_dense_matmul;
 use faer::sparse::linalg::{SupernodalThreshold, SymbolicSupernodalParams};
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
 use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
@@ -635,30 +634,13 @@ impl KktSolver {
     /// out −= K x, with K = [A Gᵀ; G 0] as stored; `x` and `out` in the
     /// original order.
     pub fn multiply_sub(&self, x: MatRef<'_, f64>, mut out: MatMut<'_, f64>) {
-        // A = L + Lᵀ − diag(L) in the stored order: two sparse products,
-        // then the diagonal back; Gᵀ μ added there too
         let (n_u, n_c) = (self.n_u, self.n_c);
-        let ncols = x.ncols();
         let xp = self.permuted(x);
-        let mut yp = Mat::<f64>::zeros(n_u, ncols);
-        let a_values = &self.values[..self.nnz_a()];
-        let lower = SparseColMatRef::new(self.pattern.as_ref(), a_values);
-        sparse_dense_matmul(yp.as_mut(), Accum::Add, lower, xp.as_ref(), 1.0, Par::Seq);
-        sparse_dense_matmul(
-            yp.as_mut(),
-            Accum::Add,
-            lower.transpose(),
-            xp.as_ref(),
-            1.0,
-            Par::Seq,
-        );
+        let mut yp = Mat::<f64>::zeros(n_u, x.ncols());
         let gu = self.multiply_g_columns(xp.as_ref());
-        for j in 0..ncols {
+        for j in 0..x.ncols() {
             let y = yp.col_as_slice_mut(j);
-            let xj = xp.col_as_slice(j);
-            for ((yk, &p), xk) in y.iter_mut().zip(&self.diagonal_positions).zip(xj) {
-                *yk -= a_values[p] * xk;
-            }
+            self.multiply_a(xp.col_as_slice(j), y);
             let mu: Vec<f64> = (0..n_c).map(|e| x[(n_u + e, j)]).collect();
             self.add_g_transpose(1.0, &mu, y);
             let mut col = out.as_mut().col_mut(j);
@@ -668,6 +650,26 @@ impl KktSolver {
             for e in 0..n_c {
                 col[n_u + e] -= gu[(j, e)];
             }
+        }
+    }
+
+    /// y += A x in the stored order, from the stored lower triangle in one
+    /// pass: each entry (r, c) adds to y_r and, off the diagonal, to y_c
+    /// (half the memory traffic of a product with L and one with Lᵀ).
+    fn multiply_a(&self, x: &[f64], y: &mut [f64]) {
+        let values = &self.values[..self.nnz_a()];
+        let (col_ptr, row_idx) = (self.pattern.col_ptr(), self.pattern.row_idx());
+        for c in 0..self.n_u {
+            let (start, end) = (col_ptr[c], col_ptr[c + 1]);
+            let xc = x[c];
+            let mut yc = 0.0;
+            for (&r, &v) in row_idx[start..end].iter().zip(&values[start..end]) {
+                y[r] += v * xc;
+                yc += v * x[r];
+            }
+            // the diagonal (the first entry of its column) was added twice
+            debug_assert_eq!(row_idx[start], c);
+            y[c] += yc - values[start] * xc;
         }
     }
 
