@@ -366,23 +366,21 @@ impl Assembly {
             }
         }
 
-        let mut attached_forces = Vec::new();
-        self.exciter_columns = muscle::exciter_columns(model, q)
-            .into_iter()
-            .map(|col| {
-                let mut out = Vec::with_capacity(3 * col.len());
-                let mut attached = Vec::new();
-                for (n, f) in col {
-                    match model.dof_base[n] {
-                        Some(b) => out.extend((0..3).map(|c| (b + c, f[c]))),
-                        None => attached.push((n, f)),
-                    }
+        // Λ in dof space, refilled in place (no allocation per exciter)
+        let n_ex = model.exciters.len();
+        self.exciter_columns.resize_with(n_ex, Vec::new);
+        let attached = self.attachment.exciter_forces_mut();
+        attached.resize_with(n_ex, Vec::new);
+        for (j, (col, att)) in self.exciter_columns.iter_mut().zip(attached).enumerate() {
+            col.clear();
+            att.clear();
+            for (n, f) in muscle::exciter_column(model, q, j) {
+                match model.dof_base[n] {
+                    Some(b) => col.extend((0..3).map(|c| (b + c, f[c]))),
+                    None => att.push((n, f)),
                 }
-                attached_forces.push(attached);
-                out
-            })
-            .collect();
-        self.attachment.set_exciter_forces(attached_forces);
+            }
+        }
     }
 
     /// Per-element modulus factor 1 + s·max_b ᾱ_b over the bundles b that

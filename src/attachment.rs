@@ -172,9 +172,11 @@ impl Attachment {
         self.momentum[n] = b0;
     }
 
-    /// Keeps the attached-node parts of the exciter columns.
-    pub fn set_exciter_forces(&mut self, forces: Vec<Vec<(usize, Vector3<f64>)>>) {
-        self.exciter_forces = forces;
+    /// The attached-node parts of the exciter columns (one list per
+    /// exciter of (node, force at unit activation)), refilled by the
+    /// assembly at every step.
+    pub fn exciter_forces_mut(&mut self) -> &mut Vec<Vec<(usize, Vector3<f64>)>> {
+        &mut self.exciter_forces
     }
 
     /// The wrench the tissue exerts on each frame over the step, from the

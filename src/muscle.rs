@@ -62,22 +62,21 @@ pub fn add_forces(model: &Model, q: &[Vector3<f64>], alpha: &[f64], force: &mut 
     }
 }
 
-/// The columns of Λ as sparse lists of (node, force at unit activation).
-pub fn exciter_columns(model: &Model, q: &[Vector3<f64>]) -> Vec<Vec<(usize, Vector3<f64>)>> {
-    model
-        .exciters
-        .iter()
-        .map(|ex| {
-            let mut col: Vec<(usize, Vector3<f64>)> = Vec::with_capacity(2 * ex.fibres.len());
-            for &f in &ex.fibres {
-                let fib = &model.fibres[f];
-                let (n, _) = direction(q, fib.nodes);
-                col.push((fib.nodes[0], n * fib.max_force));
-                col.push((fib.nodes[1], -n * fib.max_force));
-            }
-            col
-        })
-        .collect()
+/// Column j of Λ: the (node, force at unit activation) pairs of exciter
+/// j's fibres at positions q (N), two per fibre.
+pub fn exciter_column<'a>(
+    model: &'a Model,
+    q: &'a [Vector3<f64>],
+    j: usize,
+) -> impl Iterator<Item = (usize, Vector3<f64>)> + 'a {
+    model.exciters[j].fibres.iter().flat_map(move |&f| {
+        let fib = &model.fibres[f];
+        let (n, _) = direction(q, fib.nodes);
+        [
+            (fib.nodes[0], n * fib.max_force),
+            (fib.nodes[1], -n * fib.max_force),
+        ]
+    })
 }
 
 #[cfg(test)]

@@ -370,10 +370,19 @@ fn sensitivities(
                 .back_substitute_supported(y.as_mut(), &support);
         }
         let rhs0 = &integrator.assembly.rhs0;
-        let cols = &integrator.assembly.exciter_columns;
-        let hv = Mat::from_fn(m, n_ex, |i, j| {
-            h * cols[j].iter().map(|&(d, f)| y[(d, i)] * f).sum::<f64>()
-        });
+        // H_v[:, j] = h Σ_d Λ_dj Y[d, :]: with Yᵀ stored, each entry of Λ
+        // scales a contiguous row of Y (the strided gathers of Y[d, i] cost
+        // 0.3 ms per step for the tongue's 1574 fibres)
+        let yt = y.transpose().to_owned();
+        let mut hv = Mat::<f64>::zeros(m, n_ex);
+        for (j, col) in integrator.assembly.exciter_columns.iter().enumerate() {
+            let out = hv.col_as_slice_mut(j);
+            for &(d, f) in col {
+                for (o, yv) in out.iter_mut().zip(yt.col_as_slice(d)) {
+                    *o += h * f * yv;
+                }
+            }
+        }
         let v0 = (0..m)
             .map(|i| v_attached[i] + (0..dim).map(|d| y[(d, i)] * rhs0[d]).sum::<f64>())
             .collect();
