@@ -621,14 +621,7 @@ impl KktSolver {
 
     /// The velocity rows of `x` in the stored (AMD) order.
     fn permuted(&self, x: MatRef<'_, f64>) -> Mat<f64> {
-        let mut xp = Mat::zeros(self.n_u, x.ncols());
-        for j in 0..x.ncols() {
-            let col = x.col(j);
-            for (v, &old) in xp.col_as_slice_mut(j).iter_mut().zip(&self.perm) {
-                *v = col[old];
-            }
-        }
-        xp
+        Mat::from_fn(self.n_u, x.ncols(), |i, j| x[(self.perm[i], j)])
     }
 
     /// out −= K x, with K = [A Gᵀ; G 0] as stored; `x` and `out` in the

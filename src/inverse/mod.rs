@@ -246,9 +246,11 @@ impl Controller {
             }
             None => integrator.solve_velocities(&a),
         };
+        // the predicted v = v₀ + H_v a (a matrix product: vectorised)
+        let hv_a = &hv * Mat::from_fn(n_ex, 1, |j, _| a[j]);
         let mut velocity_residual = 0.0;
         for i in 0..m {
-            let v = v0[i] + (0..n_ex).map(|j| hv[(i, j)] * a[j]).sum::<f64>();
+            let v = v0[i] + hv_a[(i, 0)];
             velocity_residual += (v - vstar[i / 3][i % 3]).powi(2);
         }
         let velocity_residual = (velocity_residual / points.len() as f64).sqrt();
@@ -383,9 +385,10 @@ fn sensitivities(
                 }
             }
         }
-        let v0 = (0..m)
-            .map(|i| v_attached[i] + (0..dim).map(|d| y[(d, i)] * rhs0[d]).sum::<f64>())
-            .collect();
+        // v₀ = Yᵀ b₀ as a matrix product (a running sum per column was a
+        // chain of dependent additions)
+        let y_b0 = y.transpose() * Mat::from_fn(dim, 1, |d, _| rhs0[d]);
+        let v0 = (0..m).map(|i| v_attached[i] + y_b0[(i, 0)]).collect();
         (hv, v0, None)
     } else {
         let mut x = Mat::zeros(dim, n_ex + 1);
