@@ -30,13 +30,9 @@
 //! that by another ~1e-9, to round-off (residual ≈ 1e-15 relative). A and G
 //! are kept as assembled (A_w is a separate copy), so K x is exact.
 //!
-//! Cholesky LLᵀ with *dynamic regularisation*: every pivot of A_w is
-//! expected positive; a pivot below `epsilon` (negative or tiny: an
-//! indefinite material tangent) is replaced by `delta`; the refinement
-//! removes the perturbation. (faer's LDLᵀ with every pivot's sign given as
-//! positive applies the same rule; the LLᵀ has no D to scale by, measured
-//! numeric factorisation of the tongue 6.8 → 6.5 ms, of the tentacle
-//! 0.183 → 0.169 ms.)
+//! A_w is factorised by Cholesky LLᵀ with dynamic regularisation of
+//! non-positive pivots (`src/kkt/factor.rs`); the refinement removes the
+//! perturbation.
 //!
 //! The sparsity pattern is fixed per model: the symbolic analysis (AMD
 //! ordering, supernodal structure) is done once in [`KktSolver::new`]; each
@@ -45,29 +41,18 @@
 //! stored already in the AMD order, as the lower triangle, which is the
 //! form the supernodal factorisation works on, so a step never permutes
 //! the matrix (faer would copy it into that form at every factorisation);
-//! right-hand sides are permuted on the way in and out. The substitutions
-//! are done here, supernode by supernode with faer's dense kernels (the
-//! operations of faer's own supernodal solve), so that a forward
+//! right-hand sides are permuted on the way in and out. A forward
 //! substitution can skip the supernodes a sparse right-hand side never
 //! reaches ([`KktSolver::back_substitute_supported`]). Everything runs
 //! sequentially (`Par::Seq`): faer's parallel mode is slower at these sizes.
 
 #![forbid(unsafe_code)]
 
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization};
-use faer::linalg::matmul::matmul;
-use faer::linalg::triangular_solve::{
-    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
-};
-use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
-use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
-    SymmetricOrdering,
-};
-use faer::sparse::linalg::{SupernodalThreshold, SymbolicSupernodalParams};
+mod factor;
+
+use factor::Factor;
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
-use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
+use faer::{Mat, MatMut, MatRef};
 
 /// Relative pivot threshold of the dynamic regularisation (times the largest
 /// diagonal magnitude): below it a pivot counts as zero. 1e-13 sits just above
@@ -82,16 +67,6 @@ const REG_DELTA: f64 = 1e-9;
 /// unrefined solve keeps its measured accuracy (≈ 1e-9 relative); smaller
 /// would make A_w more ill-conditioned for no gain after refinement.
 const PENALTY_DELTA: f64 = 1e-9;
-
-/// Supernode amalgamation of the symbolic analysis: two adjacent supernodes
-/// of together at most `n` columns are merged while the merged block has a
-/// share of explicit zeros below `z`. Looser than faer's default
-/// `[(4, 1.0), (16, 0.8), (48, 0.1), (∞, 0.05)]`: the velocity unknowns come
-/// in triples of one node, so narrow supernodes are common, and a few more
-/// stored zeros cost less than the many small dense kernels they replace
-/// (measured numeric factorisation of the tongue 6.9 → 6.8 ms, of the
-/// tentacle 0.191 → 0.182 ms; more merging than this was slower again).
-const SUPERNODE_RELAX: &[(usize, f64)] = &[(8, 1.0), (32, 0.8), (96, 0.2), (usize::MAX, 0.1)];
 
 /// Steps of iterative refinement after each solve: one removes the
 /// condensation's and the regularisation's perturbation (relative residual
@@ -157,7 +132,8 @@ pub struct KktSolver {
     n_c: usize,
     /// the lower triangle of A in the AMD order
     pattern: SymbolicSparseColMat<usize>,
-    symbolic: SymbolicCholesky<usize>,
+    /// the LLᵀ factor of A_w
+    factor: Factor,
     /// new index → original index, and original → new (velocity unknowns)
     perm: Vec<usize>,
     perm_inv: Vec<usize>,
@@ -172,16 +148,10 @@ pub struct KktSolver {
     condensed: Vec<f64>,
     /// the current w (1/(δ s))
     weight: f64,
-    l_values: Vec<f64>,
     /// stored position of each diagonal entry of A, in the permuted order
     diagonal_positions: Vec<usize>,
     /// largest stored magnitude of the factorised values (residual scale)
     max_abs: f64,
-    /// the supernode of each stored unknown, and each supernode's parent in
-    /// the elimination tree (`u32::MAX` for a root)
-    supernode_of: Vec<u32>,
-    supernode_parent: Vec<u32>,
-    factor_mem: MemBuffer,
     factorised: bool,
 }
 
@@ -191,7 +161,7 @@ impl std::fmt::Debug for KktSolver {
             .field("n_u", &self.n_u)
             .field("n_c", &self.n_c)
             .field("nnz", &self.values.len())
-            .field("nnz_l", &self.l_values.len())
+            .field("nnz_l", &self.factor.nnz())
             .finish()
     }
 }
@@ -240,21 +210,21 @@ impl KktSolver {
         }
         pairs.extend((0..n_u).map(|i| Pair { row: i, col: i }));
 
-        let (pattern, symbolic, perm, perm_inv) = analyse_in_amd_order(n_u, &pairs)?;
+        let factor::Analysis {
+            factor,
+            pattern,
+            perm,
+            perm_inv,
+        } = Factor::analyse(n_u, &pairs)?;
         // the scatter lists index with u32
         if pattern.row_idx().len() + g_entries.len() > u32::MAX as usize {
             return Err(KktError::Symbolic("more than 2³² stored entries".into()));
         }
         g_rows.stored = g_rows.dof.iter().map(|&d| perm_inv[d]).collect();
-        let (supernode_of, supernode_parent) = supernode_tree(&symbolic)?;
         let mut solver = KktSolver {
             n_u,
             n_c,
             diagonal_positions: Vec::new(),
-            l_values: vec![0.0; symbolic.len_val()],
-            factor_mem: MemBuffer::new(
-                symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-            ),
             values: vec![0.0; pattern.row_idx().len() + g_rows.dof.len()],
             condensed: if n_c > 0 {
                 vec![0.0; pattern.row_idx().len()]
@@ -262,15 +232,13 @@ impl KktSolver {
                 Vec::new()
             },
             pattern,
-            symbolic,
+            factor,
             perm,
             perm_inv,
             g_rows,
             penalty_pairs: Vec::new(),
             weight: 0.0,
             max_abs: 0.0,
-            supernode_of,
-            supernode_parent,
             factorised: false,
         };
         let a_position = |s: &KktSolver, r, c| s.position(r, c).expect("entry in pattern");
@@ -312,7 +280,7 @@ impl KktSolver {
 
     /// Number of nonzeros of the factor L (a cost measure).
     pub fn factor_nnz(&self) -> usize {
-        self.l_values.len()
+        self.factor.nnz()
     }
 
     fn nnz_a(&self) -> usize {
@@ -378,28 +346,15 @@ impl KktSolver {
             &self.values[..nnz_a]
         };
         let matrix = SparseColMatRef::new(self.pattern.as_ref(), a_values);
-        let regularization = LltRegularization {
-            dynamic_regularization_delta: REG_DELTA * scale,
-            dynamic_regularization_epsilon: REG_EPSILON * scale,
-        };
-        self.symbolic
-            .factorize_numeric_llt(
-                &mut self.l_values,
-                matrix,
-                Side::Lower,
-                regularization,
-                Par::Seq,
-                MemStack::new(&mut self.factor_mem),
-                Default::default(),
-            )
+        let perm = &self.perm;
+        self.factor
+            .factorise(matrix, REG_DELTA * scale, REG_EPSILON * scale)
             .map_err(|e| match e {
-                LltError::NonPositivePivot { index } => KktError::ZeroPivot {
-                    index: self.perm.get(index).copied().unwrap_or(index),
+                KktError::ZeroPivot { index } => KktError::ZeroPivot {
+                    index: perm.get(index).copied().unwrap_or(index),
                 },
+                e => e,
             })?;
-        if !all_finite(&self.l_values) {
-            return Err(KktError::NonFiniteFactor);
-        }
         self.factorised = true;
         Ok(())
     }
@@ -465,15 +420,7 @@ impl KktSolver {
                 (0..rhs.nrows()).all(|i| rhs[(i, j)] == 0.0 || (i < self.n_u && inside[i]))
             })
         });
-        let mut on_path = vec![false; self.supernode_parent.len()];
-        for &d in support {
-            let mut s = self.supernode_of[self.perm_inv[d]];
-            while s != u32::MAX && !on_path[s as usize] {
-                on_path[s as usize] = true;
-                s = self.supernode_parent[s as usize];
-            }
-        }
-        let path: Vec<usize> = (0..on_path.len()).filter(|&s| on_path[s]).collect();
+        let path = self.factor.paths(support.iter().map(|&d| self.perm_inv[d]));
         self.solve_condensed(rhs, Some(&path));
     }
 
@@ -488,7 +435,7 @@ impl KktSolver {
         for j in 0..ncols {
             self.add_g_transpose(w, rc.col_as_slice(j), xp.col_as_slice_mut(j));
         }
-        self.solve_factored(xp.as_mut(), forward);
+        self.factor.solve(xp.as_mut(), forward);
         // μ = w (G u − r_c)
         let gu = self.multiply_g_columns(xp.as_ref());
         for j in 0..ncols {
@@ -537,71 +484,6 @@ impl KktSolver {
             }
         }
         out
-    }
-
-    /// A_w⁻¹ x in the stored order with the supernodal factor L Lᵀ:
-    /// forward substitution (over `forward` only, if given), then backward
-    /// substitution, each supernode a dense triangular solve and product.
-    fn solve_factored(&self, mut x: MatMut<'_, f64>, forward: Option<&[usize]>) {
-        let SymbolicCholeskyRaw::Supernodal(symbolic) = self.symbolic.raw() else {
-            unreachable!("the analysis is forced supernodal")
-        };
-        let factor = SupernodalLltRef::new(symbolic, &self.l_values);
-        let (ns, k) = (symbolic.n_supernodes(), x.ncols());
-        let widest = symbolic.nnz_per_super().iter().max().copied().unwrap_or(0);
-        let mut tmp = Mat::<f64>::zeros(widest, k);
-        let all: Vec<usize>;
-        let forward = match forward {
-            Some(f) => f,
-            None => {
-                all = (0..ns).collect();
-                &all
-            }
-        };
-        for &s in forward {
-            let node = factor.supernode(s);
-            let (size, pattern) = (node.val().ncols(), node.pattern());
-            let (top, bottom) = node.val().split_at_row(size);
-            let mut xs = x.as_mut().subrows_mut(node.start(), size);
-            solve_lower_triangular_in_place(top, xs.as_mut(), Par::Seq);
-            let mut t = tmp.as_mut().subrows_mut(0, pattern.len());
-            matmul(
-                t.as_mut(),
-                Accum::Replace,
-                bottom,
-                xs.as_ref(),
-                1.0,
-                Par::Seq,
-            );
-            for j in 0..k {
-                let (xj, tj) = (column(x.as_mut(), j), t.as_ref().col(j));
-                for (&i, tv) in pattern.iter().zip(tj.iter()) {
-                    xj[i] -= tv;
-                }
-            }
-        }
-        for s in (0..ns).rev() {
-            let node = factor.supernode(s);
-            let (size, pattern) = (node.val().ncols(), node.pattern());
-            let (top, bottom) = node.val().split_at_row(size);
-            let mut t = tmp.as_mut().subrows_mut(0, pattern.len());
-            for j in 0..k {
-                let xj = column(x.as_mut(), j);
-                for (tv, &i) in t.as_mut().col_mut(j).iter_mut().zip(pattern) {
-                    *tv = xj[i];
-                }
-            }
-            let mut xs = x.as_mut().subrows_mut(node.start(), size);
-            matmul(
-                xs.as_mut(),
-                Accum::Add,
-                bottom.transpose(),
-                t.as_ref(),
-                -1.0,
-                Par::Seq,
-            );
-            solve_upper_triangular_in_place(top.transpose(), xs.as_mut(), Par::Seq);
-        }
     }
 
     /// out += s Gᵀ y, with `out` in the stored order (nothing for y = 0, the
@@ -725,224 +607,5 @@ fn finite_and_max_abs(values: &[f64]) -> (bool, f64) {
 /// Independent accumulators of the vectorised passes.
 const LANES: usize = 8;
 
-/// Column `j` of a column-major matrix as a slice.
-fn column(x: MatMut<'_, f64>, j: usize) -> &mut [f64] {
-    x.col_mut(j)
-        .try_as_col_major_mut()
-        .expect("a column-major right-hand side")
-        .as_slice_mut()
-}
-
-/// The supernode of each column and each supernode's parent (the supernode
-/// of the first row below its diagonal block; `u32::MAX` for a root).
-type SupernodeTree = (Vec<u32>, Vec<u32>);
-
-fn supernode_tree(symbolic: &SymbolicCholesky<usize>) -> Result<SupernodeTree, KktError> {
-    let SymbolicCholeskyRaw::Supernodal(s) = symbolic.raw() else {
-        return Err(KktError::Symbolic("the analysis is not supernodal".into()));
-    };
-    let mut of = vec![0u32; s.nrows()];
-    for k in 0..s.n_supernodes() {
-        of[s.supernode_begin()[k]..s.supernode_end()[k]].fill(k as u32);
-    }
-    let parent = (0..s.n_supernodes())
-        .map(|k| {
-            let below = &s.row_idx()[s.col_ptr_for_row_idx()[k]..][..s.nnz_per_super()[k]];
-            below.first().map_or(u32::MAX, |&r| of[r])
-        })
-        .collect();
-    Ok((of, parent))
-}
-
-/// The AMD order of an n × n symmetric pattern (upper-triangle pairs), the
-/// pattern's lower triangle in that order, and its symbolic analysis.
-type Analysis = (
-    SymbolicSparseColMat<usize>,
-    SymbolicCholesky<usize>,
-    Vec<usize>,
-    Vec<usize>,
-);
-
-fn analyse_in_amd_order(n: usize, pairs: &[Pair<usize, usize>]) -> Result<Analysis, KktError> {
-    let symbolic_error = |e: &dyn std::fmt::Debug| KktError::Symbolic(format!("{e:?}"));
-    let pattern_of = |pairs: &[Pair<usize, usize>]| {
-        SymbolicSparseColMat::try_new_from_indices(n, n, pairs)
-            .map(|(pattern, _)| pattern)
-            .map_err(|e| symbolic_error(&e))
-    };
-    // faer analyses the upper triangle of a pattern
-    let analyse = |upper: &SymbolicSparseColMat<usize>, ordering| {
-        let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-            supernodal_params: SymbolicSupernodalParams {
-                relax: Some(SUPERNODE_RELAX),
-            },
-            ..Default::default()
-        };
-        factorize_symbolic_cholesky(upper.as_ref(), Side::Upper, ordering, params)
-            .map_err(|e| symbolic_error(&e))
-    };
-    // the AMD order of the upper triangle…
-    let amd = analyse(&pattern_of(pairs)?, SymmetricOrdering::Amd)?;
-    let (perm, perm_inv): (Vec<usize>, Vec<usize>) = match amd.perm() {
-        Some(p) => {
-            let (fwd, inv) = p.arrays();
-            (fwd.to_vec(), inv.to_vec())
-        }
-        None => ((0..n).collect(), (0..n).collect()),
-    };
-    // …and the pattern stored in it, lower triangle, factorised as it is
-    let permuted = |p: &Pair<usize, usize>, lower: bool| {
-        let (a, b) = (perm_inv[p.row], perm_inv[p.col]);
-        let (hi, lo) = (a.max(b), a.min(b));
-        if lower {
-            Pair { row: hi, col: lo }
-        } else {
-            Pair { row: lo, col: hi }
-        }
-    };
-    let lower: Vec<_> = pairs.iter().map(|p| permuted(p, true)).collect();
-    let upper: Vec<_> = pairs.iter().map(|p| permuted(p, false)).collect();
-    let pattern = pattern_of(&lower)?;
-    let symbolic = analyse(&pattern_of(&upper)?, SymmetricOrdering::Identity)?;
-    Ok((pattern, symbolic, perm, perm_inv))
-}
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use faer::Mat;
-
-    /// A small saddle-point system: A = tridiagonal SPD, one constraint row
-    /// on the first three velocities.
-    fn small_system() -> (KktSolver, Vec<(usize, usize, f64)>) {
-        let n_u = 6;
-        let mut entries = Vec::new();
-        for i in 0..n_u {
-            entries.push((i, i, 4.0 + i as f64));
-            if i + 1 < n_u {
-                entries.push((i, i + 1, -1.0));
-            }
-            if i < 3 {
-                entries.push((i, n_u, 1.0 + 0.1 * i as f64));
-            }
-        }
-        let pattern: Vec<_> = entries.iter().map(|&(r, c, _)| (r, c)).collect();
-        let mut kkt = KktSolver::new(n_u, 1, &pattern).unwrap();
-        for &(r, c, v) in &entries {
-            let p = kkt.position(r, c).unwrap();
-            kkt.values_mut()[p] += v;
-        }
-        (kkt, entries)
-    }
-
-    #[test]
-    fn saddle_point_solve_reaches_round_off() {
-        let (mut kkt, _) = small_system();
-        kkt.factorise().unwrap();
-        let b = Mat::from_fn(7, 2, |i, j| (i as f64 + 1.0) * (j as f64 + 0.5));
-        let mut x = b.clone();
-        kkt.solve_in_place(x.as_mut());
-        let res = kkt.relative_residual(x.as_ref(), b.as_ref());
-        assert!(res < 1e-14, "residual {res}");
-    }
-
-    /// The condensed solve against a dense LU solution of the full KKT
-    /// matrix: a 2-D grid Laplacian plus mass (SPD A, 30 unknowns, in a
-    /// scrambled numbering so that the AMD order is not the identity) and 5
-    /// overlapping constraint rows of 6 unknowns each.
-    #[test]
-    fn condensed_solve_matches_the_dense_kkt_solution() {
-        let (nx, n_c) = (6, 5);
-        let n_u = nx * 5;
-        let id = |i: usize, j: usize| (7 * (i * nx + j)) % n_u; // 7 ⟂ 30
-        let mut entries: Vec<(usize, usize, f64)> = Vec::new();
-        for i in 0..5 {
-            for j in 0..nx {
-                entries.push((id(i, j), id(i, j), 4.5 + 0.1 * j as f64));
-                if j + 1 < nx {
-                    entries.push((id(i, j), id(i, j + 1), -1.0));
-                }
-                if i + 1 < 5 {
-                    entries.push((id(i, j), id(i + 1, j), -1.0));
-                }
-            }
-        }
-        for e in 0..n_c {
-            for k in 0..6 {
-                let u = (5 * e + k) % n_u;
-                entries.push((u, n_u + e, 0.5 + 0.25 * k as f64 - 0.1 * e as f64));
-            }
-        }
-        let upper = |&(r, c, v): &(usize, usize, f64)| (r.min(c), r.max(c), v);
-        let entries: Vec<_> = entries.iter().map(upper).collect();
-        let pattern: Vec<_> = entries.iter().map(|&(r, c, _)| (r, c)).collect();
-        let mut kkt = KktSolver::new(n_u, n_c, &pattern).unwrap();
-        let n = n_u + n_c;
-        let mut dense = nalgebra::DMatrix::<f64>::zeros(n, n);
-        for &(r, c, v) in &entries {
-            let p = kkt.position(r, c).unwrap();
-            kkt.values_mut()[p] += v;
-            dense[(r, c)] += v;
-            if r != c {
-                dense[(c, r)] += v;
-            }
-        }
-        kkt.factorise().unwrap();
-        let b = Mat::from_fn(n, 3, |i, j| ((3 * i + 5 * j) % 11) as f64 - 5.0);
-        let mut x = b.clone();
-        kkt.solve_in_place(x.as_mut());
-        let mut unrefined = b.clone();
-        kkt.back_substitute(unrefined.as_mut());
-        let lu = dense.lu();
-        for j in 0..3 {
-            let bj = nalgebra::DVector::from_fn(n, |i, _| b[(i, j)]);
-            let reference = lu.solve(&bj).unwrap();
-            let scale = reference.amax();
-            let err = (0..n).fold(0.0f64, |m, i| m.max((x[(i, j)] - reference[i]).abs()));
-            let err0 = (0..n).fold(0.0f64, |m, i| {
-                m.max((unrefined[(i, j)] - reference[i]).abs())
-            });
-            assert!(err <= 1e-13 * scale, "column {j}: refined error {err:e}");
-            // measured 6e-16 refined, 6e-8 unrefined (the compliance w⁻¹)
-            assert!(err0 <= 1e-6 * scale, "column {j}: unrefined error {err0:e}");
-        }
-        // right-hand sides on a few unknowns only: the pruned forward
-        // substitution gives the full one's result
-        let support = [id(0, 0), id(4, 5), id(2, 3)];
-        let b = Mat::from_fn(
-            n,
-            3,
-            |i, j| if i == support[j] { 1.0 + j as f64 } else { 0.0 },
-        );
-        let (mut full, mut pruned) = (b.clone(), b.clone());
-        kkt.back_substitute(full.as_mut());
-        kkt.back_substitute_supported(pruned.as_mut(), &support);
-        let diff = (&full - &pruned).norm_max();
-        assert!(
-            diff <= 1e-14 * full.norm_max(),
-            "pruned solve differs by {diff:e}"
-        );
-    }
-
-    #[test]
-    fn position_is_symmetric_and_none_outside_pattern() {
-        let (kkt, _) = small_system();
-        assert_eq!(kkt.position(0, 1), kkt.position(1, 0));
-        assert_eq!(kkt.position(0, 6), kkt.position(6, 0));
-        assert!(kkt.position(0, 4).is_none());
-        assert!(
-            kkt.position(6, 6).is_none(),
-            "the constraint block is not stored"
-        );
-        // the condensation couples the unknowns of a constraint row
-        assert!(kkt.position(0, 2).is_some());
-    }
-
-    #[test]
-    fn non_finite_value_is_reported() {
-        let (mut kkt, _) = small_system();
-        let p = kkt.position(2, 2).unwrap();
-        kkt.values_mut()[p] = f64::NAN;
-        assert_eq!(kkt.factorise(), Err(KktError::NonFinite { position: p }));
-    }
-}
+mod tests;
