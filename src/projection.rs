@@ -18,9 +18,9 @@
 //! Cholesky analysis is done once, its numeric one once per projection, and
 //! later iterations evaluate the volumes only (measured on the tongue: a
 //! second factorisation would cost 0.76 ms per step; the gradients of the
-//! later iterations cost about 0.1 ms). It stops when every element's relative volume
-//! error is below the tolerance or after the iteration limit. Velocities
-//! are not changed.
+//! later iterations cost about 0.1 ms). It stops when every element's
+//! relative volume error is below the tolerance or after the iteration
+//! limit. Velocities are not changed.
 
 #![forbid(unsafe_code)]
 

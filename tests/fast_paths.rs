@@ -4,10 +4,11 @@
 //!
 //! - Sensitivity solves without iterative refinement (the default) against
 //!   refined ones. Tentacle: activations within 1e-6, markers within
-//!   1e-9 m (measured 7e-14, 1.5e-16 m). Tongue /r/ (40 steps): within 5e-4
-//!   and 1e-5 m (measured 7.6e-5 and 1.1e-6 m, against a tracking error of
-//!   0.5 mm): its factorisation regularises constraint pivots, so the
-//!   unrefined H_v is off by ~1e-9 relative, and the QP (weakly
+//!   1e-9 m (measured 6e-14, 1.1e-16 m). Tongue /r/ (40 steps): within 5e-4
+//!   and 1e-5 m (measured 7.2e-5 and 1.1e-6 m, against a tracking error of
+//!   0.5 mm): its volume constraints are condensed with a compliance of
+//!   1e-9 relative (see `hydrostat_fmu::kkt`), so the unrefined H_v is off
+//!   by ~1e-9 relative, and the QP (weakly
 //!   regularised, L2 0.01/Σw) amplifies that into the activations. Its
 //!   1574 per-fibre exciters (20 steps, the adjoint path with the pruned
 //!   forward substitution): within 2e-3 and 1e-5 m (measured 5.8e-4 and

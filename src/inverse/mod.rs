@@ -94,7 +94,8 @@ pub struct InverseParams {
     pub target_weights: Vec<f64>,
     /// Refine the sensitivity solves like the velocity solve. false: they
     /// are single back-substitutions (half the cost), whose relative error
-    /// (≈ 1e-9, from the factorisation's pivot regularisation) only enters
+    /// (≈ 1e-9, from the condensed constraints' compliance, see
+    /// [`crate::kkt`]) only enters
     /// the QP's H_v and v₀, never the step: the step is always a refined
     /// forward solve with the chosen activations.
     pub refine_sensitivities: bool,
