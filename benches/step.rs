@@ -6,8 +6,12 @@
 //! elongation-plus-bending scenario; tongue: the /r/ arc on tip14), 100
 //! steps of 10 ms, of the step time and of each stage, in ms; the overhead
 //! ratio = step / (factorisation + sensitivity solves + velocity solve), the
-//! part of the step that is not the irreducible sparse work; and the peak
-//! resident memory of the process so far (VmHWM).
+//! part of the step that is not the irreducible sparse work; the peak
+//! resident memory of the process so far (VmHWM); and the mean step time.
+//! The "reuse 4" rows reuse each step matrix for 4 steps
+//! (`StepParams::matrix_reuse`): their steps are unequal (one in four
+//! factorises), so every figure of those rows is a mean, and so is the
+//! ratio's denominator (a quarter of a factorisation per step).
 //!
 //! `cargo bench --bench step memory` (not in the default run: about a
 //! minute) steps the tentacle inverse (16 exciters, elongation-plus-bending
@@ -23,6 +27,10 @@ use hydrostat_fmu::sim::{Mode, Simulation};
 use nalgebra::Vector3;
 use std::sync::Arc;
 use std::time::Instant;
+
+/// The step-matrix reuse of the "reused" rows, and their label.
+const REUSE: u32 = 4;
+const REUSED: &str = "dense-qp reuse 4 (means)";
 
 type Targets = dyn Fn(f64) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
 
@@ -53,6 +61,8 @@ struct Case<'a> {
     inverse: bool,
     backend: QpBackend,
     hard: Option<bool>,
+    /// `StepParams::matrix_reuse` (None: the model's)
+    reuse: Option<u32>,
 }
 
 fn bench(c: Case, targets: &Targets) {
@@ -68,6 +78,9 @@ fn bench(c: Case, targets: &Targets) {
             ..sim.integrator.params.clone()
         })
         .unwrap();
+    }
+    if let Some(reuse) = c.reuse {
+        sim.integrator.params.matrix_reuse = reuse;
     }
     sim.controller.params.backend = c.backend;
     sim.mode = if c.inverse {
@@ -98,14 +111,24 @@ fn bench(c: Case, targets: &Targets) {
             tm.other,
         ]);
     }
-    let col = |k: usize| median(rows.iter().map(|r| r[k] * 1e3).collect());
+    let mean = |k: usize| rows.iter().map(|r| r[k] * 1e3).sum::<f64>() / rows.len() as f64;
+    // a reused matrix makes steps unequal: its rows give the means
+    let reused = c.reuse.is_some_and(|r| r > 1);
+    let col = |k: usize| {
+        if reused {
+            mean(k)
+        } else {
+            median(rows.iter().map(|r| r[k] * 1e3).collect())
+        }
+    };
     let (total, asm, fac, sens, qp, solve, other) =
         (col(0), col(1), col(2), col(3), col(4), col(5), col(6));
     println!(
-        "{:<44} step {total:8.3} ms | assembly {asm:7.3} factorisation {fac:7.3} sensitivities {sens:7.3} qp {qp:7.3} solve {solve:7.3} other {other:7.3} | overhead ratio {:5.2} | peak memory {:6.1} MB",
+        "{:<44} step {total:8.3} ms | assembly {asm:7.3} factorisation {fac:7.3} sensitivities {sens:7.3} qp {qp:7.3} solve {solve:7.3} other {other:7.3} | overhead ratio {:5.2} | peak memory {:6.1} MB | mean {:8.3} ms",
         c.label,
         total / (fac + sens + solve),
-        peak_memory_mb()
+        peak_memory_mb(),
+        mean(0)
     );
 }
 
@@ -125,6 +148,7 @@ fn tentacle_cases() {
             inverse,
             backend,
             hard: Some(hard),
+            reuse: None,
         };
         if mode == ExciterMode::File {
             bench(
@@ -148,6 +172,13 @@ fn tentacle_cases() {
             case(l("hard dense-qp"), true, QpBackend::Dense, true),
             &targets,
         );
+        bench(
+            Case {
+                reuse: Some(REUSE),
+                ..case(l(REUSED), true, QpBackend::Dense, false)
+            },
+            &targets,
+        );
     }
 }
 
@@ -168,6 +199,7 @@ fn tongue_cases() {
             inverse,
             backend,
             hard: None,
+            reuse: None,
         };
         if tag == "21 muscles" {
             bench(case("tongue forward", false, QpBackend::Dense), &targets);
@@ -175,6 +207,15 @@ fn tongue_cases() {
         let label: &'static str =
             Box::leak(format!("tongue inverse {tag} dense-qp").into_boxed_str());
         bench(case(label, true, QpBackend::Dense), &targets);
+        let label: &'static str =
+            Box::leak(format!("tongue inverse {tag} {REUSED}").into_boxed_str());
+        bench(
+            Case {
+                reuse: Some(REUSE),
+                ..case(label, true, QpBackend::Dense)
+            },
+            &targets,
+        );
     }
 }
 

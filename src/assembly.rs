@@ -27,6 +27,11 @@
 //! blocks that touch them are kept for the frames' reactions
 //! ([`crate::attachment`]).
 //!
+//! A step that reuses the previous matrix ([`StepParams::matrix_reuse`],
+//! [`crate::integrator`]) assembles the right-hand side only: b₀, c and Λ
+//! at its own q_k, with no element stiffness, and the attachment coupling
+//! from the blocks kept with the matrix.
+//!
 //! Each element's and fibre's local matrix is added through a scatter map
 //! computed once (local dof pair → stored entry of the upper triangle; for
 //! elements a list of the stored pairs only, in stored order), so a step
@@ -62,6 +67,10 @@ pub struct StepParams {
     pub post_stabilisation: bool,
     /// element moduli × (1 + s·a)
     pub activation_stiffening: f64,
+    /// Steps one assembled and factorised step matrix serves (≥ 1; 1: a
+    /// fresh matrix every step, the linearised backward Euler of
+    /// [`crate::integrator`]; more: its lagged-matrix variant).
+    pub matrix_reuse: u32,
 }
 
 impl StepParams {
@@ -76,6 +85,7 @@ impl StepParams {
             incompressibility: s.incompressibility,
             post_stabilisation: s.post_stabilisation,
             activation_stiffening: s.activation_stiffening,
+            matrix_reuse: s.matrix_reuse,
         }
     }
 }
@@ -217,18 +227,26 @@ impl Assembly {
         })
     }
 
-    /// Assembles A, G, b₀, c and Λ at the state's q_k, u_k; the fibre
-    /// tangent uses `state.activation` (the previous step's activations).
-    /// The attached nodes' velocities are `self.attachment.velocity`
-    /// ([`Attachment::prescribe`]).
-    pub fn assemble(&mut self, model: &Model, state: &State, p: &StepParams) {
+    /// Assembles b₀, c and Λ at the state's q_k, u_k and, with `matrix`,
+    /// A and G there too (without, the stored A and G and the attachment's
+    /// kept blocks stay: a reused step matrix). The fibre tangent and the
+    /// stiffening use `state.activation` (the previous step's
+    /// activations). The attached nodes' velocities are
+    /// `self.attachment.velocity` ([`Attachment::prescribe`]).
+    pub fn assemble(&mut self, model: &Model, state: &State, p: &StepParams, matrix: bool) {
         let h = p.h;
         let n_u = self.n_u;
         let q = &state.q;
         let stiffening = self.stiffening_factors(model, state, p);
-        let values = self.kkt.values_mut();
-        values.iter_mut().for_each(|v| *v = 0.0);
-        self.rhs0.iter_mut().for_each(|v| *v = 0.0);
+        let mut no_values = [];
+        let values: &mut [f64] = if matrix {
+            let v = self.kkt.values_mut();
+            v.fill(0.0);
+            v
+        } else {
+            &mut no_values
+        };
+        self.rhs0.fill(0.0);
 
         // mass, damping-by-mass, momentum, gravity
         let mut force = vec![Vector3::zeros(); q.len()];
@@ -236,7 +254,9 @@ impl Assembly {
             force[n] += p.gravity * m;
             if let Some(b) = model.dof_base[n] {
                 for c in 0..3 {
-                    values[self.diagonal[b + c] as usize] += (1.0 + h * p.rayleigh_mass) * m;
+                    if matrix {
+                        values[self.diagonal[b + c] as usize] += (1.0 + h * p.rayleigh_mass) * m;
+                    }
                     self.rhs0[b + c] += m * state.u[n][c];
                 }
             }
@@ -256,12 +276,15 @@ impl Assembly {
             let x = &x_buf[..nn];
             let mut f_buf = [Vector3::zeros(); element::MAX_NODES];
             let f_local = &mut f_buf[..nn];
-            if k_local.nrows() == nd {
-                // (a slice fill: DMatrix::fill was 0.4 ms per tongue step)
-                k_local.as_mut_slice().fill(0.0);
-            } else {
-                k_local = DMatrix::zeros(nd, nd);
+            if matrix {
+                if k_local.nrows() == nd {
+                    // (a slice fill: DMatrix::fill was 0.4 ms per tongue step)
+                    k_local.as_mut_slice().fill(0.0);
+                } else {
+                    k_local = DMatrix::zeros(nd, nd);
+                }
             }
+            let stiffness = matrix.then_some(&mut k_local);
             let law = &model.materials[el.material].law;
             let scaled;
             let material: &dyn Material = if stiffening[e] != 1.0 {
@@ -279,7 +302,7 @@ impl Assembly {
                     x,
                     &Definite(material),
                     f_local,
-                    Some(&mut k_local),
+                    stiffness,
                     g,
                 );
                 energy += w;
@@ -290,16 +313,22 @@ impl Assembly {
                     x,
                     &Definite(material),
                     f_local,
-                    Some(&mut k_local),
+                    stiffness,
                 );
                 0.0
             };
+            for (a, &n) in el.nodes.iter().enumerate() {
+                force[n] += f_local[a];
+            }
+            if self.n_c > 0 {
+                self.rhs0[n_u + e] = -self.constraint_scale[e] * (volume - el.rest_volume) / h;
+            }
+            if !matrix {
+                continue;
+            }
             let kl = k_local.as_slice();
             for &(i, pos) in &self.element_maps[e] {
                 values[pos as usize] += k_scale * kl[i as usize];
-            }
-            for (a, &n) in el.nodes.iter().enumerate() {
-                force[n] += f_local[a];
             }
             if self.n_c > 0 {
                 let scale = self.constraint_scale[e];
@@ -312,47 +341,19 @@ impl Assembly {
                         }
                     }
                 }
-                self.rhs0[n_u + e] = -scale * (volume - el.rest_volume) / h;
             }
             if self.attachment.is_boundary_element(e) {
                 k_local *= k_scale;
-                let constraint = (self.n_c > 0).then_some((&g[..], n_u + e));
-                self.attachment
-                    .element(model, e, &k_local, constraint, &mut self.rhs0);
+                let gradient = (self.n_c > 0).then_some(&g[..]);
+                self.attachment.keep_element(e, &k_local, gradient);
             }
         }
         self.elastic_energy = energy;
 
-        // fibres: tangent with the previous activations, dashpots
-        let alpha_prev = muscle::fibre_activations(model, &state.activation);
-        for (f, fib) in model.fibres.iter().enumerate() {
-            let tension = alpha_prev[f] * fib.max_force;
-            let idle = tension == 0.0 && fib.damping == 0.0;
-            let block = if idle {
-                Matrix3::zeros()
-            } else {
-                let (n, l) = muscle::direction(q, fib.nodes);
-                muscle::stiffness_block(&n, l, tension) * (h * h)
-                    + n * n.transpose() * (h * fib.damping)
-            };
-            if self.attachment.is_boundary_fibre(f) {
-                self.attachment.fibre(model, f, &block, &mut self.rhs0);
-            }
-            if idle {
-                continue;
-            }
-            let map = &self.fibre_maps[f];
-            for a in 0..6 {
-                for b in 0..6 {
-                    let pos = map[a * 6 + b];
-                    if pos != SKIP {
-                        let sign = if (a < 3) == (b < 3) { 1.0 } else { -1.0 };
-                        values[pos as usize] += sign * block[(a % 3, b % 3)];
-                    }
-                }
-            }
+        if matrix {
+            self.add_fibre_tangents(model, state, h);
         }
-
+        self.attachment.couple(model, n_u, &mut self.rhs0);
         for (n, f) in force.iter().enumerate() {
             match model.dof_base[n] {
                 Some(b) => {
@@ -378,6 +379,41 @@ impl Assembly {
                 match model.dof_base[n] {
                     Some(b) => col.extend((0..3).map(|c| (b + c, f[c]))),
                     None => att.push((n, f)),
+                }
+            }
+        }
+    }
+
+    /// Adds the fibre tangents (tensions from `state.activation`, the
+    /// previous step's activations) and dashpots to A, keeping the blocks
+    /// of fibres with an attached end.
+    fn add_fibre_tangents(&mut self, model: &Model, state: &State, h: f64) {
+        let alpha_prev = muscle::fibre_activations(model, &state.activation);
+        let values = self.kkt.values_mut();
+        for (f, fib) in model.fibres.iter().enumerate() {
+            let tension = alpha_prev[f] * fib.max_force;
+            let idle = tension == 0.0 && fib.damping == 0.0;
+            let block = if idle {
+                Matrix3::zeros()
+            } else {
+                let (n, l) = muscle::direction(&state.q, fib.nodes);
+                muscle::stiffness_block(&n, l, tension) * (h * h)
+                    + n * n.transpose() * (h * fib.damping)
+            };
+            if self.attachment.is_boundary_fibre(f) {
+                self.attachment.keep_fibre(f, &block);
+            }
+            if idle {
+                continue;
+            }
+            let map = &self.fibre_maps[f];
+            for a in 0..6 {
+                for b in 0..6 {
+                    let pos = map[a * 6 + b];
+                    if pos != SKIP {
+                        let sign = if (a < 3) == (b < 3) { 1.0 } else { -1.0 };
+                        values[pos as usize] += sign * block[(a % 3, b % 3)];
+                    }
                 }
             }
         }

@@ -30,7 +30,10 @@
 //! weight exactly.
 //!
 //! Only elements and fibres with an attached node take part: their scaled
-//! local blocks are kept from the assembly for the reaction.
+//! local blocks are kept from the assembly of the step matrix, for the
+//! coupling terms and the reaction (a reused step matrix keeps its blocks:
+//! every row of a step then comes from the same matrix, and the reactions
+//! still balance the tissue's momentum exactly).
 
 #![forbid(unsafe_code)]
 
@@ -102,63 +105,66 @@ impl Attachment {
     }
 
     /// Keeps a boundary element's scaled stiffness `k` and, with volume
-    /// constraints, its scaled gradient and the index of its constraint
-    /// row; adds the coupling terms `−(A_fa u_a)` of its free local dofs and
-    /// `−G_a u_a` of its constraint row to the right-hand side `rhs`.
-    pub fn element(
-        &mut self,
-        model: &Model,
-        e: usize,
-        k: &DMatrix<f64>,
-        constraint: Option<(&[Vector3<f64>], usize)>,
-        rhs: &mut [f64],
-    ) {
+    /// constraints, its scaled gradient `g` (the blocks of the step matrix
+    /// that couple it with attached dofs).
+    pub fn keep_element(&mut self, e: usize, k: &DMatrix<f64>, g: Option<&[Vector3<f64>]>) {
         let slot = self.element_slot[e].expect("a boundary element");
-        let nodes = &model.elements[e].nodes;
-        for (a, &na) in nodes.iter().enumerate() {
-            let Some(base) = model.dof_base[na] else {
-                continue;
-            };
-            for i in 0..3 {
-                let mut s = 0.0;
-                for (b, &nb) in nodes.iter().enumerate() {
-                    if model.dof_base[nb].is_none() {
-                        let u = self.velocity[nb];
-                        s += (0..3)
-                            .map(|j| k[(3 * a + i, 3 * b + j)] * u[j])
-                            .sum::<f64>();
-                    }
-                }
-                rhs[base + i] -= s;
-            }
-        }
-        if let Some((g, row)) = constraint {
-            for (b, &nb) in nodes.iter().enumerate() {
-                if model.dof_base[nb].is_none() {
-                    rhs[row] -= g[b].dot(&self.velocity[nb]);
-                }
-            }
+        if let Some(g) = g {
             self.gradients[slot].clear();
             self.gradients[slot].extend_from_slice(g);
         }
         self.elements[slot].1.clone_from(k);
     }
 
-    /// Keeps a boundary fibre's block `B`; adds the coupling terms of its
-    /// free ends to `rhs`.
-    pub fn fibre(&mut self, model: &Model, f: usize, block: &Matrix3<f64>, rhs: &mut [f64]) {
+    /// Keeps a boundary fibre's block `B`.
+    pub fn keep_fibre(&mut self, f: usize, block: &Matrix3<f64>) {
         let slot = self.fibre_slot[f].expect("a boundary fibre");
         self.fibres[slot].1 = *block;
-        let ends = model.fibres[f].nodes;
-        for (i, &ni) in ends.iter().enumerate() {
-            let Some(base) = model.dof_base[ni] else {
-                continue;
-            };
-            // the other end is attached: row i gets −(−B) u_other
-            let u = self.velocity[ends[1 - i]];
-            let v = block * u;
-            for c in 0..3 {
-                rhs[base + c] += v[c];
+    }
+
+    /// Adds the coupling terms of the kept blocks with the prescribed
+    /// velocities to the right-hand side `rhs`: `−(A_fa u_a)` on the free
+    /// dofs and `−G_a u_a` on the constraint rows (which start at `n_u`).
+    pub fn couple(&self, model: &Model, n_u: usize, rhs: &mut [f64]) {
+        for (slot, (e, k)) in self.elements.iter().enumerate() {
+            let nodes = &model.elements[*e].nodes;
+            for (a, &na) in nodes.iter().enumerate() {
+                let Some(base) = model.dof_base[na] else {
+                    continue;
+                };
+                for i in 0..3 {
+                    let mut s = 0.0;
+                    for (b, &nb) in nodes.iter().enumerate() {
+                        if model.dof_base[nb].is_none() {
+                            let u = self.velocity[nb];
+                            s += (0..3)
+                                .map(|j| k[(3 * a + i, 3 * b + j)] * u[j])
+                                .sum::<f64>();
+                        }
+                    }
+                    rhs[base + i] -= s;
+                }
+            }
+            let g = &self.gradients[slot];
+            if !g.is_empty() {
+                for (b, &nb) in nodes.iter().enumerate() {
+                    if model.dof_base[nb].is_none() {
+                        rhs[n_u + e] -= g[b].dot(&self.velocity[nb]);
+                    }
+                }
+            }
+        }
+        for (f, block) in &self.fibres {
+            let ends = model.fibres[*f].nodes;
+            for (i, &ni) in ends.iter().enumerate() {
+                let Some(base) = model.dof_base[ni] else {
+                    continue;
+                };
+                // the other end is attached: row i gets −(−B) u_other
+                let v = block * self.velocity[ends[1 - i]];
+                for c in 0..3 {
+                    rhs[base + c] += v[c];
+                }
             }
         }
     }

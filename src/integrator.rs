@@ -28,6 +28,30 @@
 //! tissue exerts on each frame is computed from the eliminated rows
 //! ([`crate::attachment`]).
 //!
+//! **Reusing the step matrix** ([`StepParams::matrix_reuse`] = N > 1): the
+//! matrix [A Gᵀ; G 0] assembled and factorised at (q_w, a_w), the start of
+//! a step, serves that step and the N − 1 after it, while the right-hand
+//! side is assembled at every step's own q_k (forces, volumes, exciter
+//! columns, momentum):
+//!
+//! ```text
+//!   [ A(q_w, a_w)   G(q_w)ᵀ ] [ u_{k+1} ]   [ M u_k + h f(q_k) + h Λ(q_k) a ]
+//!   [ G(q_w)        0       ] [ μ       ] = [ −g(q_k)/h                      ]
+//! ```
+//!
+//! This is the linearly implicit Euler step with a lagged Jacobian (a
+//! W-method): still first order, the equilibrium and the constraint
+//! residual it drives to zero are the exact ones, only the linearisation
+//! is older (for the tissue's stiff modes the step stays stable while the
+//! lagged stiffness is within a factor of two of the current one).
+//! Assembling the right-hand side needs no element stiffness and the
+//! reused steps factorise nothing; the inverse controller keeps its
+//! adjoint solves with the factors. The attachment's coupling blocks come
+//! from the same matrix, so the reactions still close Newton's law for the
+//! whole tissue. (q_w, a_w) and the number of steps taken with them are
+//! part of the [`State`] ([`crate::state::Linearisation`]): a restored
+//! state reassembles the matrix there, and steps bit-identically.
+//!
 //! A step is a list of stages: [`Integrator::prepare`] (prescribe the
 //! attached nodes' motion, assemble, factorise),
 //! a solve for u_{k+1} ([`Integrator::solve_velocities`], or the inverse
@@ -41,10 +65,27 @@ use crate::frame::{Pose, Wrench};
 use crate::kkt::KktError;
 use crate::model::{Incompressibility, Model};
 use crate::projection::VolumeProjection;
-use crate::state::State;
+use crate::state::{Linearisation, State};
 use faer::Mat;
 use nalgebra::Vector3;
 use std::time::Instant;
+
+/// Largest change of any activation since the reused matrix was assembled
+/// for it to be reused: 0.1. Activations change the stiffness most (the
+/// fibre tangent, and the tongue's activation stiffening 1 + 9a moves its
+/// moduli by up to 90% over such a change), and the lagged step is only
+/// stable while the lagged stiffness is within a factor 2 of the current
+/// one (measured on the tongue's /r/ without this bound: a matrix kept for
+/// 32 steps diverged at step 22, after activations had changed by 0.3–1;
+/// with reuse 4 they change by at most 0.05).
+pub const MAX_ACTIVATION_DRIFT: f64 = 0.1;
+
+fn activation_drift(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
 
 /// Why a step failed. The state is left as it was before the step.
 #[derive(Debug, Clone, PartialEq)]
@@ -109,6 +150,22 @@ pub struct Integrator {
     pub frames_end: Vec<Pose>,
     /// The wrench the tissue exerted on each frame in the last step.
     pub wrenches: Vec<Wrench>,
+    /// Where the factorised matrix was assembled, when it may be reused
+    /// (`matrix_reuse` > 1); `None`: not known to be reusable.
+    matrix_at: Option<MatrixKey>,
+    /// whether the step being taken assembled a fresh matrix at q_k
+    fresh: bool,
+    /// The next step assembles a fresh matrix whatever the linearisation
+    /// (after a failed step with a reused one).
+    pub force_fresh: bool,
+}
+
+/// What a step matrix is a function of.
+#[derive(Clone, Debug, PartialEq)]
+struct MatrixKey {
+    q: Vec<Vector3<f64>>,
+    activation: Vec<f64>,
+    params: StepParams,
 }
 
 impl Integrator {
@@ -127,6 +184,9 @@ impl Integrator {
             timings: StepTimings::default(),
             frames_end: Vec::new(),
             wrenches: vec![Wrench::default(); model.frames.len()],
+            matrix_at: None,
+            fresh: true,
+            force_fresh: false,
         })
     }
 
@@ -145,7 +205,8 @@ impl Integrator {
     }
 
     /// Stage 1: prescribe the attached nodes' velocities, assemble at
-    /// (q_k, u_k) and factorise.
+    /// (q_k, u_k) and factorise; or, with a reusable matrix (module doc),
+    /// assemble the right-hand side only.
     pub fn prepare(&mut self, model: &Model, state: &State) -> Result<(), StepError> {
         self.timings = StepTimings::default();
         let t0 = Instant::now();
@@ -159,12 +220,60 @@ impl Integrator {
         self.assembly
             .attachment
             .prescribe(model, &state.q, &end, self.params.h);
-        self.assembly.assemble(model, state, &self.params);
-        let t1 = Instant::now();
-        self.assembly.kkt.factorise()?;
-        self.timings.assembly = (t1 - t0).as_secs_f64();
-        self.timings.factorisation = t1.elapsed().as_secs_f64();
+        let reuse = self.params.matrix_reuse.max(1);
+        let lagged = state.linearisation.as_ref().filter(|l| {
+            !self.force_fresh
+                && l.age < reuse
+                && l.q.len() == state.q.len()
+                && l.activation.len() == state.activation.len()
+                && activation_drift(&state.activation, &l.activation) <= MAX_ACTIVATION_DRIFT
+        });
+        self.force_fresh = false;
+        self.fresh = lagged.is_none();
+        let Some(l) = lagged else {
+            self.matrix_at = None;
+            self.assembly.assemble(model, state, &self.params, true);
+            self.factorise()?;
+            self.timings.assembly = t0.elapsed().as_secs_f64() - self.timings.factorisation;
+            self.matrix_at = (reuse > 1).then(|| MatrixKey {
+                q: state.q.clone(),
+                activation: state.activation.clone(),
+                params: self.params.clone(),
+            });
+            return Ok(());
+        };
+        let key = MatrixKey {
+            q: l.q.clone(),
+            activation: l.activation.clone(),
+            params: self.params.clone(),
+        };
+        if self.matrix_at.as_ref() != Some(&key) {
+            // a restored state, or changed parameters: the matrix at (q_w, a_w)
+            self.matrix_at = None;
+            let at = State {
+                q: key.q.clone(),
+                activation: key.activation.clone(),
+                ..state.clone()
+            };
+            self.assembly.assemble(model, &at, &self.params, true);
+            self.factorise()?;
+            self.matrix_at = Some(key);
+        }
+        self.assembly.assemble(model, state, &self.params, false);
+        self.timings.assembly = t0.elapsed().as_secs_f64() - self.timings.factorisation;
         Ok(())
+    }
+
+    fn factorise(&mut self) -> Result<(), StepError> {
+        let t0 = Instant::now();
+        self.assembly.kkt.factorise()?;
+        self.timings.factorisation += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Whether the step being taken reuses an older step matrix.
+    pub fn reuses_matrix(&self) -> bool {
+        !self.fresh
     }
 
     /// The right-hand side [b₀ + hΛa; c] for activations a.
@@ -281,6 +390,18 @@ impl Integrator {
             &q,
             &end,
         );
+        state.linearisation = if !self.fresh {
+            state.linearisation.take().map(|l| Linearisation {
+                age: l.age + 1,
+                ..l
+            })
+        } else {
+            self.matrix_at.as_ref().map(|k| Linearisation {
+                q: k.q.clone(),
+                activation: k.activation.clone(),
+                age: 1,
+            })
+        };
         state.q = q;
         state.u = u;
         state.frames = end;
@@ -318,5 +439,43 @@ impl Integrator {
             kkt_residual,
             timings: self.timings,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{tentacle, ExciterMode};
+
+    /// The ages of the state's linearisation after each of `a.len()`
+    /// forward steps with the activations `a[k]` (0 = no linearisation).
+    fn ages(reuse: u32, a: &[f64]) -> Vec<u32> {
+        let model = Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap();
+        let params = StepParams {
+            matrix_reuse: reuse,
+            ..StepParams::from_model(&model)
+        };
+        let mut integrator = Integrator::new(&model, params).unwrap();
+        let mut state = State::rest(&model);
+        a.iter()
+            .map(|&ak| {
+                let a = vec![ak; model.n_exciters()];
+                integrator.forward_step(&model, &mut state, &a).unwrap();
+                state.linearisation.as_ref().map_or(0, |l| l.age)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_step_matrix_serves_matrix_reuse_steps_unless_the_activations_drift() {
+        // the matrix of step k has the activations of step k − 1: 0 for
+        // the first, so the second (after activations 0.2) assembles anew
+        let steady = [0.2; 7];
+        assert_eq!(ages(1, &steady), [0; 7], "reuse 1 keeps no linearisation");
+        assert_eq!(ages(3, &steady), [1, 1, 2, 3, 1, 2, 3]);
+        // activations 0.1 away from the matrix's are within the bound,
+        // 0.25 away are not
+        let ramp = [0.2, 0.2, 0.2, 0.3, 0.3, 0.45, 0.45];
+        assert_eq!(ages(10, &ramp), [1, 1, 2, 3, 4, 5, 1]);
     }
 }

@@ -24,7 +24,7 @@ use crate::frame::{Pose, Wrench};
 use crate::integrator::{Integrator, StepError, StepTimings};
 use crate::inverse::{qp::QpStatus, Controller, InverseParams};
 use crate::model::Model;
-use crate::state::State;
+use crate::state::{Linearisation, State};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
@@ -191,8 +191,19 @@ impl Simulation {
     }
 
     /// One internal step of size `integrator.params.h`. On error the state
-    /// is unchanged.
+    /// is unchanged. A step with a reused step matrix that diverges is
+    /// taken again with a fresh one (the state's linearisation restarts).
     pub fn step(&mut self) -> Result<StepSummary, StepError> {
+        match self.step_once() {
+            Err(StepError::Diverged(_)) if self.integrator.reuses_matrix() => {
+                self.integrator.force_fresh = true;
+                self.step_once()
+            }
+            result => result,
+        }
+    }
+
+    fn step_once(&mut self) -> Result<StepSummary, StepError> {
         let model = Arc::clone(&self.model);
         let h = self.integrator.params.h;
         let t = self.state.time;
@@ -405,6 +416,17 @@ impl Snapshot {
         put_u(&mut out, self.last.qp_status as i64 as u64);
         put(&mut out, self.last.tracking_error);
         put(&mut out, self.last.kkt_residual);
+        // the reused matrix's linearisation: its age (0 = none), q, a
+        match &s.linearisation {
+            None => put_u(&mut out, 0),
+            Some(l) => {
+                put_u(&mut out, u64::from(l.age.max(1)));
+                for v in &l.q {
+                    v.iter().for_each(|&c| put(&mut out, c));
+                }
+                l.activation.iter().for_each(|&a| put(&mut out, a));
+            }
+        }
         out
     }
 
@@ -456,6 +478,17 @@ impl Snapshot {
         let frame_rates = sixes(nf)?.into_iter().map(Pose::from_array).collect();
         let wrenches = sixes(nf)?.into_iter().map(Wrench::from_array).collect();
         let rest = floats(4)?;
+        let age = u32::try_from(floats(1)?[0].to_bits()).map_err(|_| "bad linearisation age")?;
+        let linearisation = if age == 0 {
+            None
+        } else {
+            let q = floats(3 * nq)?;
+            Some(Linearisation {
+                q: q.chunks(3).map(Vector3::from_column_slice).collect(),
+                activation: floats(na)?,
+                age,
+            })
+        };
         if pos != bytes.len() {
             return Err("saved state has trailing bytes".into());
         }
@@ -467,6 +500,7 @@ impl Snapshot {
                 u,
                 activation,
                 frames,
+                linearisation,
             },
             targets,
             target_velocities,

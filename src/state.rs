@@ -3,8 +3,10 @@
 //! Positions q and velocities u of every node (m, m/s; attached nodes
 //! included, they follow their frame), the simulated time (s), the step
 //! count, the activations applied in the last step (they enter the next
-//! step's fibre tangent, so they are part of the state), and the pose of
-//! every attachment frame (see [`crate::frame`]).
+//! step's fibre tangent, so they are part of the state), the pose of
+//! every attachment frame (see [`crate::frame`]), and, when the step matrix
+//! is reused across steps, the point it was assembled at
+//! ([`Linearisation`]).
 
 #![forbid(unsafe_code)]
 
@@ -25,6 +27,22 @@ pub struct State {
     pub activation: Vec<f64>,
     /// the pose of each frame of `model.frames` now
     pub frames: Vec<Pose>,
+    /// The point the step matrix of the coming steps is assembled at, when
+    /// it is reused across steps (`None`: the next step assembles a fresh
+    /// one at q_k). Part of the state so that a restored state steps
+    /// exactly as the original did.
+    pub linearisation: Option<Linearisation>,
+}
+
+/// Where a reused step matrix was assembled ([`crate::integrator`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Linearisation {
+    /// m, the positions then, one per node
+    pub q: Vec<Vector3<f64>>,
+    /// the activations then (the fibre tangent's and the stiffening's)
+    pub activation: Vec<f64>,
+    /// steps taken with this matrix so far
+    pub age: u32,
 }
 
 impl State {
@@ -37,6 +55,7 @@ impl State {
             u: vec![Vector3::zeros(); model.rest.len()],
             activation: vec![0.0; model.n_exciters()],
             frames: model.frames.iter().map(Pose::rest).collect(),
+            linearisation: None,
         }
     }
 

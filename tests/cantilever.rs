@@ -94,7 +94,7 @@ fn tip_deflection(nx: usize, ny: usize) -> f64 {
     let m = Model::build(&beam(nx, ny), ExciterMode::File).unwrap();
     let p = StepParams::from_model(&m);
     let mut asm = Assembly::new(&m, p.incompressibility).unwrap();
-    asm.assemble(&m, &State::rest(&m), &p);
+    asm.assemble(&m, &State::rest(&m), &p, true);
     asm.kkt.factorise().unwrap();
     // consistent nodal load of a uniform traction on the bilinear tip face
     let w1 = |j: usize| if j == 0 || j == ny { 0.5 } else { 1.0 } / ny as f64;

@@ -201,12 +201,21 @@ fn momentum_residual(mut sim: Simulation, pose: impl Fn(f64) -> Pose) -> (f64, f
 /// mass damping (the only external damping) and of the frames' reactions
 /// (−wrench: the wrench is the tissue's action on the bones). The tongue
 /// under an opening jaw; the tentacle (hard incompressibility, so the
-/// pressure terms take part) on a base that swings and translates.
+/// pressure terms take part) on a base that swings and translates. Each
+/// with a fresh step matrix per step and with one reused for 4 steps
+/// (the attached rows come from the same matrix as the free ones).
 #[test]
 fn the_reactions_close_the_momentum_balance_while_the_bones_move() {
-    let sim = Simulation::new(tongue(), "tip14").unwrap();
+    for reuse in [1, 4] {
+        momentum_balance_with(reuse);
+    }
+}
+
+fn momentum_balance_with(reuse: u32) {
+    let mut sim = Simulation::new(tongue(), "tip14").unwrap();
+    sim.integrator.params.matrix_reuse = reuse;
     let (worst, scale) = momentum_residual(sim, |s| jaw_open(0.1 * s * s));
-    println!("momentum balance, tongue under an opening jaw: max residual {worst:.2e} N against reactions up to {scale:.3} N");
+    println!("momentum balance, tongue under an opening jaw, matrix reuse {reuse}: max residual {worst:.2e} N against reactions up to {scale:.3} N");
     assert!(worst <= 1e-8 * scale, "{worst:e} vs {scale:e}");
 
     let model = Arc::new(
@@ -219,6 +228,7 @@ fn the_reactions_close_the_momentum_balance_while_the_bones_move() {
     let mut sim = Simulation::new(model.clone(), "tip").unwrap();
     let p = StepParams {
         incompressibility: Incompressibility::Hard,
+        matrix_reuse: reuse,
         ..sim.integrator.params.clone()
     };
     sim.set_step_params(p).unwrap();
@@ -227,7 +237,7 @@ fn the_reactions_close_the_momentum_balance_while_the_bones_move() {
         position: o + Vector3::new(0.01 * s * s, 0.0, -0.005 * s),
         rotation: Vector3::new(0.0, 0.3 * s * s, 0.1 * s),
     });
-    println!("momentum balance, hard tentacle on a moving base: max residual {worst:.2e} N against reactions up to {scale:.3} N");
+    println!("momentum balance, hard tentacle on a moving base, matrix reuse {reuse}: max residual {worst:.2e} N against reactions up to {scale:.3} N");
     assert!(worst <= 1e-8 * scale, "{worst:e} vs {scale:e}");
 }
 

@@ -28,26 +28,45 @@ fn max_activation_difference(a: &Record, b: &Record) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Runs `steps` inverse steps with refined and unrefined sensitivities.
+/// A speed-up against its straightforward path: `configure(sim, fast)`
+/// sets one or the other up.
+type Configure = dyn Fn(&mut Simulation, bool);
+
+/// The default unrefined sensitivity solves (fast) against refined ones.
+fn refinement(sim: &mut Simulation, fast: bool) {
+    sim.controller.params.refine_sensitivities = !fast;
+}
+
+/// Runs `steps` inverse steps both ways; checks the largest activation and
+/// marker differences against `tolerance`; returns the records (fast,
+/// straightforward).
 fn compare(
     model: Arc<Model>,
     set: &str,
     traj: &dyn Targets,
     steps: usize,
     label: &str,
+    configure: &Configure,
     tolerance: (f64, f64),
-) {
-    let run = |refine: bool| {
+) -> (Record, Record) {
+    let run = |fast: bool| {
         let mut sim = Simulation::new(model.clone(), set).unwrap();
-        sim.controller.params.refine_sensitivities = refine;
+        configure(&mut sim, fast);
         run_inverse(&mut sim, traj, steps).unwrap()
     };
-    let (fast, reference) = (run(false), run(true));
+    let (fast, reference) = (run(true), run(false));
     let da = max_activation_difference(&fast, &reference);
     let dx = fast.max_marker_difference(&reference);
-    println!("{label}: unrefined vs refined sensitivities: max activation difference {da:.2e}, max marker difference {dx:.2e} m");
+    println!(
+        "{label}: max activation difference {da:.2e}, max marker difference {dx:.2e} m; RMS tracking error {:.3e} m against {:.3e} m, volume error {:.1e} against {:.1e}",
+        fast.rms_tracking_error(),
+        reference.rms_tracking_error(),
+        fast.max_volume_error(),
+        reference.max_volume_error()
+    );
     assert!(da <= tolerance.0, "activations differ by {da}");
     assert!(dx <= tolerance.1, "markers differ by {dx} m");
+    (fast, reference)
 }
 
 #[test]
@@ -59,21 +78,33 @@ fn unrefined_sensitivities_match_refined_ones_on_the_tentacle() {
         let model = Arc::new(Model::build(&tentacle::tentacle(), mode).unwrap());
         let rest = Simulation::new(model.clone(), "tip").unwrap().markers();
         let traj = Trajectory::tentacle("elongation_bend", rest).unwrap();
-        compare(model, "tip", &traj, 100, label, (1e-6, 1e-9));
+        compare(model, "tip", &traj, 100, label, &refinement, (1e-6, 1e-9));
     }
 }
 
 /// The tongue's /r/ on tip14 with the exciters of `mode`.
-fn compare_tongue(mode: ExciterMode, steps: usize, label: &str, tolerance: (f64, f64)) {
+fn compare_tongue(
+    mode: ExciterMode,
+    steps: usize,
+    label: &str,
+    configure: &Configure,
+    tolerance: (f64, f64),
+) -> (Record, Record) {
     let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
     let model = Arc::new(Model::from_json(&text, mode).unwrap());
     let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
-    compare(model, "tip14", &traj, steps, label, tolerance);
+    compare(model, "tip14", &traj, steps, label, configure, tolerance)
 }
 
 #[test]
 fn unrefined_sensitivities_match_refined_ones_on_the_tongue() {
-    compare_tongue(ExciterMode::File, 40, "tongue /r/ 21 muscles", (5e-4, 1e-5));
+    compare_tongue(
+        ExciterMode::File,
+        40,
+        "tongue /r/ 21 muscles, unrefined vs refined sensitivities",
+        &refinement,
+        (5e-4, 1e-5),
+    );
 }
 
 /// The 1574 per-fibre exciters take the adjoint path, whose unrefined
@@ -87,7 +118,57 @@ fn unrefined_adjoint_sensitivities_match_refined_ones_on_the_tongue() {
     compare_tongue(
         ExciterMode::PerFibre,
         20,
-        "tongue /r/ 1574 fibres",
+        "tongue /r/ 1574 fibres, unrefined vs refined sensitivities",
+        &refinement,
         (2e-3, 1e-5),
     );
+}
+
+/// Each step matrix reused for 4 steps against a fresh one every step.
+fn reuse(sim: &mut Simulation, fast: bool) {
+    sim.integrator.params.matrix_reuse = if fast { 4 } else { 1 };
+}
+
+/// The reused matrix's step tracks as well as the fresh one (its
+/// controller predicts the step it takes, with the matrix it takes it
+/// with), and the tissue follows nearly the same path.
+fn assert_tracks_as_well(fast: &Record, reference: &Record, slack: f64) {
+    let (e, e0) = (fast.rms_tracking_error(), reference.rms_tracking_error());
+    assert!(
+        e <= e0 * (1.0 + slack),
+        "RMS tracking error {e} against {e0}"
+    );
+}
+
+#[test]
+fn reused_step_matrices_track_like_fresh_ones_on_the_tentacle() {
+    for (mode, label) in [
+        (
+            ExciterMode::File,
+            "tentacle 16 exciters, matrix reuse 4 vs 1",
+        ),
+        (
+            ExciterMode::PerFibre,
+            "tentacle 276 fibres, matrix reuse 4 vs 1",
+        ),
+    ] {
+        let model = Arc::new(Model::build(&tentacle::tentacle(), mode).unwrap());
+        let rest = Simulation::new(model.clone(), "tip").unwrap().markers();
+        let traj = Trajectory::tentacle("elongation_bend", rest).unwrap();
+        let (fast, reference) = compare(model, "tip", &traj, 100, label, &reuse, (0.05, 1e-4));
+        assert_tracks_as_well(&fast, &reference, 0.02);
+    }
+}
+
+#[test]
+fn reused_step_matrices_track_like_fresh_ones_on_the_tongue() {
+    let (fast, reference) = compare_tongue(
+        ExciterMode::File,
+        40,
+        "tongue /r/ 21 muscles, matrix reuse 4 vs 1",
+        &reuse,
+        (0.05, 1e-4),
+    );
+    assert_tracks_as_well(&fast, &reference, 0.02);
+    assert!(fast.max_volume_error() <= 1e-6);
 }

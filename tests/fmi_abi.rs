@@ -1188,8 +1188,12 @@ fn discarded_step_keeps_the_last_good_state_and_a_saved_state_recovers() {
     f.free_state(saved);
 }
 
-fn replay_is_bit_identical(res: &Resources) {
+/// `matrix_reuse` (value reference 15): with N > 1 the saved state holds
+/// the reused matrix's linearisation, which a restored instance (this one,
+/// after running on, or a new one) reassembles.
+fn replay_is_bit_identical(res: &Resources, matrix_reuse: i32) {
     let f = Fmu::initialised(res);
+    f.ok(f.set_int(&[15], &[matrix_reuse]));
     f.run(0.0, 10, 0.01, true);
     let s = f.get_state();
     let bytes = f.serialize(s);
@@ -1227,12 +1231,19 @@ fn replay_is_bit_identical(res: &Resources) {
 
 #[test]
 fn serialisation_round_trip_replays_bit_identically() {
-    replay_is_bit_identical(tentacle());
+    replay_is_bit_identical(tentacle(), 1);
 }
 
 #[test]
 fn serialisation_round_trip_replays_bit_identically_per_fibre() {
-    replay_is_bit_identical(fibres());
+    replay_is_bit_identical(fibres(), 1);
+}
+
+/// Saved with the matrix one step old (steps 1, 4, 7, 10 assemble one).
+#[test]
+fn serialisation_round_trip_replays_bit_identically_with_a_reused_matrix() {
+    replay_is_bit_identical(tentacle(), 3);
+    replay_is_bit_identical(fibres(), 3);
 }
 
 #[test]

@@ -3,6 +3,7 @@
 //! `cargo run -p fmu-build -- write-model-descriptions`), and they follow
 //! the FMI rules this FMU relies on.
 
+use hydrostat_fmu::fmi::settings::Param;
 use hydrostat_fmu::fmi::{model_description, Catalogue, FmuDefinition};
 use quick_xml::events::Event;
 use quick_xml::{Reader, XmlVersion};
@@ -225,7 +226,7 @@ fn model_descriptions_follow_the_fmi_rules() {
         let n_ex = def.model.n_exciters();
         assert_eq!(
             def.variables.variables.len(),
-            14 + 2 * 3 * def.variables.n_points + 2 * n_ex + 2 + 12 * def.model.frames.len(),
+            Param::ALL.len() + 2 * 3 * def.variables.n_points + 2 * n_ex + 2 + 12 * def.model.frames.len(),
             "parameters, targets, markers, excitations, activations, tracking_error, qp_status, frame ports"
         );
         for frame in &def.model.frames {

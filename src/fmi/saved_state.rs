@@ -39,7 +39,8 @@ use crate::model::fnv1a;
 use crate::sim::Snapshot;
 
 pub const MAGIC: &[u8; 8] = b"HSTATFMU";
-pub const FORMAT_VERSION: u32 = 2;
+/// 3: the reused step matrix's linearisation (2: coupling ports).
+pub const FORMAT_VERSION: u32 = 3;
 pub const HEADER: usize = 40;
 
 /// What tells one kind's serialised states from another's.

@@ -30,6 +30,7 @@ pub enum Param {
     RayleighStiffness,
     ActivationStiffening,
     TargetFrame,
+    MatrixReuse,
 }
 
 /// Static facts about a parameter.
@@ -45,7 +46,7 @@ pub struct ParamInfo {
 }
 
 impl Param {
-    pub const ALL: [Param; 14] = [
+    pub const ALL: [Param; 15] = [
         Param::Mode,
         Param::H,
         Param::WMotion,
@@ -60,6 +61,7 @@ impl Param {
         Param::RayleighStiffness,
         Param::ActivationStiffening,
         Param::TargetFrame,
+        Param::MatrixReuse,
     ];
 
     pub fn info(self) -> ParamInfo {
@@ -117,6 +119,16 @@ impl Param {
                 None,
                 "0 = the target inputs are world coordinates; f > 0 = they are coordinates in the rest coordinates of the f-th attachment frame (1 = the first, e.g. the tongue's jaw), so the targets ride on that frame",
             ),
+            Param::MatrixReuse => (
+                "matrix_reuse",
+                15,
+                Integer,
+                Tunable,
+                None,
+                Some(Value::Integer(1)),
+                None,
+                "Internal steps one assembled and factorised step matrix serves: 1 = a fresh matrix every step (linearised backward Euler); N > 1 = the matrix of the first of N steps is reused by the others, with each step's own forces (a lagged-Jacobian step, about half the cost of a tongue step at N = 4)",
+            ),
         };
         ParamInfo {
             name,
@@ -153,6 +165,8 @@ pub struct Settings {
     pub activation_stiffening: f64,
     /// 0 world, f > 0 the f-th frame (see [`Param::TargetFrame`])
     pub target_frame: i32,
+    /// steps per step matrix (see [`StepParams::matrix_reuse`])
+    pub matrix_reuse: i32,
 }
 
 impl Settings {
@@ -179,6 +193,7 @@ impl Settings {
             rayleigh_stiffness: s.rayleigh_stiffness,
             activation_stiffening: s.activation_stiffening,
             target_frame: 0,
+            matrix_reuse: i32::try_from(s.matrix_reuse).unwrap_or(i32::MAX).max(1),
         }
     }
 
@@ -201,6 +216,7 @@ impl Settings {
             Param::RayleighStiffness => Value::Real(self.rayleigh_stiffness),
             Param::ActivationStiffening => Value::Real(self.activation_stiffening),
             Param::TargetFrame => Value::Integer(self.target_frame),
+            Param::MatrixReuse => Value::Integer(self.matrix_reuse),
         }
     }
 
@@ -225,6 +241,9 @@ impl Settings {
             }
             (Param::TargetFrame, Value::Integer(f)) if f < 0 => {
                 bad("0 (world) or the 1-based index of a frame")
+            }
+            (Param::MatrixReuse, Value::Integer(n)) if n < 1 => {
+                bad("a step matrix serves at least one step")
             }
             (Param::H | Param::ChaseTime, Value::Real(x)) if !(x.is_finite() && x > 0.0) => {
                 bad("it must be positive and finite")
@@ -258,6 +277,7 @@ impl Settings {
             (Param::RayleighStiffness, Value::Real(x)) => self.rayleigh_stiffness = x,
             (Param::ActivationStiffening, Value::Real(x)) => self.activation_stiffening = x,
             (Param::TargetFrame, Value::Integer(f)) => self.target_frame = f,
+            (Param::MatrixReuse, Value::Integer(n)) => self.matrix_reuse = n,
             _ => unreachable!("types checked"),
         }
         Ok(())
@@ -298,6 +318,7 @@ impl Settings {
         p.rayleigh_mass = self.rayleigh_mass;
         p.rayleigh_stiffness = self.rayleigh_stiffness;
         p.activation_stiffening = self.activation_stiffening;
+        p.matrix_reuse = u32::try_from(self.matrix_reuse).expect("checked: ≥ 1");
         sim.set_step_params(p)
     }
 

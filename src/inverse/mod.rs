@@ -15,6 +15,9 @@
 //! than exciters n, the **adjoint path** is cheaper: 𝒦 is symmetric, so
 //! Y = 𝒦⁻¹[J_mᵀ; 0] gives H_v = Yᵀ[hΛ; 0] and v₀ = Yᵀ[b₀; c] in m solves; the
 //! step's velocities then come from one more solve with the chosen a.
+//! Y depends on the factors only: while the integrator reuses its step
+//! matrix ([`crate::integrator`]) the m solves are done once per matrix,
+//! and each step forms H_v and v₀ from the kept Yᵀ.
 //!
 //! **Desired velocity** (the "chase" law). The targets given for a step are
 //! taken at the *start* of the step, x_t(t_k), with their velocity v_t
@@ -65,7 +68,9 @@ pub enum TrackingLaw {
 /// Which sensitivity computation to use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Sensitivity {
-    /// The cheaper of the two (direct when exciters ≤ target coordinates).
+    /// The cheaper of the two: direct when n·N ≤ m (n exciters, m target
+    /// coordinates, N = `StepParams::matrix_reuse`, the steps one set of
+    /// adjoint solves serves), else adjoint.
     Auto,
     Direct,
     Adjoint,
@@ -134,6 +139,16 @@ pub struct Controller {
     pub params: InverseParams,
     solver: Box<dyn QpSolver>,
     backend: QpBackend,
+    adjoint: Option<Adjoint>,
+}
+
+/// The adjoint solutions Yᵀ (m × dim) of one factorisation.
+struct Adjoint {
+    /// [`crate::kkt::KktSolver::factorisation_id`] of the factors
+    factorisation: u64,
+    set: usize,
+    refined: bool,
+    yt: Mat<f64>,
 }
 
 impl Controller {
@@ -143,6 +158,7 @@ impl Controller {
             solver: backend.solver(),
             backend,
             params,
+            adjoint: None,
         }
     }
 
@@ -217,7 +233,7 @@ impl Controller {
         // sensitivities
         let t0 = Instant::now();
         let adjoint = match self.params.sensitivity {
-            Sensitivity::Auto => n_ex > m,
+            Sensitivity::Auto => n_ex * integrator.params.matrix_reuse.max(1) as usize > m,
             Sensitivity::Direct => false,
             Sensitivity::Adjoint => true,
         };
@@ -225,8 +241,7 @@ impl Controller {
             model,
             set,
             integrator,
-            n_ex,
-            adjoint,
+            adjoint.then_some(&mut self.adjoint),
             self.params.refine_sensitivities,
         );
         integrator.timings.sensitivities = t0.elapsed().as_secs_f64();
@@ -327,16 +342,18 @@ impl Controller {
     }
 }
 
-/// H_v (m × n) and v₀ (m), by m adjoint solves or n + 1 direct ones; the
-/// direct ones also return their solutions, [K⁻¹ b₀, K⁻¹ hΛ] (dim × (n + 1)).
+/// H_v (m × n) and v₀ (m), by m adjoint solves (`adjoint`: where their
+/// solutions are kept, reused while the factors are the same) or n + 1
+/// direct ones; the direct ones also return their solutions,
+/// [K⁻¹ b₀, K⁻¹ hΛ] (dim × (n + 1)).
 fn sensitivities(
     model: &Model,
     set: usize,
     integrator: &mut Integrator,
-    n_ex: usize,
-    adjoint: bool,
+    adjoint: Option<&mut Option<Adjoint>>,
     refine: bool,
 ) -> (Mat<f64>, Vec<f64>, Option<Mat<f64>>) {
+    let n_ex = model.n_exciters();
     let h = integrator.params.h;
     let dim = integrator.dim();
     let points = &model.target_sets[set].points;
@@ -358,25 +375,37 @@ fn sensitivities(
             }
         }
     }
-    if adjoint {
-        let mut y = Mat::zeros(dim, m);
-        for &(r, d, w) in &jm {
-            y[(d, r)] += w;
+    if let Some(kept) = adjoint {
+        let factorisation = integrator.assembly.kkt.factorisation_id();
+        let valid = |a: &&mut Adjoint| {
+            a.factorisation == factorisation && a.set == set && a.refined == refine
+        };
+        if kept.as_mut().filter(valid).is_none() {
+            let mut y = Mat::zeros(dim, m);
+            for &(r, d, w) in &jm {
+                y[(d, r)] += w;
+            }
+            if refine {
+                integrator.solve_in_place_with(y.as_mut(), true);
+            } else {
+                let support: Vec<usize> = jm.iter().map(|&(_, d, _)| d).collect();
+                integrator
+                    .assembly
+                    .kkt
+                    .back_substitute_supported(y.as_mut(), &support);
+            }
+            *kept = Some(Adjoint {
+                factorisation,
+                set,
+                refined: refine,
+                yt: y.transpose().to_owned(),
+            });
         }
-        if refine {
-            integrator.solve_in_place_with(y.as_mut(), true);
-        } else {
-            let support: Vec<usize> = jm.iter().map(|&(_, d, _)| d).collect();
-            integrator
-                .assembly
-                .kkt
-                .back_substitute_supported(y.as_mut(), &support);
-        }
+        let yt = &kept.as_ref().expect("kept above").yt;
         let rhs0 = &integrator.assembly.rhs0;
         // H_v[:, j] = h Σ_d Λ_dj Y[d, :]: with Yᵀ stored, each entry of Λ
         // scales a contiguous row of Y (measured on the tongue's 1574
         // fibres: sensitivities 3.86 → 3.72 ms against strided gathers)
-        let yt = y.transpose().to_owned();
         let mut hv = Mat::<f64>::zeros(m, n_ex);
         for (j, col) in integrator.assembly.exciter_columns.iter().enumerate() {
             let out = hv.col_as_slice_mut(j);
@@ -388,7 +417,7 @@ fn sensitivities(
         }
         // v₀ = Yᵀ b₀ as a matrix product (a running sum per column is a
         // chain of dependent additions; 1574 fibres: 3.72 → 3.58 ms)
-        let y_b0 = y.transpose() * Mat::from_fn(dim, 1, |d, _| rhs0[d]);
+        let y_b0 = yt * Mat::from_fn(dim, 1, |d, _| rhs0[d]);
         let v0 = (0..m).map(|i| v_attached[i] + y_b0[(i, 0)]).collect();
         (hv, v0, None)
     } else {

@@ -153,7 +153,12 @@ pub struct KktSolver {
     /// largest stored magnitude of the factorised values (residual scale)
     max_abs: f64,
     factorised: bool,
+    /// identifies the current factorisation, unique in the process
+    factorisation_id: u64,
 }
+
+/// The source of [`KktSolver::factorisation_id`].
+static NEXT_FACTORISATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 impl std::fmt::Debug for KktSolver {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -240,6 +245,7 @@ impl KktSolver {
             weight: 0.0,
             max_abs: 0.0,
             factorised: false,
+            factorisation_id: 0,
         };
         let a_position = |s: &KktSolver, r, c| s.position(r, c).expect("entry in pattern");
         solver.diagonal_positions = (0..n_u)
@@ -313,6 +319,17 @@ impl KktSolver {
             .map(|k| start + k)
     }
 
+    /// Identifies the current factorisation (unique in the process; 0
+    /// before the first): solutions kept under it stay valid while it is
+    /// unchanged.
+    pub fn factorisation_id(&self) -> u64 {
+        if self.factorised {
+            self.factorisation_id
+        } else {
+            0
+        }
+    }
+
     /// The stored values (A's permuted lower triangle in CSC order, then
     /// G's rows), for the caller to fill through [`Self::position`].
     /// Writing them invalidates the factorisation.
@@ -356,6 +373,8 @@ impl KktSolver {
                 e => e,
             })?;
         self.factorised = true;
+        self.factorisation_id =
+            NEXT_FACTORISATION.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         Ok(())
     }
 

@@ -178,6 +178,9 @@ pub struct SimulationSpec {
     /// Activation stiffening: an element's moduli scale by 1 + s·a, with a
     /// the largest activation of the bundles that occupy it (0 = off).
     pub activation_stiffening: f64,
+    /// Steps one step matrix serves (assembled and factorised at the first
+    /// of them, see [`crate::integrator`]); 1 = a fresh matrix every step.
+    pub matrix_reuse: u32,
 }
 
 impl Default for SimulationSpec {
@@ -190,6 +193,7 @@ impl Default for SimulationSpec {
             incompressibility: Incompressibility::Soft,
             post_stabilisation: true,
             activation_stiffening: 0.0,
+            matrix_reuse: 1,
         }
     }
 }

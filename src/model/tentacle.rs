@@ -215,6 +215,7 @@ pub fn tentacle() -> ModelFile {
             incompressibility: Incompressibility::Soft,
             post_stabilisation: true,
             activation_stiffening: 0.0,
+            matrix_reuse: 1,
         },
     }
 }

@@ -11,7 +11,7 @@ from tongue_scenarios import sample
 STEP = 0.01
 
 
-def run_r(name):
+def run_r(name, start_values=None):
     path = str(fmu_path(name))
     md = read_model_description(path)
     times = np.arange(0.0, 1.0 + STEP / 2, STEP)
@@ -25,7 +25,8 @@ def run_r(name):
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     with input_derivatives_fix():
         return simulate_fmu(path, stop_time=1.0, step_size=STEP, output_interval=STEP, input=sig,
-                            set_input_derivatives=True, output=outputs)
+                            set_input_derivatives=True, output=outputs,
+                            start_values=start_values or {})
 
 
 @pytest.mark.parametrize("name", ["tongue", "tongue_bilateral"])
@@ -40,3 +41,19 @@ def test_r_recruits_the_superior_longitudinal(name):
     assert group("TRANS") >= 0.1 * group("SL") and group("MH") >= 0.1 * group("SL")
     assert rms <= 1e-3
     assert np.all(r["qp_status"][1:] == 0)  # row 0 is before the first step
+
+
+def test_r_with_a_reused_step_matrix_tracks_like_the_default():
+    """matrix_reuse = 4 (each step matrix serves four steps) through the
+    FMU parameter: the same recruitment and tracking within 2% of the
+    default's (a fresh matrix every step)."""
+    fresh, reused = run_r("tongue"), run_r("tongue", {"matrix_reuse": 4})
+    rms = lambda r: float(np.sqrt(np.mean(r["tracking_error"] ** 2)))  # noqa: E731
+    acts = [n for n in fresh.dtype.names if n.startswith("activation.")]
+    da = max(float(np.max(np.abs(fresh[n] - reused[n]))) for n in acts)
+    print(f"/r/ matrix_reuse 4: RMS {rms(reused) * 1e3:.4f} mm against {rms(fresh) * 1e3:.4f} mm, "
+          f"max activation difference {da:.4f}")
+    assert rms(reused) <= 1.02 * rms(fresh)
+    assert da <= 0.05
+    mean = {n: float(np.mean(reused[n])) for n in acts}
+    assert max(mean, key=mean.get).startswith("activation.SL")

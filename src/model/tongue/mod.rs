@@ -315,6 +315,7 @@ impl Tongue {
                 incompressibility: Incompressibility::Hard,
                 post_stabilisation: true,
                 activation_stiffening: ACTIVATION_STIFFENING,
+                matrix_reuse: 1,
             },
         }
     }
