@@ -13,6 +13,12 @@
 //!   1574 per-fibre exciters (20 steps, the adjoint path with the pruned
 //!   forward substitution): within 2e-3 and 1e-5 m (measured 5.8e-4 and
 //!   1.3e-7 m). The step itself is always a refined solve.
+//! - Each step matrix reused for 4 steps (`matrix_reuse`) against a fresh
+//!   one every step: activations within 0.05, target points within 0.1 mm,
+//!   RMS tracking error at most 2% larger. Measured: tentacle 9.6e-3 /
+//!   1.9e-5 m (16 exciters), 1.4e-2 / 3.4e-6 m (276 fibres), the tracking
+//!   the same to 0.2%; tongue /r/ (40 steps) 2.6e-2 / 7.1e-5 m, tracking
+//!   0.434 against 0.432 mm, volume error 9.3e-9.
 
 use hydrostat_fmu::model::tongue::{models_dir, Tongue};
 use hydrostat_fmu::model::{tentacle, ExciterMode, Model};
