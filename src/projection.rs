@@ -155,9 +155,14 @@ impl VolumeProjection {
                 }
                 let x = &x[..nn];
                 let v = if iteration == 0 {
-                    element::volume_and_gradient(&el.quadrature, x, &mut grads[e][..nn])
+                    element::exact_volume_and_gradient(
+                        el.kind,
+                        &el.quadrature,
+                        x,
+                        &mut grads[e][..nn],
+                    )
                 } else {
-                    element::volume(&el.quadrature, x)
+                    element::exact_volume(el.kind, &el.quadrature, x)
                 };
                 g[e] = v - el.rest_volume;
                 worst = worst.max((g[e] / el.rest_volume).abs());

@@ -76,7 +76,7 @@ impl State {
             .iter()
             .map(|e| {
                 let x: Vec<_> = e.nodes.iter().map(|&n| self.q[n]).collect();
-                crate::element::volume(&e.quadrature, &x)
+                crate::element::exact_volume(e.kind, &e.quadrature, &x)
             })
             .collect()
     }

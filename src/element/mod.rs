@@ -33,7 +33,9 @@ mod volume;
 pub use embedding::natural_coordinates;
 pub use force::{internal_force, internal_force_and_volume};
 pub use quadrature::{rest_quadrature, DEGENERATE_RELATIVE_VOLUME};
-pub use volume::{volume, volume_and_gradient, volume_gradient};
+pub use volume::{
+    exact_volume, exact_volume_and_gradient, volume, volume_and_gradient, volume_gradient,
+};
 
 use nalgebra::{Matrix3, Vector3};
 

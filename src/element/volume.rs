@@ -6,8 +6,22 @@
 //! faced) trilinear hex; for the tet it is exact too.
 //!
 //! `∂V/∂x_a = Σ_q w_q cof(F_q) ∂N_a/∂X` (m^2), from `∂ det F/∂F = cof F`.
+//!
+//! **Closed form for the hex** ([`exact_volume`]): writing the trilinear
+//! map as `x(ξ) = c + ξ₁e₁ + ξ₂e₂ + ξ₃e₃ + ξ₂ξ₃h₁ + ξ₁ξ₃h₂ + ξ₁ξ₂h₃ +
+//! ξ₁ξ₂ξ₃h₄` (each vector `(1/8) Σ_a ±x_a`, the signs of the node's natural
+//! coordinates), `∫ det(∂x/∂ξ) dξ` over `[−1, 1]³` keeps only the products
+//! whose monomials are even in every `ξ_i`:
+//!
+//! ```text
+//!   V = 8 [e₁, e₂, e₃] + (8/3) ( [e₂, h₁, h₃] − [e₁, h₂, h₃] − [e₃, h₁, h₂] )
+//! ```
+//!
+//! ([a, b, c] = a·(b × c)): four triple products instead of eight 3×3
+//! determinants of deformation gradients, the same value to round-off (the
+//! projection evaluates volumes several times per step).
 
-use super::{deformation_gradient, QuadPoint};
+use super::{deformation_gradient, hex8, ElementKind, QuadPoint};
 use crate::material::cofactor;
 use nalgebra::Vector3;
 
@@ -16,6 +30,71 @@ pub fn volume(qps: &[QuadPoint], x: &[Vector3<f64>]) -> f64 {
     qps.iter()
         .map(|qp| qp.weight * deformation_gradient(qp, x).determinant())
         .sum()
+}
+
+/// The element's current volume, m³: the closed form for the hex (module
+/// doc), else [`volume`].
+pub fn exact_volume(kind: ElementKind, qps: &[QuadPoint], x: &[Vector3<f64>]) -> f64 {
+    match kind {
+        ElementKind::Hex8 => hex_volume(&hex_vectors(x)),
+        _ => volume(qps, x),
+    }
+}
+
+/// [`exact_volume`] and `∂V/∂x_a` (m², into `grad`, overwritten), the
+/// hex's from the derivatives of its closed form, else
+/// [`volume_and_gradient`].
+pub fn exact_volume_and_gradient(
+    kind: ElementKind,
+    qps: &[QuadPoint],
+    x: &[Vector3<f64>],
+    grad: &mut [Vector3<f64>],
+) -> f64 {
+    if kind != ElementKind::Hex8 {
+        return volume_and_gradient(qps, x, grad);
+    }
+    assert_eq!(grad.len(), 8, "exact_volume_and_gradient: grad length");
+    let v = hex_vectors(x);
+    let [e1, e2, e3, h1, h2, h3] = v;
+    let t = 8.0 / 3.0;
+    // ∂V/∂(e₁, e₂, e₃, h₁, h₂, h₃)
+    let d = [
+        e2.cross(&e3) * 8.0 - h2.cross(&h3) * t,
+        e3.cross(&e1) * 8.0 + h1.cross(&h3) * t,
+        e1.cross(&e2) * 8.0 - h1.cross(&h2) * t,
+        (h3.cross(&e2) - h2.cross(&e3)) * t,
+        (e1.cross(&h3) - e3.cross(&h1)) * t,
+        (e2.cross(&h1) - e1.cross(&h2)) * t,
+    ];
+    for (g, n) in grad.iter_mut().zip(&hex8::NODES) {
+        let sign = hex_signs(n);
+        *g = d.iter().zip(sign).map(|(dk, s)| dk * (0.125 * s)).sum();
+    }
+    hex_volume(&v)
+}
+
+/// The closed form of the module doc from (e₁, e₂, e₃, h₁, h₂, h₃), m³.
+fn hex_volume([e1, e2, e3, h1, h2, h3]: &[Vector3<f64>; 6]) -> f64 {
+    8.0 * e1.dot(&e2.cross(e3))
+        + (8.0 / 3.0) * (e2.dot(&h1.cross(h3)) - e1.dot(&h2.cross(h3)) - e3.dot(&h1.cross(h2)))
+}
+
+/// The signs of (e₁, e₂, e₃, h₁, h₂, h₃) for a node at natural
+/// coordinates `n` (module doc).
+fn hex_signs(n: &[f64; 3]) -> [f64; 6] {
+    [n[0], n[1], n[2], n[1] * n[2], n[0] * n[2], n[0] * n[1]]
+}
+
+/// (e₁, e₂, e₃, h₁, h₂, h₃) of a hex's current nodes (module doc), m.
+fn hex_vectors(x: &[Vector3<f64>]) -> [Vector3<f64>; 6] {
+    assert_eq!(x.len(), 8, "a hex has 8 nodes");
+    let mut v = [Vector3::zeros(); 6];
+    for (xa, n) in x.iter().zip(&hex8::NODES) {
+        for (vk, s) in v.iter_mut().zip(hex_signs(n)) {
+            *vk += xa * (0.125 * s);
+        }
+    }
+    v
 }
 
 /// `∂V/∂x_a` (m^2) written into `grad` (overwritten, length = node count).
@@ -106,6 +185,27 @@ mod tests {
         }
         let v2 = volume(&qps, &x);
         assert!((v2 - v3).abs() < 1e-13 * v3.abs(), "{v2} vs {v3}");
+    }
+
+    #[test]
+    fn closed_form_hex_volume_and_gradient_match_the_quadrature() {
+        let mut rng = Rng::new(44);
+        for _ in 0..20 {
+            let rest = distorted_hex(&mut rng, 0.2);
+            let qps = rest_quadrature(ElementKind::Hex8, &rest).unwrap();
+            let x = deformed(&mut rng, &rest, 0.2);
+            let v = volume(&qps, &x);
+            assert!((exact_volume(ElementKind::Hex8, &qps, &x) - v).abs() <= 1e-14 * v);
+            let mut g = vec![Vector3::zeros(); 8];
+            let mut g_exact = vec![Vector3::zeros(); 8];
+            volume_gradient(&qps, &x, &mut g);
+            let ve = exact_volume_and_gradient(ElementKind::Hex8, &qps, &x, &mut g_exact);
+            assert!((ve - v).abs() <= 1e-14 * v);
+            let scale = g.iter().map(|ga| ga.amax()).fold(0.0, f64::max);
+            for (a, b) in g.iter().zip(&g_exact) {
+                assert!((a - b).amax() <= 1e-14 * scale, "{a} vs {b}");
+            }
+        }
     }
 
     #[test]
