@@ -15,7 +15,10 @@
 //! correction, ~1e-4 relative, so each iteration still gains about four
 //! orders). S is sparse (elements that share a free node), symmetric
 //! positive definite, with a pattern fixed per model: its symbolic
-//! Cholesky analysis is done once, its numeric one once per projection, and
+//! Cholesky analysis (the supernodal LLᵀ of [`crate::kkt`], S stored in the
+//! AMD order so a factorisation never permutes it: measured on the tongue,
+//! projection 1.28 → 1.17 ms per step) is done once, its numeric one once
+//! per projection, and
 //! later iterations evaluate the volumes only (measured on the tongue: a
 //! second factorisation would cost 0.76 ms per step; the gradients of the
 //! later iterations cost about 0.1 ms). It stops when every element's
@@ -25,15 +28,10 @@
 #![forbid(unsafe_code)]
 
 use crate::element;
+use crate::kkt::factor::Factor;
 use crate::model::Model;
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
-    SymmetricOrdering,
-};
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
-use faer::{MatMut, Par, Side};
+use faer::MatMut;
 use nalgebra::Vector3;
 
 /// Relative element volume error below which no projection is done: 1e-8,
@@ -54,14 +52,17 @@ struct Coupling {
     inv_mass: f64,
 }
 
-/// The fixed pattern of S and its factorisation workspace.
+/// The fixed pattern of S and its factorisation (the supernodal LLᵀ of
+/// [`crate::kkt`], S stored as its lower triangle in the AMD order).
 pub struct VolumeProjection {
     pattern: SymbolicSparseColMat<usize>,
-    symbolic: SymbolicCholesky<usize>,
+    factor: Factor,
+    /// the AMD order: new index → element
+    perm: Vec<usize>,
     couplings: Vec<Coupling>,
     values: Vec<f64>,
-    l_values: Vec<f64>,
-    mem: MemBuffer,
+    /// per element, ∂V/∂x of its nodes at the projection's start
+    grads: Vec<[Vector3<f64>; element::MAX_NODES]>,
 }
 
 impl VolumeProjection {
@@ -89,16 +90,12 @@ impl VolumeProjection {
                 }
             }
         }
-        let (pattern, _) = SymbolicSparseColMat::try_new_from_indices(n_e, n_e, &pairs)
-            .map_err(|e| format!("projection pattern: {e:?}"))?;
-        let symbolic = factorize_symbolic_cholesky(
-            pattern.as_ref(),
-            Side::Upper,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(|e| format!("projection analysis: {e:?}"))?;
-        let position = |r: usize, c: usize| {
+        let analysis =
+            Factor::analyse(n_e, &pairs).map_err(|e| format!("projection analysis: {e}"))?;
+        let (pattern, perm_inv) = (&analysis.pattern, &analysis.perm_inv);
+        let position = |e: usize, f: usize| {
+            let (a, b) = (perm_inv[e], perm_inv[f]);
+            let (r, c) = (a.max(b), a.min(b));
             let (start, end) = (pattern.col_ptr()[c], pattern.col_ptr()[c + 1]);
             start
                 + pattern.row_idx()[start..end]
@@ -123,27 +120,32 @@ impl VolumeProjection {
                 }
             }
         }
-        let mem = MemBuffer::new(
-            symbolic
-                .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
-                .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)),
-        );
         Ok(VolumeProjection {
-            values: vec![0.0; pattern.row_idx().len()],
-            l_values: vec![0.0; symbolic.len_val()],
-            pattern,
-            symbolic,
+            values: vec![0.0; analysis.pattern.row_idx().len()],
+            grads: vec![[Vector3::zeros(); element::MAX_NODES]; n_e],
+            pattern: analysis.pattern,
+            factor: analysis.factor,
+            perm: analysis.perm,
             couplings,
-            mem,
         })
     }
 
     /// Projects q onto the volume constraints; returns the largest relative
     /// element volume error left.
     pub fn project(&mut self, model: &Model, q: &mut [Vector3<f64>]) -> f64 {
+        let mut grads = std::mem::take(&mut self.grads);
+        let worst = self.iterate(model, q, &mut grads);
+        self.grads = grads;
+        worst
+    }
+
+    fn iterate(
+        &mut self,
+        model: &Model,
+        q: &mut [Vector3<f64>],
+        grads: &mut [[Vector3<f64>; element::MAX_NODES]],
+    ) -> f64 {
         let n_e = model.elements.len();
-        let mut grads: Vec<[Vector3<f64>; element::MAX_NODES]> =
-            vec![[Vector3::zeros(); element::MAX_NODES]; n_e];
         let mut g = vec![0.0; n_e];
         for iteration in 0..=MAX_ITERATIONS {
             let mut worst: f64 = 0.0;
@@ -202,34 +204,21 @@ impl VolumeProjection {
             .fold(0.0f64, |m, v| m.max(v.abs()))
             .max(f64::MIN_POSITIVE);
         let matrix = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
-        let regularization = LltRegularization {
-            dynamic_regularization_delta: 1e-12 * scale,
-            dynamic_regularization_epsilon: 1e-14 * scale,
-        };
-        self.symbolic
-            .factorize_numeric_llt(
-                &mut self.l_values,
-                matrix,
-                Side::Upper,
-                regularization,
-                Par::Seq,
-                MemStack::new(&mut self.mem),
-                Default::default(),
-            )
-            .map_err(|_| ())?;
-        Ok(())
+        self.factor
+            .factorise(matrix, 1e-12 * scale, 1e-14 * scale)
+            .map_err(|_| ())
     }
 
-    /// Solves with the factor of the last [`Self::factorise`].
+    /// Solves with the factor of the last [`Self::factorise`] (one value
+    /// per element).
     fn solve(&mut self, rhs: &mut [f64]) -> Result<(), ()> {
-        let llt = LltRef::new(&self.symbolic, &self.l_values);
-        let n = rhs.len();
-        llt.solve_in_place_with_conj(
-            faer::Conj::No,
-            MatMut::from_column_major_slice_mut(rhs, n, 1),
-            Par::Seq,
-            MemStack::new(&mut self.mem),
-        );
+        let mut x: Vec<f64> = self.perm.iter().map(|&e| rhs[e]).collect();
+        let n = x.len();
+        self.factor
+            .solve(MatMut::from_column_major_slice_mut(&mut x, n, 1), None);
+        for (&e, v) in self.perm.iter().zip(&x) {
+            rhs[e] = *v;
+        }
         if rhs.iter().all(|v| v.is_finite()) {
             Ok(())
         } else {

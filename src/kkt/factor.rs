@@ -46,18 +46,18 @@ use faer::{Accum, Mat, MatMut, Par, Side};
 const SUPERNODE_RELAX: &[(usize, f64)] = &[(8, 1.0), (32, 0.8), (96, 0.2), (usize::MAX, 0.1)];
 
 /// What [`Factor::analyse`] finds for a pattern.
-pub(super) struct Analysis {
-    pub(super) factor: Factor,
+pub(crate) struct Analysis {
+    pub(crate) factor: Factor,
     /// the pattern's lower triangle in the AMD order (the form the numeric
     /// factorisation reads)
-    pub(super) pattern: SymbolicSparseColMat<usize>,
+    pub(crate) pattern: SymbolicSparseColMat<usize>,
     /// the AMD order: new index → original, and original → new
-    pub(super) perm: Vec<usize>,
-    pub(super) perm_inv: Vec<usize>,
+    pub(crate) perm: Vec<usize>,
+    pub(crate) perm_inv: Vec<usize>,
 }
 
 /// The factor's structure, its numeric values and workspace.
-pub(super) struct Factor {
+pub(crate) struct Factor {
     symbolic: SymbolicCholesky<usize>,
     l_values: Vec<f64>,
     /// the supernode of each stored unknown, and each supernode's parent in
@@ -70,7 +70,7 @@ pub(super) struct Factor {
 impl Factor {
     /// The analysis of the n × n symmetric pattern given as upper-triangle
     /// pairs.
-    pub(super) fn analyse(n: usize, pairs: &[Pair<usize, usize>]) -> Result<Analysis, KktError> {
+    pub(crate) fn analyse(n: usize, pairs: &[Pair<usize, usize>]) -> Result<Analysis, KktError> {
         let (pattern, symbolic, perm, perm_inv) = analyse_in_amd_order(n, pairs)?;
         let (supernode_of, supernode_parent) = supernode_tree(&symbolic)?;
         let factor = Factor {
@@ -91,14 +91,14 @@ impl Factor {
     }
 
     /// Stored entries of L.
-    pub(super) fn nnz(&self) -> usize {
+    pub(crate) fn nnz(&self) -> usize {
         self.l_values.len()
     }
 
     /// Factorises the matrix whose lower triangle (in the stored order) is
     /// `matrix`, with pivots below `epsilon` replaced by `delta`. A
     /// [`KktError::ZeroPivot`] names the stored index.
-    pub(super) fn factorise(
+    pub(crate) fn factorise(
         &mut self,
         matrix: SparseColMatRef<'_, usize, f64>,
         delta: f64,
@@ -131,7 +131,7 @@ impl Factor {
     /// from the stored unknowns `support` to the roots: the only ones a
     /// forward substitution of a right-hand side that vanishes outside
     /// `support` reaches.
-    pub(super) fn paths(&self, support: impl IntoIterator<Item = usize>) -> Vec<usize> {
+    pub(crate) fn paths(&self, support: impl IntoIterator<Item = usize>) -> Vec<usize> {
         let mut on_path = vec![false; self.supernode_parent.len()];
         for k in support {
             let mut s = self.supernode_of[k];
@@ -146,7 +146,7 @@ impl Factor {
     /// A_w⁻¹ x in the stored order with the supernodal factor L Lᵀ:
     /// forward substitution (over `forward` only, if given), then backward
     /// substitution, each supernode a dense triangular solve and product.
-    pub(super) fn solve(&self, mut x: MatMut<'_, f64>, forward: Option<&[usize]>) {
+    pub(crate) fn solve(&self, mut x: MatMut<'_, f64>, forward: Option<&[usize]>) {
         let SymbolicCholeskyRaw::Supernodal(symbolic) = self.symbolic.raw() else {
             unreachable!("the analysis is forced supernodal")
         };

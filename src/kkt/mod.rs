@@ -48,7 +48,7 @@
 
 #![forbid(unsafe_code)]
 
-mod factor;
+pub(crate) mod factor;
 
 use factor::Factor;
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
