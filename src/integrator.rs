@@ -220,14 +220,7 @@ impl Integrator {
         self.assembly
             .attachment
             .prescribe(model, &state.q, &end, self.params.h);
-        let reuse = self.params.matrix_reuse.max(1);
-        let lagged = state.linearisation.as_ref().filter(|l| {
-            !self.force_fresh
-                && l.age < reuse
-                && l.q.len() == state.q.len()
-                && l.activation.len() == state.activation.len()
-                && activation_drift(&state.activation, &l.activation) <= MAX_ACTIVATION_DRIFT
-        });
+        let lagged = self.reusable(state);
         self.force_fresh = false;
         self.fresh = lagged.is_none();
         let Some(l) = lagged else {
@@ -235,7 +228,7 @@ impl Integrator {
             self.assembly.assemble(model, state, &self.params, true);
             self.factorise()?;
             self.timings.assembly = t0.elapsed().as_secs_f64() - self.timings.factorisation;
-            self.matrix_at = (reuse > 1).then(|| MatrixKey {
+            self.matrix_at = (self.params.matrix_reuse > 1).then(|| MatrixKey {
                 q: state.q.clone(),
                 activation: state.activation.clone(),
                 params: self.params.clone(),
@@ -262,6 +255,19 @@ impl Integrator {
         self.assembly.assemble(model, state, &self.params, false);
         self.timings.assembly = t0.elapsed().as_secs_f64() - self.timings.factorisation;
         Ok(())
+    }
+
+    /// The state's linearisation if the coming step may reuse its matrix:
+    /// fewer than `matrix_reuse` steps old, activations within
+    /// [`MAX_ACTIVATION_DRIFT`], no fresh matrix forced.
+    fn reusable<'a>(&self, state: &'a State) -> Option<&'a Linearisation> {
+        state.linearisation.as_ref().filter(|l| {
+            !self.force_fresh
+                && l.age < self.params.matrix_reuse
+                && l.q.len() == state.q.len()
+                && l.activation.len() == state.activation.len()
+                && activation_drift(&state.activation, &l.activation) <= MAX_ACTIVATION_DRIFT
+        })
     }
 
     fn factorise(&mut self) -> Result<(), StepError> {

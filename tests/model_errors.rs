@@ -112,3 +112,9 @@ fn bad_json_and_wrong_tag_are_refused() {
     let truncated = &tentacle::tentacle().to_json()[..5000];
     assert!(Model::from_json(truncated, ExciterMode::File).is_err());
 }
+
+#[test]
+fn zero_matrix_reuse_is_refused() {
+    let msg = error_of(|f| f.simulation.matrix_reuse = 0);
+    assert_has(&msg, &["simulation", "matrix_reuse must be at least 1"]);
+}

@@ -583,6 +583,12 @@ fn validate_simulation(s: &SimulationSpec) -> Result<(), ModelError> {
     if !s.gravity.iter().all(|g| g.is_finite()) {
         return err(item, format!("gravity is not finite: {:?}", s.gravity));
     }
+    if s.matrix_reuse == 0 {
+        return err(
+            item,
+            "matrix_reuse must be at least 1 (a step matrix serves at least its own step)",
+        );
+    }
     Ok(())
 }
 
