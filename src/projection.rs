@@ -28,7 +28,7 @@
 #![forbid(unsafe_code)]
 
 use crate::element;
-use crate::kkt::factor::Factor;
+use crate::kkt::factor::{stored_position, Factor};
 use crate::model::Model;
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
 use faer::MatMut;
@@ -92,15 +92,8 @@ impl VolumeProjection {
         }
         let analysis =
             Factor::analyse(n_e, &pairs).map_err(|e| format!("projection analysis: {e}"))?;
-        let (pattern, perm_inv) = (&analysis.pattern, &analysis.perm_inv);
         let position = |e: usize, f: usize| {
-            let (a, b) = (perm_inv[e], perm_inv[f]);
-            let (r, c) = (a.max(b), a.min(b));
-            let (start, end) = (pattern.col_ptr()[c], pattern.col_ptr()[c + 1]);
-            start
-                + pattern.row_idx()[start..end]
-                    .binary_search(&r)
-                    .expect("entry in pattern")
+            stored_position(&analysis.pattern, &analysis.perm_inv, e, f).expect("entry in pattern")
         };
         let mut couplings = Vec::new();
         for (n, inc) in incident.iter().enumerate() {

@@ -209,6 +209,24 @@ impl Factor {
     }
 }
 
+/// The stored index of entry (`row`, `col`) (original numbering, either
+/// triangle) of a lower-triangle `pattern` in the order `perm_inv`
+/// (original → new), if it is in the pattern.
+pub(crate) fn stored_position(
+    pattern: &SymbolicSparseColMat<usize>,
+    perm_inv: &[usize],
+    row: usize,
+    col: usize,
+) -> Option<usize> {
+    let (a, b) = (perm_inv[row], perm_inv[col]);
+    let (r, c) = (a.max(b), a.min(b));
+    let (start, end) = (pattern.col_ptr()[c], pattern.col_ptr()[c + 1]);
+    pattern.row_idx()[start..end]
+        .binary_search(&r)
+        .ok()
+        .map(|k| start + k)
+}
+
 /// Column `j` of a column-major matrix as a slice.
 fn column(x: MatMut<'_, f64>, j: usize) -> &mut [f64] {
     x.col_mut(j)

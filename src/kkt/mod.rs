@@ -309,14 +309,7 @@ impl KktSolver {
                 .ok()
                 .map(|k| self.nnz_a() + start + k);
         }
-        let (a, b) = (self.perm_inv[row], self.perm_inv[col]);
-        let (r, c) = (a.max(b), a.min(b));
-        let start = self.pattern.col_ptr()[c];
-        let end = self.pattern.col_ptr()[c + 1];
-        self.pattern.row_idx()[start..end]
-            .binary_search(&r)
-            .ok()
-            .map(|k| start + k)
+        factor::stored_position(&self.pattern, &self.perm_inv, row, col)
     }
 
     /// Identifies the current factorisation (unique in the process; 0
