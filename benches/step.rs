@@ -11,7 +11,9 @@
 //! The "reuse 4" rows reuse each step matrix for 4 steps
 //! (`StepParams::matrix_reuse`): their steps are unequal (one in four
 //! factorises), so every figure of those rows is a mean, and so is the
-//! ratio's denominator (a quarter of a factorisation per step).
+//! ratio's denominator (a quarter of a factorisation per step). The
+//! "2 threads" rows run the element loop of assembly on two threads
+//! (`StepParams::threads`); every other row runs on one core.
 //!
 //! `cargo bench --bench step memory` (not in the default run: about a
 //! minute) steps the tentacle inverse (16 exciters, elongation-plus-bending
@@ -31,6 +33,9 @@ use std::time::Instant;
 /// The step-matrix reuse of the "reused" rows, and their label.
 const REUSE: u32 = 4;
 const REUSED: &str = "dense-qp reuse 4 (means)";
+/// The assembly threads of the "threads" rows, and their label.
+const THREADS: u32 = 2;
+const THREADED: &str = "dense-qp 2 threads";
 
 type Targets = dyn Fn(f64) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
 
@@ -63,6 +68,8 @@ struct Case<'a> {
     hard: Option<bool>,
     /// `StepParams::matrix_reuse` (None: the model's)
     reuse: Option<u32>,
+    /// `StepParams::threads`
+    threads: u32,
 }
 
 fn bench(c: Case, targets: &Targets) {
@@ -82,6 +89,7 @@ fn bench(c: Case, targets: &Targets) {
     if let Some(reuse) = c.reuse {
         sim.integrator.params.matrix_reuse = reuse;
     }
+    sim.integrator.params.threads = c.threads;
     sim.controller.params.backend = c.backend;
     sim.mode = if c.inverse {
         Mode::Inverse
@@ -149,6 +157,7 @@ fn tentacle_cases() {
             backend,
             hard: Some(hard),
             reuse: None,
+            threads: 1,
         };
         if mode == ExciterMode::File {
             bench(
@@ -179,6 +188,13 @@ fn tentacle_cases() {
             },
             &targets,
         );
+        bench(
+            Case {
+                threads: THREADS,
+                ..case(l(THREADED), true, QpBackend::Dense, false)
+            },
+            &targets,
+        );
     }
 }
 
@@ -200,6 +216,7 @@ fn tongue_cases() {
             backend,
             hard: None,
             reuse: None,
+            threads: 1,
         };
         if tag == "21 muscles" {
             bench(case("tongue forward", false, QpBackend::Dense), &targets);
@@ -212,6 +229,15 @@ fn tongue_cases() {
         bench(
             Case {
                 reuse: Some(REUSE),
+                ..case(label, true, QpBackend::Dense)
+            },
+            &targets,
+        );
+        let label: &'static str =
+            Box::leak(format!("tongue inverse {tag} {THREADED}").into_boxed_str());
+        bench(
+            Case {
+                threads: THREADS,
                 ..case(label, true, QpBackend::Dense)
             },
             &targets,
@@ -250,7 +276,7 @@ fn main() {
         .filter(|a| !a.starts_with('-'))
         .collect();
     let run = |name: &str| only.is_empty() || only.iter().any(|o| o == name);
-    println!("hydrostat-fmu step benchmark (median over 100 steps of 10 ms, one core)");
+    println!("hydrostat-fmu step benchmark (median over 100 steps of 10 ms, one core unless a row says threads)");
     if run("tentacle") {
         tentacle_cases();
     }

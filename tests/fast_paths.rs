@@ -19,6 +19,9 @@
 //!   1.9e-5 m (16 exciters), 1.4e-2 / 3.4e-6 m (276 fibres), the tracking
 //!   the same to 0.2%; tongue /r/ (40 steps) 2.6e-2 / 7.1e-5 m, tracking
 //!   0.434 against 0.432 mm, volume error 9.3e-9.
+//! - The element loop of assembly on two threads against one (the sums in
+//!   another order): tongue /r/ (40 steps) activations within 1e-6,
+//!   markers within 1e-9 m (measured 5.3e-12 and 4.5e-14 m).
 
 use hydrostat_fmu::model::tongue::{models_dir, Tongue};
 use hydrostat_fmu::model::{tentacle, ExciterMode, Model};
@@ -177,4 +180,20 @@ fn reused_step_matrices_track_like_fresh_ones_on_the_tongue() {
     );
     assert_tracks_as_well(&fast, &reference, 0.02);
     assert!(fast.max_volume_error() <= 1e-6);
+}
+
+/// The element loop on two threads against one.
+fn threads(sim: &mut Simulation, fast: bool) {
+    sim.integrator.params.threads = if fast { 2 } else { 1 };
+}
+
+#[test]
+fn two_assembly_threads_track_like_one_on_the_tongue() {
+    compare_tongue(
+        ExciterMode::File,
+        40,
+        "tongue /r/ 21 muscles, 2 threads vs 1",
+        &threads,
+        (1e-6, 1e-9),
+    );
 }

@@ -93,2657 +93,2660 @@
       <Integer start="1" min="1"/>
     </ScalarVariable>
     <!-- 16 -->
+    <ScalarVariable name="threads" valueReference="16" description="Threads the element loop of assembly runs on: 1 = the calling thread only; T &gt; 1 = up to T, one per 128 elements at least (the tongue, 740 elements: two threads take 1.1-1.9 ms off a 15 ms step; the tentacle, 63 elements, stays on one)" causality="parameter" variability="tunable" initial="exact">
+      <Integer start="1" min="1"/>
+    </ScalarVariable>
+    <!-- 17 -->
     <ScalarVariable name="target[1].x" valueReference="1000000" description="Target x position of point 1 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 17 -->
+    <!-- 18 -->
     <ScalarVariable name="target[1].y" valueReference="1000001" description="Target y position of point 1 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 18 -->
+    <!-- 19 -->
     <ScalarVariable name="target[1].z" valueReference="1000002" description="Target z position of point 1 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 19 -->
+    <!-- 20 -->
     <ScalarVariable name="target[2].x" valueReference="1000003" description="Target x position of point 2 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 20 -->
+    <!-- 21 -->
     <ScalarVariable name="target[2].y" valueReference="1000004" description="Target y position of point 2 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 21 -->
+    <!-- 22 -->
     <ScalarVariable name="target[2].z" valueReference="1000005" description="Target z position of point 2 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 22 -->
+    <!-- 23 -->
     <ScalarVariable name="target[3].x" valueReference="1000006" description="Target x position of point 3 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 23 -->
+    <!-- 24 -->
     <ScalarVariable name="target[3].y" valueReference="1000007" description="Target y position of point 3 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 24 -->
+    <!-- 25 -->
     <ScalarVariable name="target[3].z" valueReference="1000008" description="Target z position of point 3 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 25 -->
+    <!-- 26 -->
     <ScalarVariable name="target[4].x" valueReference="1000009" description="Target x position of point 4 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 26 -->
+    <!-- 27 -->
     <ScalarVariable name="target[4].y" valueReference="1000010" description="Target y position of point 4 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 27 -->
+    <!-- 28 -->
     <ScalarVariable name="target[4].z" valueReference="1000011" description="Target z position of point 4 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 28 -->
+    <!-- 29 -->
     <ScalarVariable name="target[5].x" valueReference="1000012" description="Target x position of point 5 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 29 -->
+    <!-- 30 -->
     <ScalarVariable name="target[5].y" valueReference="1000013" description="Target y position of point 5 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 30 -->
+    <!-- 31 -->
     <ScalarVariable name="target[5].z" valueReference="1000014" description="Target z position of point 5 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 31 -->
+    <!-- 32 -->
     <ScalarVariable name="target[6].x" valueReference="1000015" description="Target x position of point 6 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 32 -->
+    <!-- 33 -->
     <ScalarVariable name="target[6].y" valueReference="1000016" description="Target y position of point 6 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 33 -->
+    <!-- 34 -->
     <ScalarVariable name="target[6].z" valueReference="1000017" description="Target z position of point 6 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 34 -->
+    <!-- 35 -->
     <ScalarVariable name="target[7].x" valueReference="1000018" description="Target x position of point 7 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 35 -->
+    <!-- 36 -->
     <ScalarVariable name="target[7].y" valueReference="1000019" description="Target y position of point 7 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 36 -->
+    <!-- 37 -->
     <ScalarVariable name="target[7].z" valueReference="1000020" description="Target z position of point 7 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 37 -->
+    <!-- 38 -->
     <ScalarVariable name="target[8].x" valueReference="1000021" description="Target x position of point 8 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 38 -->
+    <!-- 39 -->
     <ScalarVariable name="target[8].y" valueReference="1000022" description="Target y position of point 8 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 39 -->
+    <!-- 40 -->
     <ScalarVariable name="target[8].z" valueReference="1000023" description="Target z position of point 8 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 40 -->
+    <!-- 41 -->
     <ScalarVariable name="target[9].x" valueReference="1000024" description="Target x position of point 9 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 41 -->
+    <!-- 42 -->
     <ScalarVariable name="target[9].y" valueReference="1000025" description="Target y position of point 9 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 42 -->
+    <!-- 43 -->
     <ScalarVariable name="target[9].z" valueReference="1000026" description="Target z position of point 9 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 43 -->
+    <!-- 44 -->
     <ScalarVariable name="target[10].x" valueReference="1000027" description="Target x position of point 10 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 44 -->
+    <!-- 45 -->
     <ScalarVariable name="target[10].y" valueReference="1000028" description="Target y position of point 10 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 45 -->
+    <!-- 46 -->
     <ScalarVariable name="target[10].z" valueReference="1000029" description="Target z position of point 10 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 46 -->
+    <!-- 47 -->
     <ScalarVariable name="target[11].x" valueReference="1000030" description="Target x position of point 11 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 47 -->
+    <!-- 48 -->
     <ScalarVariable name="target[11].y" valueReference="1000031" description="Target y position of point 11 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 48 -->
+    <!-- 49 -->
     <ScalarVariable name="target[11].z" valueReference="1000032" description="Target z position of point 11 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 49 -->
+    <!-- 50 -->
     <ScalarVariable name="target[12].x" valueReference="1000033" description="Target x position of point 12 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 50 -->
+    <!-- 51 -->
     <ScalarVariable name="target[12].y" valueReference="1000034" description="Target y position of point 12 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 51 -->
+    <!-- 52 -->
     <ScalarVariable name="target[12].z" valueReference="1000035" description="Target z position of point 12 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 52 -->
+    <!-- 53 -->
     <ScalarVariable name="target[13].x" valueReference="1000036" description="Target x position of point 13 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 53 -->
+    <!-- 54 -->
     <ScalarVariable name="target[13].y" valueReference="1000037" description="Target y position of point 13 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 54 -->
+    <!-- 55 -->
     <ScalarVariable name="target[13].z" valueReference="1000038" description="Target z position of point 13 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 55 -->
+    <!-- 56 -->
     <ScalarVariable name="target[14].x" valueReference="1000039" description="Target x position of point 14 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 56 -->
+    <!-- 57 -->
     <ScalarVariable name="target[14].y" valueReference="1000040" description="Target y position of point 14 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 57 -->
+    <!-- 58 -->
     <ScalarVariable name="target[14].z" valueReference="1000041" description="Target z position of point 14 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 58 -->
+    <!-- 59 -->
     <ScalarVariable name="target[15].x" valueReference="1000042" description="Target x position of point 15 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 59 -->
+    <!-- 60 -->
     <ScalarVariable name="target[15].y" valueReference="1000043" description="Target y position of point 15 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 60 -->
+    <!-- 61 -->
     <ScalarVariable name="target[15].z" valueReference="1000044" description="Target z position of point 15 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 61 -->
+    <!-- 62 -->
     <ScalarVariable name="target[16].x" valueReference="1000045" description="Target x position of point 16 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 62 -->
+    <!-- 63 -->
     <ScalarVariable name="target[16].y" valueReference="1000046" description="Target y position of point 16 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 63 -->
+    <!-- 64 -->
     <ScalarVariable name="target[16].z" valueReference="1000047" description="Target z position of point 16 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 64 -->
+    <!-- 65 -->
     <ScalarVariable name="excitation.long_ia[1]" valueReference="3000000" description="Excitation of exciter &quot;long_ia.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 65 -->
+    <!-- 66 -->
     <ScalarVariable name="excitation.long_ia[2]" valueReference="3000001" description="Excitation of exciter &quot;long_ia.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 66 -->
+    <!-- 67 -->
     <ScalarVariable name="excitation.long_im[1]" valueReference="3000002" description="Excitation of exciter &quot;long_im.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 67 -->
+    <!-- 68 -->
     <ScalarVariable name="excitation.long_im[2]" valueReference="3000003" description="Excitation of exciter &quot;long_im.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 68 -->
+    <!-- 69 -->
     <ScalarVariable name="excitation.long_im[3]" valueReference="3000004" description="Excitation of exciter &quot;long_im.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 69 -->
+    <!-- 70 -->
     <ScalarVariable name="excitation.long_ip[1]" valueReference="3000005" description="Excitation of exciter &quot;long_ip.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 70 -->
+    <!-- 71 -->
     <ScalarVariable name="excitation.long_ip[2]" valueReference="3000006" description="Excitation of exciter &quot;long_ip.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 71 -->
+    <!-- 72 -->
     <ScalarVariable name="excitation.long_la[1]" valueReference="3000007" description="Excitation of exciter &quot;long_la.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 72 -->
+    <!-- 73 -->
     <ScalarVariable name="excitation.long_la[2]" valueReference="3000008" description="Excitation of exciter &quot;long_la.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 73 -->
+    <!-- 74 -->
     <ScalarVariable name="excitation.long_lm[1]" valueReference="3000009" description="Excitation of exciter &quot;long_lm.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 74 -->
+    <!-- 75 -->
     <ScalarVariable name="excitation.long_lm[2]" valueReference="3000010" description="Excitation of exciter &quot;long_lm.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 75 -->
+    <!-- 76 -->
     <ScalarVariable name="excitation.long_lm[3]" valueReference="3000011" description="Excitation of exciter &quot;long_lm.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 76 -->
+    <!-- 77 -->
     <ScalarVariable name="excitation.long_lp[1]" valueReference="3000012" description="Excitation of exciter &quot;long_lp.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 77 -->
+    <!-- 78 -->
     <ScalarVariable name="excitation.long_lp[2]" valueReference="3000013" description="Excitation of exciter &quot;long_lp.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 78 -->
+    <!-- 79 -->
     <ScalarVariable name="excitation.long_la[3]" valueReference="3000014" description="Excitation of exciter &quot;long_la.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 79 -->
+    <!-- 80 -->
     <ScalarVariable name="excitation.long_la[4]" valueReference="3000015" description="Excitation of exciter &quot;long_la.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 80 -->
+    <!-- 81 -->
     <ScalarVariable name="excitation.long_lm[4]" valueReference="3000016" description="Excitation of exciter &quot;long_lm.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 81 -->
+    <!-- 82 -->
     <ScalarVariable name="excitation.long_lm[5]" valueReference="3000017" description="Excitation of exciter &quot;long_lm.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 82 -->
+    <!-- 83 -->
     <ScalarVariable name="excitation.long_lm[6]" valueReference="3000018" description="Excitation of exciter &quot;long_lm.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 83 -->
+    <!-- 84 -->
     <ScalarVariable name="excitation.long_lp[3]" valueReference="3000019" description="Excitation of exciter &quot;long_lp.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 84 -->
+    <!-- 85 -->
     <ScalarVariable name="excitation.long_lp[4]" valueReference="3000020" description="Excitation of exciter &quot;long_lp.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 85 -->
+    <!-- 86 -->
     <ScalarVariable name="excitation.long_sa[1]" valueReference="3000021" description="Excitation of exciter &quot;long_sa.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 86 -->
+    <!-- 87 -->
     <ScalarVariable name="excitation.long_sa[2]" valueReference="3000022" description="Excitation of exciter &quot;long_sa.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 87 -->
+    <!-- 88 -->
     <ScalarVariable name="excitation.long_sm[1]" valueReference="3000023" description="Excitation of exciter &quot;long_sm.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 88 -->
+    <!-- 89 -->
     <ScalarVariable name="excitation.long_sm[2]" valueReference="3000024" description="Excitation of exciter &quot;long_sm.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 89 -->
+    <!-- 90 -->
     <ScalarVariable name="excitation.long_sm[3]" valueReference="3000025" description="Excitation of exciter &quot;long_sm.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 90 -->
+    <!-- 91 -->
     <ScalarVariable name="excitation.long_sp[1]" valueReference="3000026" description="Excitation of exciter &quot;long_sp.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 91 -->
+    <!-- 92 -->
     <ScalarVariable name="excitation.long_sp[2]" valueReference="3000027" description="Excitation of exciter &quot;long_sp.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 92 -->
+    <!-- 93 -->
     <ScalarVariable name="excitation.long_ia[3]" valueReference="3000028" description="Excitation of exciter &quot;long_ia.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 93 -->
+    <!-- 94 -->
     <ScalarVariable name="excitation.long_ia[4]" valueReference="3000029" description="Excitation of exciter &quot;long_ia.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 94 -->
+    <!-- 95 -->
     <ScalarVariable name="excitation.long_im[4]" valueReference="3000030" description="Excitation of exciter &quot;long_im.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 95 -->
+    <!-- 96 -->
     <ScalarVariable name="excitation.long_im[5]" valueReference="3000031" description="Excitation of exciter &quot;long_im.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 96 -->
+    <!-- 97 -->
     <ScalarVariable name="excitation.long_im[6]" valueReference="3000032" description="Excitation of exciter &quot;long_im.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 97 -->
+    <!-- 98 -->
     <ScalarVariable name="excitation.long_ip[3]" valueReference="3000033" description="Excitation of exciter &quot;long_ip.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 98 -->
+    <!-- 99 -->
     <ScalarVariable name="excitation.long_ip[4]" valueReference="3000034" description="Excitation of exciter &quot;long_ip.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 99 -->
+    <!-- 100 -->
     <ScalarVariable name="excitation.long_sa[3]" valueReference="3000035" description="Excitation of exciter &quot;long_sa.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 100 -->
+    <!-- 101 -->
     <ScalarVariable name="excitation.long_sa[4]" valueReference="3000036" description="Excitation of exciter &quot;long_sa.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 101 -->
+    <!-- 102 -->
     <ScalarVariable name="excitation.long_sm[4]" valueReference="3000037" description="Excitation of exciter &quot;long_sm.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 102 -->
+    <!-- 103 -->
     <ScalarVariable name="excitation.long_sm[5]" valueReference="3000038" description="Excitation of exciter &quot;long_sm.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 103 -->
+    <!-- 104 -->
     <ScalarVariable name="excitation.long_sm[6]" valueReference="3000039" description="Excitation of exciter &quot;long_sm.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 104 -->
+    <!-- 105 -->
     <ScalarVariable name="excitation.long_sp[3]" valueReference="3000040" description="Excitation of exciter &quot;long_sp.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 105 -->
+    <!-- 106 -->
     <ScalarVariable name="excitation.long_sp[4]" valueReference="3000041" description="Excitation of exciter &quot;long_sp.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 106 -->
+    <!-- 107 -->
     <ScalarVariable name="excitation.long_ia[5]" valueReference="3000042" description="Excitation of exciter &quot;long_ia.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 107 -->
+    <!-- 108 -->
     <ScalarVariable name="excitation.long_ia[6]" valueReference="3000043" description="Excitation of exciter &quot;long_ia.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 108 -->
+    <!-- 109 -->
     <ScalarVariable name="excitation.long_im[7]" valueReference="3000044" description="Excitation of exciter &quot;long_im.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 109 -->
+    <!-- 110 -->
     <ScalarVariable name="excitation.long_im[8]" valueReference="3000045" description="Excitation of exciter &quot;long_im.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 110 -->
+    <!-- 111 -->
     <ScalarVariable name="excitation.long_im[9]" valueReference="3000046" description="Excitation of exciter &quot;long_im.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 111 -->
+    <!-- 112 -->
     <ScalarVariable name="excitation.long_ip[5]" valueReference="3000047" description="Excitation of exciter &quot;long_ip.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 112 -->
+    <!-- 113 -->
     <ScalarVariable name="excitation.long_ip[6]" valueReference="3000048" description="Excitation of exciter &quot;long_ip.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 113 -->
+    <!-- 114 -->
     <ScalarVariable name="excitation.long_sa[5]" valueReference="3000049" description="Excitation of exciter &quot;long_sa.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 114 -->
+    <!-- 115 -->
     <ScalarVariable name="excitation.long_sa[6]" valueReference="3000050" description="Excitation of exciter &quot;long_sa.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 115 -->
+    <!-- 116 -->
     <ScalarVariable name="excitation.long_sm[7]" valueReference="3000051" description="Excitation of exciter &quot;long_sm.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 116 -->
+    <!-- 117 -->
     <ScalarVariable name="excitation.long_sm[8]" valueReference="3000052" description="Excitation of exciter &quot;long_sm.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 117 -->
+    <!-- 118 -->
     <ScalarVariable name="excitation.long_sm[9]" valueReference="3000053" description="Excitation of exciter &quot;long_sm.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 118 -->
+    <!-- 119 -->
     <ScalarVariable name="excitation.long_sp[5]" valueReference="3000054" description="Excitation of exciter &quot;long_sp.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 119 -->
+    <!-- 120 -->
     <ScalarVariable name="excitation.long_sp[6]" valueReference="3000055" description="Excitation of exciter &quot;long_sp.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 120 -->
+    <!-- 121 -->
     <ScalarVariable name="excitation.long_ia[7]" valueReference="3000056" description="Excitation of exciter &quot;long_ia.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 121 -->
+    <!-- 122 -->
     <ScalarVariable name="excitation.long_ia[8]" valueReference="3000057" description="Excitation of exciter &quot;long_ia.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 122 -->
+    <!-- 123 -->
     <ScalarVariable name="excitation.long_im[10]" valueReference="3000058" description="Excitation of exciter &quot;long_im.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 123 -->
+    <!-- 124 -->
     <ScalarVariable name="excitation.long_im[11]" valueReference="3000059" description="Excitation of exciter &quot;long_im.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 124 -->
+    <!-- 125 -->
     <ScalarVariable name="excitation.long_im[12]" valueReference="3000060" description="Excitation of exciter &quot;long_im.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 125 -->
+    <!-- 126 -->
     <ScalarVariable name="excitation.long_ip[7]" valueReference="3000061" description="Excitation of exciter &quot;long_ip.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 126 -->
+    <!-- 127 -->
     <ScalarVariable name="excitation.long_ip[8]" valueReference="3000062" description="Excitation of exciter &quot;long_ip.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 127 -->
+    <!-- 128 -->
     <ScalarVariable name="excitation.long_ra[1]" valueReference="3000063" description="Excitation of exciter &quot;long_ra.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 128 -->
+    <!-- 129 -->
     <ScalarVariable name="excitation.long_ra[2]" valueReference="3000064" description="Excitation of exciter &quot;long_ra.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 129 -->
+    <!-- 130 -->
     <ScalarVariable name="excitation.long_rm[1]" valueReference="3000065" description="Excitation of exciter &quot;long_rm.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 130 -->
+    <!-- 131 -->
     <ScalarVariable name="excitation.long_rm[2]" valueReference="3000066" description="Excitation of exciter &quot;long_rm.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 131 -->
+    <!-- 132 -->
     <ScalarVariable name="excitation.long_rm[3]" valueReference="3000067" description="Excitation of exciter &quot;long_rm.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 132 -->
+    <!-- 133 -->
     <ScalarVariable name="excitation.long_rp[1]" valueReference="3000068" description="Excitation of exciter &quot;long_rp.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 133 -->
+    <!-- 134 -->
     <ScalarVariable name="excitation.long_rp[2]" valueReference="3000069" description="Excitation of exciter &quot;long_rp.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 134 -->
+    <!-- 135 -->
     <ScalarVariable name="excitation.long_ra[3]" valueReference="3000070" description="Excitation of exciter &quot;long_ra.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 135 -->
+    <!-- 136 -->
     <ScalarVariable name="excitation.long_ra[4]" valueReference="3000071" description="Excitation of exciter &quot;long_ra.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 136 -->
+    <!-- 137 -->
     <ScalarVariable name="excitation.long_rm[4]" valueReference="3000072" description="Excitation of exciter &quot;long_rm.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 137 -->
+    <!-- 138 -->
     <ScalarVariable name="excitation.long_rm[5]" valueReference="3000073" description="Excitation of exciter &quot;long_rm.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 138 -->
+    <!-- 139 -->
     <ScalarVariable name="excitation.long_rm[6]" valueReference="3000074" description="Excitation of exciter &quot;long_rm.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 139 -->
+    <!-- 140 -->
     <ScalarVariable name="excitation.long_rp[3]" valueReference="3000075" description="Excitation of exciter &quot;long_rp.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 140 -->
+    <!-- 141 -->
     <ScalarVariable name="excitation.long_rp[4]" valueReference="3000076" description="Excitation of exciter &quot;long_rp.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 141 -->
+    <!-- 142 -->
     <ScalarVariable name="excitation.long_sa[7]" valueReference="3000077" description="Excitation of exciter &quot;long_sa.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 142 -->
+    <!-- 143 -->
     <ScalarVariable name="excitation.long_sa[8]" valueReference="3000078" description="Excitation of exciter &quot;long_sa.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 143 -->
+    <!-- 144 -->
     <ScalarVariable name="excitation.long_sm[10]" valueReference="3000079" description="Excitation of exciter &quot;long_sm.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 144 -->
+    <!-- 145 -->
     <ScalarVariable name="excitation.long_sm[11]" valueReference="3000080" description="Excitation of exciter &quot;long_sm.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 145 -->
+    <!-- 146 -->
     <ScalarVariable name="excitation.long_sm[12]" valueReference="3000081" description="Excitation of exciter &quot;long_sm.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 146 -->
+    <!-- 147 -->
     <ScalarVariable name="excitation.long_sp[7]" valueReference="3000082" description="Excitation of exciter &quot;long_sp.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 147 -->
+    <!-- 148 -->
     <ScalarVariable name="excitation.long_sp[8]" valueReference="3000083" description="Excitation of exciter &quot;long_sp.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 148 -->
+    <!-- 149 -->
     <ScalarVariable name="excitation.horz_a[1]" valueReference="3000084" description="Excitation of exciter &quot;horz_a.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 149 -->
+    <!-- 150 -->
     <ScalarVariable name="excitation.horz_a[2]" valueReference="3000085" description="Excitation of exciter &quot;horz_a.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 150 -->
+    <!-- 151 -->
     <ScalarVariable name="excitation.horz_a[3]" valueReference="3000086" description="Excitation of exciter &quot;horz_a.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 151 -->
+    <!-- 152 -->
     <ScalarVariable name="excitation.horz_a[4]" valueReference="3000087" description="Excitation of exciter &quot;horz_a.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 152 -->
+    <!-- 153 -->
     <ScalarVariable name="excitation.horz_a[5]" valueReference="3000088" description="Excitation of exciter &quot;horz_a.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 153 -->
+    <!-- 154 -->
     <ScalarVariable name="excitation.horz_a[6]" valueReference="3000089" description="Excitation of exciter &quot;horz_a.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 154 -->
+    <!-- 155 -->
     <ScalarVariable name="excitation.horz_a[7]" valueReference="3000090" description="Excitation of exciter &quot;horz_a.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 155 -->
+    <!-- 156 -->
     <ScalarVariable name="excitation.horz_a[8]" valueReference="3000091" description="Excitation of exciter &quot;horz_a.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 156 -->
+    <!-- 157 -->
     <ScalarVariable name="excitation.horz_a[9]" valueReference="3000092" description="Excitation of exciter &quot;horz_a.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 157 -->
+    <!-- 158 -->
     <ScalarVariable name="excitation.horz_a[10]" valueReference="3000093" description="Excitation of exciter &quot;horz_a.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 158 -->
+    <!-- 159 -->
     <ScalarVariable name="excitation.horz_a[11]" valueReference="3000094" description="Excitation of exciter &quot;horz_a.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 159 -->
+    <!-- 160 -->
     <ScalarVariable name="excitation.horz_a[12]" valueReference="3000095" description="Excitation of exciter &quot;horz_a.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 160 -->
+    <!-- 161 -->
     <ScalarVariable name="excitation.vert_a[1]" valueReference="3000096" description="Excitation of exciter &quot;vert_a.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 161 -->
+    <!-- 162 -->
     <ScalarVariable name="excitation.vert_a[2]" valueReference="3000097" description="Excitation of exciter &quot;vert_a.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 162 -->
+    <!-- 163 -->
     <ScalarVariable name="excitation.vert_a[3]" valueReference="3000098" description="Excitation of exciter &quot;vert_a.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 163 -->
+    <!-- 164 -->
     <ScalarVariable name="excitation.vert_a[4]" valueReference="3000099" description="Excitation of exciter &quot;vert_a.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 164 -->
+    <!-- 165 -->
     <ScalarVariable name="excitation.vert_a[5]" valueReference="3000100" description="Excitation of exciter &quot;vert_a.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 165 -->
+    <!-- 166 -->
     <ScalarVariable name="excitation.vert_a[6]" valueReference="3000101" description="Excitation of exciter &quot;vert_a.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 166 -->
+    <!-- 167 -->
     <ScalarVariable name="excitation.vert_a[7]" valueReference="3000102" description="Excitation of exciter &quot;vert_a.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 167 -->
+    <!-- 168 -->
     <ScalarVariable name="excitation.vert_a[8]" valueReference="3000103" description="Excitation of exciter &quot;vert_a.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 168 -->
+    <!-- 169 -->
     <ScalarVariable name="excitation.vert_a[9]" valueReference="3000104" description="Excitation of exciter &quot;vert_a.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 169 -->
+    <!-- 170 -->
     <ScalarVariable name="excitation.vert_a[10]" valueReference="3000105" description="Excitation of exciter &quot;vert_a.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 170 -->
+    <!-- 171 -->
     <ScalarVariable name="excitation.vert_a[11]" valueReference="3000106" description="Excitation of exciter &quot;vert_a.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 171 -->
+    <!-- 172 -->
     <ScalarVariable name="excitation.vert_a[12]" valueReference="3000107" description="Excitation of exciter &quot;vert_a.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 172 -->
+    <!-- 173 -->
     <ScalarVariable name="excitation.horz_a[13]" valueReference="3000108" description="Excitation of exciter &quot;horz_a.12&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 173 -->
+    <!-- 174 -->
     <ScalarVariable name="excitation.horz_a[14]" valueReference="3000109" description="Excitation of exciter &quot;horz_a.13&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 174 -->
+    <!-- 175 -->
     <ScalarVariable name="excitation.horz_a[15]" valueReference="3000110" description="Excitation of exciter &quot;horz_a.14&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 175 -->
+    <!-- 176 -->
     <ScalarVariable name="excitation.horz_a[16]" valueReference="3000111" description="Excitation of exciter &quot;horz_a.15&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 176 -->
+    <!-- 177 -->
     <ScalarVariable name="excitation.horz_a[17]" valueReference="3000112" description="Excitation of exciter &quot;horz_a.16&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 177 -->
+    <!-- 178 -->
     <ScalarVariable name="excitation.horz_a[18]" valueReference="3000113" description="Excitation of exciter &quot;horz_a.17&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 178 -->
+    <!-- 179 -->
     <ScalarVariable name="excitation.horz_a[19]" valueReference="3000114" description="Excitation of exciter &quot;horz_a.18&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 179 -->
+    <!-- 180 -->
     <ScalarVariable name="excitation.horz_a[20]" valueReference="3000115" description="Excitation of exciter &quot;horz_a.19&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 180 -->
+    <!-- 181 -->
     <ScalarVariable name="excitation.horz_a[21]" valueReference="3000116" description="Excitation of exciter &quot;horz_a.20&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 181 -->
+    <!-- 182 -->
     <ScalarVariable name="excitation.horz_a[22]" valueReference="3000117" description="Excitation of exciter &quot;horz_a.21&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 182 -->
+    <!-- 183 -->
     <ScalarVariable name="excitation.horz_a[23]" valueReference="3000118" description="Excitation of exciter &quot;horz_a.22&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 183 -->
+    <!-- 184 -->
     <ScalarVariable name="excitation.horz_a[24]" valueReference="3000119" description="Excitation of exciter &quot;horz_a.23&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 184 -->
+    <!-- 185 -->
     <ScalarVariable name="excitation.vert_a[13]" valueReference="3000120" description="Excitation of exciter &quot;vert_a.12&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 185 -->
+    <!-- 186 -->
     <ScalarVariable name="excitation.vert_a[14]" valueReference="3000121" description="Excitation of exciter &quot;vert_a.13&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 186 -->
+    <!-- 187 -->
     <ScalarVariable name="excitation.vert_a[15]" valueReference="3000122" description="Excitation of exciter &quot;vert_a.14&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 187 -->
+    <!-- 188 -->
     <ScalarVariable name="excitation.vert_a[16]" valueReference="3000123" description="Excitation of exciter &quot;vert_a.15&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 188 -->
+    <!-- 189 -->
     <ScalarVariable name="excitation.vert_a[17]" valueReference="3000124" description="Excitation of exciter &quot;vert_a.16&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 189 -->
+    <!-- 190 -->
     <ScalarVariable name="excitation.vert_a[18]" valueReference="3000125" description="Excitation of exciter &quot;vert_a.17&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 190 -->
+    <!-- 191 -->
     <ScalarVariable name="excitation.vert_a[19]" valueReference="3000126" description="Excitation of exciter &quot;vert_a.18&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 191 -->
+    <!-- 192 -->
     <ScalarVariable name="excitation.vert_a[20]" valueReference="3000127" description="Excitation of exciter &quot;vert_a.19&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 192 -->
+    <!-- 193 -->
     <ScalarVariable name="excitation.vert_a[21]" valueReference="3000128" description="Excitation of exciter &quot;vert_a.20&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 193 -->
+    <!-- 194 -->
     <ScalarVariable name="excitation.vert_a[22]" valueReference="3000129" description="Excitation of exciter &quot;vert_a.21&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 194 -->
+    <!-- 195 -->
     <ScalarVariable name="excitation.vert_a[23]" valueReference="3000130" description="Excitation of exciter &quot;vert_a.22&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 195 -->
+    <!-- 196 -->
     <ScalarVariable name="excitation.vert_a[24]" valueReference="3000131" description="Excitation of exciter &quot;vert_a.23&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 196 -->
+    <!-- 197 -->
     <ScalarVariable name="excitation.horz_a[25]" valueReference="3000132" description="Excitation of exciter &quot;horz_a.24&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 197 -->
+    <!-- 198 -->
     <ScalarVariable name="excitation.horz_a[26]" valueReference="3000133" description="Excitation of exciter &quot;horz_a.25&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 198 -->
+    <!-- 199 -->
     <ScalarVariable name="excitation.horz_a[27]" valueReference="3000134" description="Excitation of exciter &quot;horz_a.26&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 199 -->
+    <!-- 200 -->
     <ScalarVariable name="excitation.horz_a[28]" valueReference="3000135" description="Excitation of exciter &quot;horz_a.27&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 200 -->
+    <!-- 201 -->
     <ScalarVariable name="excitation.horz_a[29]" valueReference="3000136" description="Excitation of exciter &quot;horz_a.28&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 201 -->
+    <!-- 202 -->
     <ScalarVariable name="excitation.horz_a[30]" valueReference="3000137" description="Excitation of exciter &quot;horz_a.29&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 202 -->
+    <!-- 203 -->
     <ScalarVariable name="excitation.horz_a[31]" valueReference="3000138" description="Excitation of exciter &quot;horz_a.30&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 203 -->
+    <!-- 204 -->
     <ScalarVariable name="excitation.horz_a[32]" valueReference="3000139" description="Excitation of exciter &quot;horz_a.31&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 204 -->
+    <!-- 205 -->
     <ScalarVariable name="excitation.horz_a[33]" valueReference="3000140" description="Excitation of exciter &quot;horz_a.32&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 205 -->
+    <!-- 206 -->
     <ScalarVariable name="excitation.horz_a[34]" valueReference="3000141" description="Excitation of exciter &quot;horz_a.33&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 206 -->
+    <!-- 207 -->
     <ScalarVariable name="excitation.horz_a[35]" valueReference="3000142" description="Excitation of exciter &quot;horz_a.34&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 207 -->
+    <!-- 208 -->
     <ScalarVariable name="excitation.horz_a[36]" valueReference="3000143" description="Excitation of exciter &quot;horz_a.35&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 208 -->
+    <!-- 209 -->
     <ScalarVariable name="excitation.vert_a[25]" valueReference="3000144" description="Excitation of exciter &quot;vert_a.24&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 209 -->
+    <!-- 210 -->
     <ScalarVariable name="excitation.vert_a[26]" valueReference="3000145" description="Excitation of exciter &quot;vert_a.25&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 210 -->
+    <!-- 211 -->
     <ScalarVariable name="excitation.vert_a[27]" valueReference="3000146" description="Excitation of exciter &quot;vert_a.26&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 211 -->
+    <!-- 212 -->
     <ScalarVariable name="excitation.vert_a[28]" valueReference="3000147" description="Excitation of exciter &quot;vert_a.27&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 212 -->
+    <!-- 213 -->
     <ScalarVariable name="excitation.vert_a[29]" valueReference="3000148" description="Excitation of exciter &quot;vert_a.28&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 213 -->
+    <!-- 214 -->
     <ScalarVariable name="excitation.vert_a[30]" valueReference="3000149" description="Excitation of exciter &quot;vert_a.29&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 214 -->
+    <!-- 215 -->
     <ScalarVariable name="excitation.vert_a[31]" valueReference="3000150" description="Excitation of exciter &quot;vert_a.30&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 215 -->
+    <!-- 216 -->
     <ScalarVariable name="excitation.vert_a[32]" valueReference="3000151" description="Excitation of exciter &quot;vert_a.31&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 216 -->
+    <!-- 217 -->
     <ScalarVariable name="excitation.vert_a[33]" valueReference="3000152" description="Excitation of exciter &quot;vert_a.32&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 217 -->
+    <!-- 218 -->
     <ScalarVariable name="excitation.vert_a[34]" valueReference="3000153" description="Excitation of exciter &quot;vert_a.33&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 218 -->
+    <!-- 219 -->
     <ScalarVariable name="excitation.vert_a[35]" valueReference="3000154" description="Excitation of exciter &quot;vert_a.34&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 219 -->
+    <!-- 220 -->
     <ScalarVariable name="excitation.vert_a[36]" valueReference="3000155" description="Excitation of exciter &quot;vert_a.35&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 220 -->
+    <!-- 221 -->
     <ScalarVariable name="excitation.horz_a[37]" valueReference="3000156" description="Excitation of exciter &quot;horz_a.36&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 221 -->
+    <!-- 222 -->
     <ScalarVariable name="excitation.horz_a[38]" valueReference="3000157" description="Excitation of exciter &quot;horz_a.37&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 222 -->
+    <!-- 223 -->
     <ScalarVariable name="excitation.horz_a[39]" valueReference="3000158" description="Excitation of exciter &quot;horz_a.38&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 223 -->
+    <!-- 224 -->
     <ScalarVariable name="excitation.horz_a[40]" valueReference="3000159" description="Excitation of exciter &quot;horz_a.39&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 224 -->
+    <!-- 225 -->
     <ScalarVariable name="excitation.horz_a[41]" valueReference="3000160" description="Excitation of exciter &quot;horz_a.40&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 225 -->
+    <!-- 226 -->
     <ScalarVariable name="excitation.horz_a[42]" valueReference="3000161" description="Excitation of exciter &quot;horz_a.41&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 226 -->
+    <!-- 227 -->
     <ScalarVariable name="excitation.horz_a[43]" valueReference="3000162" description="Excitation of exciter &quot;horz_a.42&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 227 -->
+    <!-- 228 -->
     <ScalarVariable name="excitation.horz_a[44]" valueReference="3000163" description="Excitation of exciter &quot;horz_a.43&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 228 -->
+    <!-- 229 -->
     <ScalarVariable name="excitation.horz_a[45]" valueReference="3000164" description="Excitation of exciter &quot;horz_a.44&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 229 -->
+    <!-- 230 -->
     <ScalarVariable name="excitation.horz_a[46]" valueReference="3000165" description="Excitation of exciter &quot;horz_a.45&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 230 -->
+    <!-- 231 -->
     <ScalarVariable name="excitation.horz_a[47]" valueReference="3000166" description="Excitation of exciter &quot;horz_a.46&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 231 -->
+    <!-- 232 -->
     <ScalarVariable name="excitation.horz_a[48]" valueReference="3000167" description="Excitation of exciter &quot;horz_a.47&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 232 -->
+    <!-- 233 -->
     <ScalarVariable name="excitation.vert_a[37]" valueReference="3000168" description="Excitation of exciter &quot;vert_a.36&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 233 -->
+    <!-- 234 -->
     <ScalarVariable name="excitation.vert_a[38]" valueReference="3000169" description="Excitation of exciter &quot;vert_a.37&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 234 -->
+    <!-- 235 -->
     <ScalarVariable name="excitation.vert_a[39]" valueReference="3000170" description="Excitation of exciter &quot;vert_a.38&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 235 -->
+    <!-- 236 -->
     <ScalarVariable name="excitation.vert_a[40]" valueReference="3000171" description="Excitation of exciter &quot;vert_a.39&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 236 -->
+    <!-- 237 -->
     <ScalarVariable name="excitation.vert_a[41]" valueReference="3000172" description="Excitation of exciter &quot;vert_a.40&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 237 -->
+    <!-- 238 -->
     <ScalarVariable name="excitation.vert_a[42]" valueReference="3000173" description="Excitation of exciter &quot;vert_a.41&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 238 -->
+    <!-- 239 -->
     <ScalarVariable name="excitation.vert_a[43]" valueReference="3000174" description="Excitation of exciter &quot;vert_a.42&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 239 -->
+    <!-- 240 -->
     <ScalarVariable name="excitation.vert_a[44]" valueReference="3000175" description="Excitation of exciter &quot;vert_a.43&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 240 -->
+    <!-- 241 -->
     <ScalarVariable name="excitation.vert_a[45]" valueReference="3000176" description="Excitation of exciter &quot;vert_a.44&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 241 -->
+    <!-- 242 -->
     <ScalarVariable name="excitation.vert_a[46]" valueReference="3000177" description="Excitation of exciter &quot;vert_a.45&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 242 -->
+    <!-- 243 -->
     <ScalarVariable name="excitation.vert_a[47]" valueReference="3000178" description="Excitation of exciter &quot;vert_a.46&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 243 -->
+    <!-- 244 -->
     <ScalarVariable name="excitation.vert_a[48]" valueReference="3000179" description="Excitation of exciter &quot;vert_a.47&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 244 -->
+    <!-- 245 -->
     <ScalarVariable name="excitation.horz_p[1]" valueReference="3000180" description="Excitation of exciter &quot;horz_p.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 245 -->
+    <!-- 246 -->
     <ScalarVariable name="excitation.horz_p[2]" valueReference="3000181" description="Excitation of exciter &quot;horz_p.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 246 -->
+    <!-- 247 -->
     <ScalarVariable name="excitation.horz_p[3]" valueReference="3000182" description="Excitation of exciter &quot;horz_p.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 247 -->
+    <!-- 248 -->
     <ScalarVariable name="excitation.horz_p[4]" valueReference="3000183" description="Excitation of exciter &quot;horz_p.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 248 -->
+    <!-- 249 -->
     <ScalarVariable name="excitation.horz_p[5]" valueReference="3000184" description="Excitation of exciter &quot;horz_p.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 249 -->
+    <!-- 250 -->
     <ScalarVariable name="excitation.horz_p[6]" valueReference="3000185" description="Excitation of exciter &quot;horz_p.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 250 -->
+    <!-- 251 -->
     <ScalarVariable name="excitation.horz_p[7]" valueReference="3000186" description="Excitation of exciter &quot;horz_p.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 251 -->
+    <!-- 252 -->
     <ScalarVariable name="excitation.horz_p[8]" valueReference="3000187" description="Excitation of exciter &quot;horz_p.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 252 -->
+    <!-- 253 -->
     <ScalarVariable name="excitation.horz_p[9]" valueReference="3000188" description="Excitation of exciter &quot;horz_p.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 253 -->
+    <!-- 254 -->
     <ScalarVariable name="excitation.horz_p[10]" valueReference="3000189" description="Excitation of exciter &quot;horz_p.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 254 -->
+    <!-- 255 -->
     <ScalarVariable name="excitation.horz_p[11]" valueReference="3000190" description="Excitation of exciter &quot;horz_p.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 255 -->
+    <!-- 256 -->
     <ScalarVariable name="excitation.horz_p[12]" valueReference="3000191" description="Excitation of exciter &quot;horz_p.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 256 -->
+    <!-- 257 -->
     <ScalarVariable name="excitation.vert_p[1]" valueReference="3000192" description="Excitation of exciter &quot;vert_p.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 257 -->
+    <!-- 258 -->
     <ScalarVariable name="excitation.vert_p[2]" valueReference="3000193" description="Excitation of exciter &quot;vert_p.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 258 -->
+    <!-- 259 -->
     <ScalarVariable name="excitation.vert_p[3]" valueReference="3000194" description="Excitation of exciter &quot;vert_p.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 259 -->
+    <!-- 260 -->
     <ScalarVariable name="excitation.vert_p[4]" valueReference="3000195" description="Excitation of exciter &quot;vert_p.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 260 -->
+    <!-- 261 -->
     <ScalarVariable name="excitation.vert_p[5]" valueReference="3000196" description="Excitation of exciter &quot;vert_p.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 261 -->
+    <!-- 262 -->
     <ScalarVariable name="excitation.vert_p[6]" valueReference="3000197" description="Excitation of exciter &quot;vert_p.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 262 -->
+    <!-- 263 -->
     <ScalarVariable name="excitation.vert_p[7]" valueReference="3000198" description="Excitation of exciter &quot;vert_p.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 263 -->
+    <!-- 264 -->
     <ScalarVariable name="excitation.vert_p[8]" valueReference="3000199" description="Excitation of exciter &quot;vert_p.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 264 -->
+    <!-- 265 -->
     <ScalarVariable name="excitation.vert_p[9]" valueReference="3000200" description="Excitation of exciter &quot;vert_p.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 265 -->
+    <!-- 266 -->
     <ScalarVariable name="excitation.vert_p[10]" valueReference="3000201" description="Excitation of exciter &quot;vert_p.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 266 -->
+    <!-- 267 -->
     <ScalarVariable name="excitation.vert_p[11]" valueReference="3000202" description="Excitation of exciter &quot;vert_p.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 267 -->
+    <!-- 268 -->
     <ScalarVariable name="excitation.vert_p[12]" valueReference="3000203" description="Excitation of exciter &quot;vert_p.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 268 -->
+    <!-- 269 -->
     <ScalarVariable name="excitation.horz_p[13]" valueReference="3000204" description="Excitation of exciter &quot;horz_p.12&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 269 -->
+    <!-- 270 -->
     <ScalarVariable name="excitation.horz_p[14]" valueReference="3000205" description="Excitation of exciter &quot;horz_p.13&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 270 -->
+    <!-- 271 -->
     <ScalarVariable name="excitation.horz_p[15]" valueReference="3000206" description="Excitation of exciter &quot;horz_p.14&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 271 -->
+    <!-- 272 -->
     <ScalarVariable name="excitation.horz_p[16]" valueReference="3000207" description="Excitation of exciter &quot;horz_p.15&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 272 -->
+    <!-- 273 -->
     <ScalarVariable name="excitation.horz_p[17]" valueReference="3000208" description="Excitation of exciter &quot;horz_p.16&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 273 -->
+    <!-- 274 -->
     <ScalarVariable name="excitation.horz_p[18]" valueReference="3000209" description="Excitation of exciter &quot;horz_p.17&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 274 -->
+    <!-- 275 -->
     <ScalarVariable name="excitation.horz_p[19]" valueReference="3000210" description="Excitation of exciter &quot;horz_p.18&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 275 -->
+    <!-- 276 -->
     <ScalarVariable name="excitation.horz_p[20]" valueReference="3000211" description="Excitation of exciter &quot;horz_p.19&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 276 -->
+    <!-- 277 -->
     <ScalarVariable name="excitation.horz_p[21]" valueReference="3000212" description="Excitation of exciter &quot;horz_p.20&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 277 -->
+    <!-- 278 -->
     <ScalarVariable name="excitation.horz_p[22]" valueReference="3000213" description="Excitation of exciter &quot;horz_p.21&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 278 -->
+    <!-- 279 -->
     <ScalarVariable name="excitation.horz_p[23]" valueReference="3000214" description="Excitation of exciter &quot;horz_p.22&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 279 -->
+    <!-- 280 -->
     <ScalarVariable name="excitation.horz_p[24]" valueReference="3000215" description="Excitation of exciter &quot;horz_p.23&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 280 -->
+    <!-- 281 -->
     <ScalarVariable name="excitation.vert_p[13]" valueReference="3000216" description="Excitation of exciter &quot;vert_p.12&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 281 -->
+    <!-- 282 -->
     <ScalarVariable name="excitation.vert_p[14]" valueReference="3000217" description="Excitation of exciter &quot;vert_p.13&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 282 -->
+    <!-- 283 -->
     <ScalarVariable name="excitation.vert_p[15]" valueReference="3000218" description="Excitation of exciter &quot;vert_p.14&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 283 -->
+    <!-- 284 -->
     <ScalarVariable name="excitation.vert_p[16]" valueReference="3000219" description="Excitation of exciter &quot;vert_p.15&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 284 -->
+    <!-- 285 -->
     <ScalarVariable name="excitation.vert_p[17]" valueReference="3000220" description="Excitation of exciter &quot;vert_p.16&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 285 -->
+    <!-- 286 -->
     <ScalarVariable name="excitation.vert_p[18]" valueReference="3000221" description="Excitation of exciter &quot;vert_p.17&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 286 -->
+    <!-- 287 -->
     <ScalarVariable name="excitation.vert_p[19]" valueReference="3000222" description="Excitation of exciter &quot;vert_p.18&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 287 -->
+    <!-- 288 -->
     <ScalarVariable name="excitation.vert_p[20]" valueReference="3000223" description="Excitation of exciter &quot;vert_p.19&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 288 -->
+    <!-- 289 -->
     <ScalarVariable name="excitation.vert_p[21]" valueReference="3000224" description="Excitation of exciter &quot;vert_p.20&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 289 -->
+    <!-- 290 -->
     <ScalarVariable name="excitation.vert_p[22]" valueReference="3000225" description="Excitation of exciter &quot;vert_p.21&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 290 -->
+    <!-- 291 -->
     <ScalarVariable name="excitation.vert_p[23]" valueReference="3000226" description="Excitation of exciter &quot;vert_p.22&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 291 -->
+    <!-- 292 -->
     <ScalarVariable name="excitation.vert_p[24]" valueReference="3000227" description="Excitation of exciter &quot;vert_p.23&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 292 -->
+    <!-- 293 -->
     <ScalarVariable name="excitation.horz_p[25]" valueReference="3000228" description="Excitation of exciter &quot;horz_p.24&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 293 -->
+    <!-- 294 -->
     <ScalarVariable name="excitation.horz_p[26]" valueReference="3000229" description="Excitation of exciter &quot;horz_p.25&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 294 -->
+    <!-- 295 -->
     <ScalarVariable name="excitation.horz_p[27]" valueReference="3000230" description="Excitation of exciter &quot;horz_p.26&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 295 -->
+    <!-- 296 -->
     <ScalarVariable name="excitation.horz_p[28]" valueReference="3000231" description="Excitation of exciter &quot;horz_p.27&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 296 -->
+    <!-- 297 -->
     <ScalarVariable name="excitation.horz_p[29]" valueReference="3000232" description="Excitation of exciter &quot;horz_p.28&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 297 -->
+    <!-- 298 -->
     <ScalarVariable name="excitation.horz_p[30]" valueReference="3000233" description="Excitation of exciter &quot;horz_p.29&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 298 -->
+    <!-- 299 -->
     <ScalarVariable name="excitation.horz_p[31]" valueReference="3000234" description="Excitation of exciter &quot;horz_p.30&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 299 -->
+    <!-- 300 -->
     <ScalarVariable name="excitation.horz_p[32]" valueReference="3000235" description="Excitation of exciter &quot;horz_p.31&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 300 -->
+    <!-- 301 -->
     <ScalarVariable name="excitation.horz_p[33]" valueReference="3000236" description="Excitation of exciter &quot;horz_p.32&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 301 -->
+    <!-- 302 -->
     <ScalarVariable name="excitation.horz_p[34]" valueReference="3000237" description="Excitation of exciter &quot;horz_p.33&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 302 -->
+    <!-- 303 -->
     <ScalarVariable name="excitation.horz_p[35]" valueReference="3000238" description="Excitation of exciter &quot;horz_p.34&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 303 -->
+    <!-- 304 -->
     <ScalarVariable name="excitation.horz_p[36]" valueReference="3000239" description="Excitation of exciter &quot;horz_p.35&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 304 -->
+    <!-- 305 -->
     <ScalarVariable name="excitation.vert_p[25]" valueReference="3000240" description="Excitation of exciter &quot;vert_p.24&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 305 -->
+    <!-- 306 -->
     <ScalarVariable name="excitation.vert_p[26]" valueReference="3000241" description="Excitation of exciter &quot;vert_p.25&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 306 -->
+    <!-- 307 -->
     <ScalarVariable name="excitation.vert_p[27]" valueReference="3000242" description="Excitation of exciter &quot;vert_p.26&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 307 -->
+    <!-- 308 -->
     <ScalarVariable name="excitation.vert_p[28]" valueReference="3000243" description="Excitation of exciter &quot;vert_p.27&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 308 -->
+    <!-- 309 -->
     <ScalarVariable name="excitation.vert_p[29]" valueReference="3000244" description="Excitation of exciter &quot;vert_p.28&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 309 -->
+    <!-- 310 -->
     <ScalarVariable name="excitation.vert_p[30]" valueReference="3000245" description="Excitation of exciter &quot;vert_p.29&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 310 -->
+    <!-- 311 -->
     <ScalarVariable name="excitation.vert_p[31]" valueReference="3000246" description="Excitation of exciter &quot;vert_p.30&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 311 -->
+    <!-- 312 -->
     <ScalarVariable name="excitation.vert_p[32]" valueReference="3000247" description="Excitation of exciter &quot;vert_p.31&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 312 -->
+    <!-- 313 -->
     <ScalarVariable name="excitation.vert_p[33]" valueReference="3000248" description="Excitation of exciter &quot;vert_p.32&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 313 -->
+    <!-- 314 -->
     <ScalarVariable name="excitation.vert_p[34]" valueReference="3000249" description="Excitation of exciter &quot;vert_p.33&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 314 -->
+    <!-- 315 -->
     <ScalarVariable name="excitation.vert_p[35]" valueReference="3000250" description="Excitation of exciter &quot;vert_p.34&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 315 -->
+    <!-- 316 -->
     <ScalarVariable name="excitation.vert_p[36]" valueReference="3000251" description="Excitation of exciter &quot;vert_p.35&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 316 -->
+    <!-- 317 -->
     <ScalarVariable name="excitation.horz_p[37]" valueReference="3000252" description="Excitation of exciter &quot;horz_p.36&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 317 -->
+    <!-- 318 -->
     <ScalarVariable name="excitation.horz_p[38]" valueReference="3000253" description="Excitation of exciter &quot;horz_p.37&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 318 -->
+    <!-- 319 -->
     <ScalarVariable name="excitation.horz_p[39]" valueReference="3000254" description="Excitation of exciter &quot;horz_p.38&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 319 -->
+    <!-- 320 -->
     <ScalarVariable name="excitation.horz_p[40]" valueReference="3000255" description="Excitation of exciter &quot;horz_p.39&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 320 -->
+    <!-- 321 -->
     <ScalarVariable name="excitation.horz_p[41]" valueReference="3000256" description="Excitation of exciter &quot;horz_p.40&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 321 -->
+    <!-- 322 -->
     <ScalarVariable name="excitation.horz_p[42]" valueReference="3000257" description="Excitation of exciter &quot;horz_p.41&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 322 -->
+    <!-- 323 -->
     <ScalarVariable name="excitation.horz_p[43]" valueReference="3000258" description="Excitation of exciter &quot;horz_p.42&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 323 -->
+    <!-- 324 -->
     <ScalarVariable name="excitation.horz_p[44]" valueReference="3000259" description="Excitation of exciter &quot;horz_p.43&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 324 -->
+    <!-- 325 -->
     <ScalarVariable name="excitation.horz_p[45]" valueReference="3000260" description="Excitation of exciter &quot;horz_p.44&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 325 -->
+    <!-- 326 -->
     <ScalarVariable name="excitation.horz_p[46]" valueReference="3000261" description="Excitation of exciter &quot;horz_p.45&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 326 -->
+    <!-- 327 -->
     <ScalarVariable name="excitation.horz_p[47]" valueReference="3000262" description="Excitation of exciter &quot;horz_p.46&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 327 -->
+    <!-- 328 -->
     <ScalarVariable name="excitation.horz_p[48]" valueReference="3000263" description="Excitation of exciter &quot;horz_p.47&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 328 -->
+    <!-- 329 -->
     <ScalarVariable name="excitation.vert_p[37]" valueReference="3000264" description="Excitation of exciter &quot;vert_p.36&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 329 -->
+    <!-- 330 -->
     <ScalarVariable name="excitation.vert_p[38]" valueReference="3000265" description="Excitation of exciter &quot;vert_p.37&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 330 -->
+    <!-- 331 -->
     <ScalarVariable name="excitation.vert_p[39]" valueReference="3000266" description="Excitation of exciter &quot;vert_p.38&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 331 -->
+    <!-- 332 -->
     <ScalarVariable name="excitation.vert_p[40]" valueReference="3000267" description="Excitation of exciter &quot;vert_p.39&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 332 -->
+    <!-- 333 -->
     <ScalarVariable name="excitation.vert_p[41]" valueReference="3000268" description="Excitation of exciter &quot;vert_p.40&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 333 -->
+    <!-- 334 -->
     <ScalarVariable name="excitation.vert_p[42]" valueReference="3000269" description="Excitation of exciter &quot;vert_p.41&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 334 -->
+    <!-- 335 -->
     <ScalarVariable name="excitation.vert_p[43]" valueReference="3000270" description="Excitation of exciter &quot;vert_p.42&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 335 -->
+    <!-- 336 -->
     <ScalarVariable name="excitation.vert_p[44]" valueReference="3000271" description="Excitation of exciter &quot;vert_p.43&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 336 -->
+    <!-- 337 -->
     <ScalarVariable name="excitation.vert_p[45]" valueReference="3000272" description="Excitation of exciter &quot;vert_p.44&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 337 -->
+    <!-- 338 -->
     <ScalarVariable name="excitation.vert_p[46]" valueReference="3000273" description="Excitation of exciter &quot;vert_p.45&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 338 -->
+    <!-- 339 -->
     <ScalarVariable name="excitation.vert_p[47]" valueReference="3000274" description="Excitation of exciter &quot;vert_p.46&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 339 -->
+    <!-- 340 -->
     <ScalarVariable name="excitation.vert_p[48]" valueReference="3000275" description="Excitation of exciter &quot;vert_p.47&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 340 -->
+    <!-- 341 -->
     <ScalarVariable name="activation.long_ia[1]" valueReference="4000000" description="Activation of exciter &quot;long_ia.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 341 -->
+    <!-- 342 -->
     <ScalarVariable name="activation.long_ia[2]" valueReference="4000001" description="Activation of exciter &quot;long_ia.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 342 -->
+    <!-- 343 -->
     <ScalarVariable name="activation.long_im[1]" valueReference="4000002" description="Activation of exciter &quot;long_im.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 343 -->
+    <!-- 344 -->
     <ScalarVariable name="activation.long_im[2]" valueReference="4000003" description="Activation of exciter &quot;long_im.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 344 -->
+    <!-- 345 -->
     <ScalarVariable name="activation.long_im[3]" valueReference="4000004" description="Activation of exciter &quot;long_im.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 345 -->
+    <!-- 346 -->
     <ScalarVariable name="activation.long_ip[1]" valueReference="4000005" description="Activation of exciter &quot;long_ip.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 346 -->
+    <!-- 347 -->
     <ScalarVariable name="activation.long_ip[2]" valueReference="4000006" description="Activation of exciter &quot;long_ip.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 347 -->
+    <!-- 348 -->
     <ScalarVariable name="activation.long_la[1]" valueReference="4000007" description="Activation of exciter &quot;long_la.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 348 -->
+    <!-- 349 -->
     <ScalarVariable name="activation.long_la[2]" valueReference="4000008" description="Activation of exciter &quot;long_la.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 349 -->
+    <!-- 350 -->
     <ScalarVariable name="activation.long_lm[1]" valueReference="4000009" description="Activation of exciter &quot;long_lm.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 350 -->
+    <!-- 351 -->
     <ScalarVariable name="activation.long_lm[2]" valueReference="4000010" description="Activation of exciter &quot;long_lm.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 351 -->
+    <!-- 352 -->
     <ScalarVariable name="activation.long_lm[3]" valueReference="4000011" description="Activation of exciter &quot;long_lm.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 352 -->
+    <!-- 353 -->
     <ScalarVariable name="activation.long_lp[1]" valueReference="4000012" description="Activation of exciter &quot;long_lp.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 353 -->
+    <!-- 354 -->
     <ScalarVariable name="activation.long_lp[2]" valueReference="4000013" description="Activation of exciter &quot;long_lp.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 354 -->
+    <!-- 355 -->
     <ScalarVariable name="activation.long_la[3]" valueReference="4000014" description="Activation of exciter &quot;long_la.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 355 -->
+    <!-- 356 -->
     <ScalarVariable name="activation.long_la[4]" valueReference="4000015" description="Activation of exciter &quot;long_la.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 356 -->
+    <!-- 357 -->
     <ScalarVariable name="activation.long_lm[4]" valueReference="4000016" description="Activation of exciter &quot;long_lm.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 357 -->
+    <!-- 358 -->
     <ScalarVariable name="activation.long_lm[5]" valueReference="4000017" description="Activation of exciter &quot;long_lm.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 358 -->
+    <!-- 359 -->
     <ScalarVariable name="activation.long_lm[6]" valueReference="4000018" description="Activation of exciter &quot;long_lm.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 359 -->
+    <!-- 360 -->
     <ScalarVariable name="activation.long_lp[3]" valueReference="4000019" description="Activation of exciter &quot;long_lp.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 360 -->
+    <!-- 361 -->
     <ScalarVariable name="activation.long_lp[4]" valueReference="4000020" description="Activation of exciter &quot;long_lp.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 361 -->
+    <!-- 362 -->
     <ScalarVariable name="activation.long_sa[1]" valueReference="4000021" description="Activation of exciter &quot;long_sa.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 362 -->
+    <!-- 363 -->
     <ScalarVariable name="activation.long_sa[2]" valueReference="4000022" description="Activation of exciter &quot;long_sa.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 363 -->
+    <!-- 364 -->
     <ScalarVariable name="activation.long_sm[1]" valueReference="4000023" description="Activation of exciter &quot;long_sm.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 364 -->
+    <!-- 365 -->
     <ScalarVariable name="activation.long_sm[2]" valueReference="4000024" description="Activation of exciter &quot;long_sm.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 365 -->
+    <!-- 366 -->
     <ScalarVariable name="activation.long_sm[3]" valueReference="4000025" description="Activation of exciter &quot;long_sm.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 366 -->
+    <!-- 367 -->
     <ScalarVariable name="activation.long_sp[1]" valueReference="4000026" description="Activation of exciter &quot;long_sp.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 367 -->
+    <!-- 368 -->
     <ScalarVariable name="activation.long_sp[2]" valueReference="4000027" description="Activation of exciter &quot;long_sp.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 368 -->
+    <!-- 369 -->
     <ScalarVariable name="activation.long_ia[3]" valueReference="4000028" description="Activation of exciter &quot;long_ia.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 369 -->
+    <!-- 370 -->
     <ScalarVariable name="activation.long_ia[4]" valueReference="4000029" description="Activation of exciter &quot;long_ia.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 370 -->
+    <!-- 371 -->
     <ScalarVariable name="activation.long_im[4]" valueReference="4000030" description="Activation of exciter &quot;long_im.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 371 -->
+    <!-- 372 -->
     <ScalarVariable name="activation.long_im[5]" valueReference="4000031" description="Activation of exciter &quot;long_im.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 372 -->
+    <!-- 373 -->
     <ScalarVariable name="activation.long_im[6]" valueReference="4000032" description="Activation of exciter &quot;long_im.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 373 -->
+    <!-- 374 -->
     <ScalarVariable name="activation.long_ip[3]" valueReference="4000033" description="Activation of exciter &quot;long_ip.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 374 -->
+    <!-- 375 -->
     <ScalarVariable name="activation.long_ip[4]" valueReference="4000034" description="Activation of exciter &quot;long_ip.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 375 -->
+    <!-- 376 -->
     <ScalarVariable name="activation.long_sa[3]" valueReference="4000035" description="Activation of exciter &quot;long_sa.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 376 -->
+    <!-- 377 -->
     <ScalarVariable name="activation.long_sa[4]" valueReference="4000036" description="Activation of exciter &quot;long_sa.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 377 -->
+    <!-- 378 -->
     <ScalarVariable name="activation.long_sm[4]" valueReference="4000037" description="Activation of exciter &quot;long_sm.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 378 -->
+    <!-- 379 -->
     <ScalarVariable name="activation.long_sm[5]" valueReference="4000038" description="Activation of exciter &quot;long_sm.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 379 -->
+    <!-- 380 -->
     <ScalarVariable name="activation.long_sm[6]" valueReference="4000039" description="Activation of exciter &quot;long_sm.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 380 -->
+    <!-- 381 -->
     <ScalarVariable name="activation.long_sp[3]" valueReference="4000040" description="Activation of exciter &quot;long_sp.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 381 -->
+    <!-- 382 -->
     <ScalarVariable name="activation.long_sp[4]" valueReference="4000041" description="Activation of exciter &quot;long_sp.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 382 -->
+    <!-- 383 -->
     <ScalarVariable name="activation.long_ia[5]" valueReference="4000042" description="Activation of exciter &quot;long_ia.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 383 -->
+    <!-- 384 -->
     <ScalarVariable name="activation.long_ia[6]" valueReference="4000043" description="Activation of exciter &quot;long_ia.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 384 -->
+    <!-- 385 -->
     <ScalarVariable name="activation.long_im[7]" valueReference="4000044" description="Activation of exciter &quot;long_im.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 385 -->
+    <!-- 386 -->
     <ScalarVariable name="activation.long_im[8]" valueReference="4000045" description="Activation of exciter &quot;long_im.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 386 -->
+    <!-- 387 -->
     <ScalarVariable name="activation.long_im[9]" valueReference="4000046" description="Activation of exciter &quot;long_im.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 387 -->
+    <!-- 388 -->
     <ScalarVariable name="activation.long_ip[5]" valueReference="4000047" description="Activation of exciter &quot;long_ip.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 388 -->
+    <!-- 389 -->
     <ScalarVariable name="activation.long_ip[6]" valueReference="4000048" description="Activation of exciter &quot;long_ip.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 389 -->
+    <!-- 390 -->
     <ScalarVariable name="activation.long_sa[5]" valueReference="4000049" description="Activation of exciter &quot;long_sa.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 390 -->
+    <!-- 391 -->
     <ScalarVariable name="activation.long_sa[6]" valueReference="4000050" description="Activation of exciter &quot;long_sa.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 391 -->
+    <!-- 392 -->
     <ScalarVariable name="activation.long_sm[7]" valueReference="4000051" description="Activation of exciter &quot;long_sm.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 392 -->
+    <!-- 393 -->
     <ScalarVariable name="activation.long_sm[8]" valueReference="4000052" description="Activation of exciter &quot;long_sm.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 393 -->
+    <!-- 394 -->
     <ScalarVariable name="activation.long_sm[9]" valueReference="4000053" description="Activation of exciter &quot;long_sm.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 394 -->
+    <!-- 395 -->
     <ScalarVariable name="activation.long_sp[5]" valueReference="4000054" description="Activation of exciter &quot;long_sp.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 395 -->
+    <!-- 396 -->
     <ScalarVariable name="activation.long_sp[6]" valueReference="4000055" description="Activation of exciter &quot;long_sp.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 396 -->
+    <!-- 397 -->
     <ScalarVariable name="activation.long_ia[7]" valueReference="4000056" description="Activation of exciter &quot;long_ia.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 397 -->
+    <!-- 398 -->
     <ScalarVariable name="activation.long_ia[8]" valueReference="4000057" description="Activation of exciter &quot;long_ia.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 398 -->
+    <!-- 399 -->
     <ScalarVariable name="activation.long_im[10]" valueReference="4000058" description="Activation of exciter &quot;long_im.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 399 -->
+    <!-- 400 -->
     <ScalarVariable name="activation.long_im[11]" valueReference="4000059" description="Activation of exciter &quot;long_im.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 400 -->
+    <!-- 401 -->
     <ScalarVariable name="activation.long_im[12]" valueReference="4000060" description="Activation of exciter &quot;long_im.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 401 -->
+    <!-- 402 -->
     <ScalarVariable name="activation.long_ip[7]" valueReference="4000061" description="Activation of exciter &quot;long_ip.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 402 -->
+    <!-- 403 -->
     <ScalarVariable name="activation.long_ip[8]" valueReference="4000062" description="Activation of exciter &quot;long_ip.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 403 -->
+    <!-- 404 -->
     <ScalarVariable name="activation.long_ra[1]" valueReference="4000063" description="Activation of exciter &quot;long_ra.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 404 -->
+    <!-- 405 -->
     <ScalarVariable name="activation.long_ra[2]" valueReference="4000064" description="Activation of exciter &quot;long_ra.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 405 -->
+    <!-- 406 -->
     <ScalarVariable name="activation.long_rm[1]" valueReference="4000065" description="Activation of exciter &quot;long_rm.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 406 -->
+    <!-- 407 -->
     <ScalarVariable name="activation.long_rm[2]" valueReference="4000066" description="Activation of exciter &quot;long_rm.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 407 -->
+    <!-- 408 -->
     <ScalarVariable name="activation.long_rm[3]" valueReference="4000067" description="Activation of exciter &quot;long_rm.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 408 -->
+    <!-- 409 -->
     <ScalarVariable name="activation.long_rp[1]" valueReference="4000068" description="Activation of exciter &quot;long_rp.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 409 -->
+    <!-- 410 -->
     <ScalarVariable name="activation.long_rp[2]" valueReference="4000069" description="Activation of exciter &quot;long_rp.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 410 -->
+    <!-- 411 -->
     <ScalarVariable name="activation.long_ra[3]" valueReference="4000070" description="Activation of exciter &quot;long_ra.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 411 -->
+    <!-- 412 -->
     <ScalarVariable name="activation.long_ra[4]" valueReference="4000071" description="Activation of exciter &quot;long_ra.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 412 -->
+    <!-- 413 -->
     <ScalarVariable name="activation.long_rm[4]" valueReference="4000072" description="Activation of exciter &quot;long_rm.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 413 -->
+    <!-- 414 -->
     <ScalarVariable name="activation.long_rm[5]" valueReference="4000073" description="Activation of exciter &quot;long_rm.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 414 -->
+    <!-- 415 -->
     <ScalarVariable name="activation.long_rm[6]" valueReference="4000074" description="Activation of exciter &quot;long_rm.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 415 -->
+    <!-- 416 -->
     <ScalarVariable name="activation.long_rp[3]" valueReference="4000075" description="Activation of exciter &quot;long_rp.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 416 -->
+    <!-- 417 -->
     <ScalarVariable name="activation.long_rp[4]" valueReference="4000076" description="Activation of exciter &quot;long_rp.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 417 -->
+    <!-- 418 -->
     <ScalarVariable name="activation.long_sa[7]" valueReference="4000077" description="Activation of exciter &quot;long_sa.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 418 -->
+    <!-- 419 -->
     <ScalarVariable name="activation.long_sa[8]" valueReference="4000078" description="Activation of exciter &quot;long_sa.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 419 -->
+    <!-- 420 -->
     <ScalarVariable name="activation.long_sm[10]" valueReference="4000079" description="Activation of exciter &quot;long_sm.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 420 -->
+    <!-- 421 -->
     <ScalarVariable name="activation.long_sm[11]" valueReference="4000080" description="Activation of exciter &quot;long_sm.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 421 -->
+    <!-- 422 -->
     <ScalarVariable name="activation.long_sm[12]" valueReference="4000081" description="Activation of exciter &quot;long_sm.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 422 -->
+    <!-- 423 -->
     <ScalarVariable name="activation.long_sp[7]" valueReference="4000082" description="Activation of exciter &quot;long_sp.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 423 -->
+    <!-- 424 -->
     <ScalarVariable name="activation.long_sp[8]" valueReference="4000083" description="Activation of exciter &quot;long_sp.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 424 -->
+    <!-- 425 -->
     <ScalarVariable name="activation.horz_a[1]" valueReference="4000084" description="Activation of exciter &quot;horz_a.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 425 -->
+    <!-- 426 -->
     <ScalarVariable name="activation.horz_a[2]" valueReference="4000085" description="Activation of exciter &quot;horz_a.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 426 -->
+    <!-- 427 -->
     <ScalarVariable name="activation.horz_a[3]" valueReference="4000086" description="Activation of exciter &quot;horz_a.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 427 -->
+    <!-- 428 -->
     <ScalarVariable name="activation.horz_a[4]" valueReference="4000087" description="Activation of exciter &quot;horz_a.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 428 -->
+    <!-- 429 -->
     <ScalarVariable name="activation.horz_a[5]" valueReference="4000088" description="Activation of exciter &quot;horz_a.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 429 -->
+    <!-- 430 -->
     <ScalarVariable name="activation.horz_a[6]" valueReference="4000089" description="Activation of exciter &quot;horz_a.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 430 -->
+    <!-- 431 -->
     <ScalarVariable name="activation.horz_a[7]" valueReference="4000090" description="Activation of exciter &quot;horz_a.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 431 -->
+    <!-- 432 -->
     <ScalarVariable name="activation.horz_a[8]" valueReference="4000091" description="Activation of exciter &quot;horz_a.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 432 -->
+    <!-- 433 -->
     <ScalarVariable name="activation.horz_a[9]" valueReference="4000092" description="Activation of exciter &quot;horz_a.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 433 -->
+    <!-- 434 -->
     <ScalarVariable name="activation.horz_a[10]" valueReference="4000093" description="Activation of exciter &quot;horz_a.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 434 -->
+    <!-- 435 -->
     <ScalarVariable name="activation.horz_a[11]" valueReference="4000094" description="Activation of exciter &quot;horz_a.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 435 -->
+    <!-- 436 -->
     <ScalarVariable name="activation.horz_a[12]" valueReference="4000095" description="Activation of exciter &quot;horz_a.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 436 -->
+    <!-- 437 -->
     <ScalarVariable name="activation.vert_a[1]" valueReference="4000096" description="Activation of exciter &quot;vert_a.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 437 -->
+    <!-- 438 -->
     <ScalarVariable name="activation.vert_a[2]" valueReference="4000097" description="Activation of exciter &quot;vert_a.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 438 -->
+    <!-- 439 -->
     <ScalarVariable name="activation.vert_a[3]" valueReference="4000098" description="Activation of exciter &quot;vert_a.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 439 -->
+    <!-- 440 -->
     <ScalarVariable name="activation.vert_a[4]" valueReference="4000099" description="Activation of exciter &quot;vert_a.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 440 -->
+    <!-- 441 -->
     <ScalarVariable name="activation.vert_a[5]" valueReference="4000100" description="Activation of exciter &quot;vert_a.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 441 -->
+    <!-- 442 -->
     <ScalarVariable name="activation.vert_a[6]" valueReference="4000101" description="Activation of exciter &quot;vert_a.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 442 -->
+    <!-- 443 -->
     <ScalarVariable name="activation.vert_a[7]" valueReference="4000102" description="Activation of exciter &quot;vert_a.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 443 -->
+    <!-- 444 -->
     <ScalarVariable name="activation.vert_a[8]" valueReference="4000103" description="Activation of exciter &quot;vert_a.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 444 -->
+    <!-- 445 -->
     <ScalarVariable name="activation.vert_a[9]" valueReference="4000104" description="Activation of exciter &quot;vert_a.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 445 -->
+    <!-- 446 -->
     <ScalarVariable name="activation.vert_a[10]" valueReference="4000105" description="Activation of exciter &quot;vert_a.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 446 -->
+    <!-- 447 -->
     <ScalarVariable name="activation.vert_a[11]" valueReference="4000106" description="Activation of exciter &quot;vert_a.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 447 -->
+    <!-- 448 -->
     <ScalarVariable name="activation.vert_a[12]" valueReference="4000107" description="Activation of exciter &quot;vert_a.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 448 -->
+    <!-- 449 -->
     <ScalarVariable name="activation.horz_a[13]" valueReference="4000108" description="Activation of exciter &quot;horz_a.12&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 449 -->
+    <!-- 450 -->
     <ScalarVariable name="activation.horz_a[14]" valueReference="4000109" description="Activation of exciter &quot;horz_a.13&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 450 -->
+    <!-- 451 -->
     <ScalarVariable name="activation.horz_a[15]" valueReference="4000110" description="Activation of exciter &quot;horz_a.14&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 451 -->
+    <!-- 452 -->
     <ScalarVariable name="activation.horz_a[16]" valueReference="4000111" description="Activation of exciter &quot;horz_a.15&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 452 -->
+    <!-- 453 -->
     <ScalarVariable name="activation.horz_a[17]" valueReference="4000112" description="Activation of exciter &quot;horz_a.16&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 453 -->
+    <!-- 454 -->
     <ScalarVariable name="activation.horz_a[18]" valueReference="4000113" description="Activation of exciter &quot;horz_a.17&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 454 -->
+    <!-- 455 -->
     <ScalarVariable name="activation.horz_a[19]" valueReference="4000114" description="Activation of exciter &quot;horz_a.18&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 455 -->
+    <!-- 456 -->
     <ScalarVariable name="activation.horz_a[20]" valueReference="4000115" description="Activation of exciter &quot;horz_a.19&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 456 -->
+    <!-- 457 -->
     <ScalarVariable name="activation.horz_a[21]" valueReference="4000116" description="Activation of exciter &quot;horz_a.20&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 457 -->
+    <!-- 458 -->
     <ScalarVariable name="activation.horz_a[22]" valueReference="4000117" description="Activation of exciter &quot;horz_a.21&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 458 -->
+    <!-- 459 -->
     <ScalarVariable name="activation.horz_a[23]" valueReference="4000118" description="Activation of exciter &quot;horz_a.22&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 459 -->
+    <!-- 460 -->
     <ScalarVariable name="activation.horz_a[24]" valueReference="4000119" description="Activation of exciter &quot;horz_a.23&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 460 -->
+    <!-- 461 -->
     <ScalarVariable name="activation.vert_a[13]" valueReference="4000120" description="Activation of exciter &quot;vert_a.12&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 461 -->
+    <!-- 462 -->
     <ScalarVariable name="activation.vert_a[14]" valueReference="4000121" description="Activation of exciter &quot;vert_a.13&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 462 -->
+    <!-- 463 -->
     <ScalarVariable name="activation.vert_a[15]" valueReference="4000122" description="Activation of exciter &quot;vert_a.14&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 463 -->
+    <!-- 464 -->
     <ScalarVariable name="activation.vert_a[16]" valueReference="4000123" description="Activation of exciter &quot;vert_a.15&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 464 -->
+    <!-- 465 -->
     <ScalarVariable name="activation.vert_a[17]" valueReference="4000124" description="Activation of exciter &quot;vert_a.16&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 465 -->
+    <!-- 466 -->
     <ScalarVariable name="activation.vert_a[18]" valueReference="4000125" description="Activation of exciter &quot;vert_a.17&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 466 -->
+    <!-- 467 -->
     <ScalarVariable name="activation.vert_a[19]" valueReference="4000126" description="Activation of exciter &quot;vert_a.18&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 467 -->
+    <!-- 468 -->
     <ScalarVariable name="activation.vert_a[20]" valueReference="4000127" description="Activation of exciter &quot;vert_a.19&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 468 -->
+    <!-- 469 -->
     <ScalarVariable name="activation.vert_a[21]" valueReference="4000128" description="Activation of exciter &quot;vert_a.20&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 469 -->
+    <!-- 470 -->
     <ScalarVariable name="activation.vert_a[22]" valueReference="4000129" description="Activation of exciter &quot;vert_a.21&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 470 -->
+    <!-- 471 -->
     <ScalarVariable name="activation.vert_a[23]" valueReference="4000130" description="Activation of exciter &quot;vert_a.22&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 471 -->
+    <!-- 472 -->
     <ScalarVariable name="activation.vert_a[24]" valueReference="4000131" description="Activation of exciter &quot;vert_a.23&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 472 -->
+    <!-- 473 -->
     <ScalarVariable name="activation.horz_a[25]" valueReference="4000132" description="Activation of exciter &quot;horz_a.24&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 473 -->
+    <!-- 474 -->
     <ScalarVariable name="activation.horz_a[26]" valueReference="4000133" description="Activation of exciter &quot;horz_a.25&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 474 -->
+    <!-- 475 -->
     <ScalarVariable name="activation.horz_a[27]" valueReference="4000134" description="Activation of exciter &quot;horz_a.26&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 475 -->
+    <!-- 476 -->
     <ScalarVariable name="activation.horz_a[28]" valueReference="4000135" description="Activation of exciter &quot;horz_a.27&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 476 -->
+    <!-- 477 -->
     <ScalarVariable name="activation.horz_a[29]" valueReference="4000136" description="Activation of exciter &quot;horz_a.28&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 477 -->
+    <!-- 478 -->
     <ScalarVariable name="activation.horz_a[30]" valueReference="4000137" description="Activation of exciter &quot;horz_a.29&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 478 -->
+    <!-- 479 -->
     <ScalarVariable name="activation.horz_a[31]" valueReference="4000138" description="Activation of exciter &quot;horz_a.30&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 479 -->
+    <!-- 480 -->
     <ScalarVariable name="activation.horz_a[32]" valueReference="4000139" description="Activation of exciter &quot;horz_a.31&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 480 -->
+    <!-- 481 -->
     <ScalarVariable name="activation.horz_a[33]" valueReference="4000140" description="Activation of exciter &quot;horz_a.32&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 481 -->
+    <!-- 482 -->
     <ScalarVariable name="activation.horz_a[34]" valueReference="4000141" description="Activation of exciter &quot;horz_a.33&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 482 -->
+    <!-- 483 -->
     <ScalarVariable name="activation.horz_a[35]" valueReference="4000142" description="Activation of exciter &quot;horz_a.34&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 483 -->
+    <!-- 484 -->
     <ScalarVariable name="activation.horz_a[36]" valueReference="4000143" description="Activation of exciter &quot;horz_a.35&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 484 -->
+    <!-- 485 -->
     <ScalarVariable name="activation.vert_a[25]" valueReference="4000144" description="Activation of exciter &quot;vert_a.24&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 485 -->
+    <!-- 486 -->
     <ScalarVariable name="activation.vert_a[26]" valueReference="4000145" description="Activation of exciter &quot;vert_a.25&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 486 -->
+    <!-- 487 -->
     <ScalarVariable name="activation.vert_a[27]" valueReference="4000146" description="Activation of exciter &quot;vert_a.26&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 487 -->
+    <!-- 488 -->
     <ScalarVariable name="activation.vert_a[28]" valueReference="4000147" description="Activation of exciter &quot;vert_a.27&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 488 -->
+    <!-- 489 -->
     <ScalarVariable name="activation.vert_a[29]" valueReference="4000148" description="Activation of exciter &quot;vert_a.28&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 489 -->
+    <!-- 490 -->
     <ScalarVariable name="activation.vert_a[30]" valueReference="4000149" description="Activation of exciter &quot;vert_a.29&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 490 -->
+    <!-- 491 -->
     <ScalarVariable name="activation.vert_a[31]" valueReference="4000150" description="Activation of exciter &quot;vert_a.30&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 491 -->
+    <!-- 492 -->
     <ScalarVariable name="activation.vert_a[32]" valueReference="4000151" description="Activation of exciter &quot;vert_a.31&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 492 -->
+    <!-- 493 -->
     <ScalarVariable name="activation.vert_a[33]" valueReference="4000152" description="Activation of exciter &quot;vert_a.32&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 493 -->
+    <!-- 494 -->
     <ScalarVariable name="activation.vert_a[34]" valueReference="4000153" description="Activation of exciter &quot;vert_a.33&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 494 -->
+    <!-- 495 -->
     <ScalarVariable name="activation.vert_a[35]" valueReference="4000154" description="Activation of exciter &quot;vert_a.34&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 495 -->
+    <!-- 496 -->
     <ScalarVariable name="activation.vert_a[36]" valueReference="4000155" description="Activation of exciter &quot;vert_a.35&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 496 -->
+    <!-- 497 -->
     <ScalarVariable name="activation.horz_a[37]" valueReference="4000156" description="Activation of exciter &quot;horz_a.36&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 497 -->
+    <!-- 498 -->
     <ScalarVariable name="activation.horz_a[38]" valueReference="4000157" description="Activation of exciter &quot;horz_a.37&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 498 -->
+    <!-- 499 -->
     <ScalarVariable name="activation.horz_a[39]" valueReference="4000158" description="Activation of exciter &quot;horz_a.38&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 499 -->
+    <!-- 500 -->
     <ScalarVariable name="activation.horz_a[40]" valueReference="4000159" description="Activation of exciter &quot;horz_a.39&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 500 -->
+    <!-- 501 -->
     <ScalarVariable name="activation.horz_a[41]" valueReference="4000160" description="Activation of exciter &quot;horz_a.40&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 501 -->
+    <!-- 502 -->
     <ScalarVariable name="activation.horz_a[42]" valueReference="4000161" description="Activation of exciter &quot;horz_a.41&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 502 -->
+    <!-- 503 -->
     <ScalarVariable name="activation.horz_a[43]" valueReference="4000162" description="Activation of exciter &quot;horz_a.42&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 503 -->
+    <!-- 504 -->
     <ScalarVariable name="activation.horz_a[44]" valueReference="4000163" description="Activation of exciter &quot;horz_a.43&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 504 -->
+    <!-- 505 -->
     <ScalarVariable name="activation.horz_a[45]" valueReference="4000164" description="Activation of exciter &quot;horz_a.44&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 505 -->
+    <!-- 506 -->
     <ScalarVariable name="activation.horz_a[46]" valueReference="4000165" description="Activation of exciter &quot;horz_a.45&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 506 -->
+    <!-- 507 -->
     <ScalarVariable name="activation.horz_a[47]" valueReference="4000166" description="Activation of exciter &quot;horz_a.46&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 507 -->
+    <!-- 508 -->
     <ScalarVariable name="activation.horz_a[48]" valueReference="4000167" description="Activation of exciter &quot;horz_a.47&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 508 -->
+    <!-- 509 -->
     <ScalarVariable name="activation.vert_a[37]" valueReference="4000168" description="Activation of exciter &quot;vert_a.36&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 509 -->
+    <!-- 510 -->
     <ScalarVariable name="activation.vert_a[38]" valueReference="4000169" description="Activation of exciter &quot;vert_a.37&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 510 -->
+    <!-- 511 -->
     <ScalarVariable name="activation.vert_a[39]" valueReference="4000170" description="Activation of exciter &quot;vert_a.38&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 511 -->
+    <!-- 512 -->
     <ScalarVariable name="activation.vert_a[40]" valueReference="4000171" description="Activation of exciter &quot;vert_a.39&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 512 -->
+    <!-- 513 -->
     <ScalarVariable name="activation.vert_a[41]" valueReference="4000172" description="Activation of exciter &quot;vert_a.40&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 513 -->
+    <!-- 514 -->
     <ScalarVariable name="activation.vert_a[42]" valueReference="4000173" description="Activation of exciter &quot;vert_a.41&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 514 -->
+    <!-- 515 -->
     <ScalarVariable name="activation.vert_a[43]" valueReference="4000174" description="Activation of exciter &quot;vert_a.42&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 515 -->
+    <!-- 516 -->
     <ScalarVariable name="activation.vert_a[44]" valueReference="4000175" description="Activation of exciter &quot;vert_a.43&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 516 -->
+    <!-- 517 -->
     <ScalarVariable name="activation.vert_a[45]" valueReference="4000176" description="Activation of exciter &quot;vert_a.44&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 517 -->
+    <!-- 518 -->
     <ScalarVariable name="activation.vert_a[46]" valueReference="4000177" description="Activation of exciter &quot;vert_a.45&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 518 -->
+    <!-- 519 -->
     <ScalarVariable name="activation.vert_a[47]" valueReference="4000178" description="Activation of exciter &quot;vert_a.46&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 519 -->
+    <!-- 520 -->
     <ScalarVariable name="activation.vert_a[48]" valueReference="4000179" description="Activation of exciter &quot;vert_a.47&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 520 -->
+    <!-- 521 -->
     <ScalarVariable name="activation.horz_p[1]" valueReference="4000180" description="Activation of exciter &quot;horz_p.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 521 -->
+    <!-- 522 -->
     <ScalarVariable name="activation.horz_p[2]" valueReference="4000181" description="Activation of exciter &quot;horz_p.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 522 -->
+    <!-- 523 -->
     <ScalarVariable name="activation.horz_p[3]" valueReference="4000182" description="Activation of exciter &quot;horz_p.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 523 -->
+    <!-- 524 -->
     <ScalarVariable name="activation.horz_p[4]" valueReference="4000183" description="Activation of exciter &quot;horz_p.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 524 -->
+    <!-- 525 -->
     <ScalarVariable name="activation.horz_p[5]" valueReference="4000184" description="Activation of exciter &quot;horz_p.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 525 -->
+    <!-- 526 -->
     <ScalarVariable name="activation.horz_p[6]" valueReference="4000185" description="Activation of exciter &quot;horz_p.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 526 -->
+    <!-- 527 -->
     <ScalarVariable name="activation.horz_p[7]" valueReference="4000186" description="Activation of exciter &quot;horz_p.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 527 -->
+    <!-- 528 -->
     <ScalarVariable name="activation.horz_p[8]" valueReference="4000187" description="Activation of exciter &quot;horz_p.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 528 -->
+    <!-- 529 -->
     <ScalarVariable name="activation.horz_p[9]" valueReference="4000188" description="Activation of exciter &quot;horz_p.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 529 -->
+    <!-- 530 -->
     <ScalarVariable name="activation.horz_p[10]" valueReference="4000189" description="Activation of exciter &quot;horz_p.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 530 -->
+    <!-- 531 -->
     <ScalarVariable name="activation.horz_p[11]" valueReference="4000190" description="Activation of exciter &quot;horz_p.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 531 -->
+    <!-- 532 -->
     <ScalarVariable name="activation.horz_p[12]" valueReference="4000191" description="Activation of exciter &quot;horz_p.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 532 -->
+    <!-- 533 -->
     <ScalarVariable name="activation.vert_p[1]" valueReference="4000192" description="Activation of exciter &quot;vert_p.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 533 -->
+    <!-- 534 -->
     <ScalarVariable name="activation.vert_p[2]" valueReference="4000193" description="Activation of exciter &quot;vert_p.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 534 -->
+    <!-- 535 -->
     <ScalarVariable name="activation.vert_p[3]" valueReference="4000194" description="Activation of exciter &quot;vert_p.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 535 -->
+    <!-- 536 -->
     <ScalarVariable name="activation.vert_p[4]" valueReference="4000195" description="Activation of exciter &quot;vert_p.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 536 -->
+    <!-- 537 -->
     <ScalarVariable name="activation.vert_p[5]" valueReference="4000196" description="Activation of exciter &quot;vert_p.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 537 -->
+    <!-- 538 -->
     <ScalarVariable name="activation.vert_p[6]" valueReference="4000197" description="Activation of exciter &quot;vert_p.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 538 -->
+    <!-- 539 -->
     <ScalarVariable name="activation.vert_p[7]" valueReference="4000198" description="Activation of exciter &quot;vert_p.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 539 -->
+    <!-- 540 -->
     <ScalarVariable name="activation.vert_p[8]" valueReference="4000199" description="Activation of exciter &quot;vert_p.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 540 -->
+    <!-- 541 -->
     <ScalarVariable name="activation.vert_p[9]" valueReference="4000200" description="Activation of exciter &quot;vert_p.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 541 -->
+    <!-- 542 -->
     <ScalarVariable name="activation.vert_p[10]" valueReference="4000201" description="Activation of exciter &quot;vert_p.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 542 -->
+    <!-- 543 -->
     <ScalarVariable name="activation.vert_p[11]" valueReference="4000202" description="Activation of exciter &quot;vert_p.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 543 -->
+    <!-- 544 -->
     <ScalarVariable name="activation.vert_p[12]" valueReference="4000203" description="Activation of exciter &quot;vert_p.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 544 -->
+    <!-- 545 -->
     <ScalarVariable name="activation.horz_p[13]" valueReference="4000204" description="Activation of exciter &quot;horz_p.12&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 545 -->
+    <!-- 546 -->
     <ScalarVariable name="activation.horz_p[14]" valueReference="4000205" description="Activation of exciter &quot;horz_p.13&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 546 -->
+    <!-- 547 -->
     <ScalarVariable name="activation.horz_p[15]" valueReference="4000206" description="Activation of exciter &quot;horz_p.14&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 547 -->
+    <!-- 548 -->
     <ScalarVariable name="activation.horz_p[16]" valueReference="4000207" description="Activation of exciter &quot;horz_p.15&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 548 -->
+    <!-- 549 -->
     <ScalarVariable name="activation.horz_p[17]" valueReference="4000208" description="Activation of exciter &quot;horz_p.16&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 549 -->
+    <!-- 550 -->
     <ScalarVariable name="activation.horz_p[18]" valueReference="4000209" description="Activation of exciter &quot;horz_p.17&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 550 -->
+    <!-- 551 -->
     <ScalarVariable name="activation.horz_p[19]" valueReference="4000210" description="Activation of exciter &quot;horz_p.18&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 551 -->
+    <!-- 552 -->
     <ScalarVariable name="activation.horz_p[20]" valueReference="4000211" description="Activation of exciter &quot;horz_p.19&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 552 -->
+    <!-- 553 -->
     <ScalarVariable name="activation.horz_p[21]" valueReference="4000212" description="Activation of exciter &quot;horz_p.20&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 553 -->
+    <!-- 554 -->
     <ScalarVariable name="activation.horz_p[22]" valueReference="4000213" description="Activation of exciter &quot;horz_p.21&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 554 -->
+    <!-- 555 -->
     <ScalarVariable name="activation.horz_p[23]" valueReference="4000214" description="Activation of exciter &quot;horz_p.22&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 555 -->
+    <!-- 556 -->
     <ScalarVariable name="activation.horz_p[24]" valueReference="4000215" description="Activation of exciter &quot;horz_p.23&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 556 -->
+    <!-- 557 -->
     <ScalarVariable name="activation.vert_p[13]" valueReference="4000216" description="Activation of exciter &quot;vert_p.12&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 557 -->
+    <!-- 558 -->
     <ScalarVariable name="activation.vert_p[14]" valueReference="4000217" description="Activation of exciter &quot;vert_p.13&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 558 -->
+    <!-- 559 -->
     <ScalarVariable name="activation.vert_p[15]" valueReference="4000218" description="Activation of exciter &quot;vert_p.14&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 559 -->
+    <!-- 560 -->
     <ScalarVariable name="activation.vert_p[16]" valueReference="4000219" description="Activation of exciter &quot;vert_p.15&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 560 -->
+    <!-- 561 -->
     <ScalarVariable name="activation.vert_p[17]" valueReference="4000220" description="Activation of exciter &quot;vert_p.16&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 561 -->
+    <!-- 562 -->
     <ScalarVariable name="activation.vert_p[18]" valueReference="4000221" description="Activation of exciter &quot;vert_p.17&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 562 -->
+    <!-- 563 -->
     <ScalarVariable name="activation.vert_p[19]" valueReference="4000222" description="Activation of exciter &quot;vert_p.18&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 563 -->
+    <!-- 564 -->
     <ScalarVariable name="activation.vert_p[20]" valueReference="4000223" description="Activation of exciter &quot;vert_p.19&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 564 -->
+    <!-- 565 -->
     <ScalarVariable name="activation.vert_p[21]" valueReference="4000224" description="Activation of exciter &quot;vert_p.20&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 565 -->
+    <!-- 566 -->
     <ScalarVariable name="activation.vert_p[22]" valueReference="4000225" description="Activation of exciter &quot;vert_p.21&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 566 -->
+    <!-- 567 -->
     <ScalarVariable name="activation.vert_p[23]" valueReference="4000226" description="Activation of exciter &quot;vert_p.22&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 567 -->
+    <!-- 568 -->
     <ScalarVariable name="activation.vert_p[24]" valueReference="4000227" description="Activation of exciter &quot;vert_p.23&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 568 -->
+    <!-- 569 -->
     <ScalarVariable name="activation.horz_p[25]" valueReference="4000228" description="Activation of exciter &quot;horz_p.24&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 569 -->
+    <!-- 570 -->
     <ScalarVariable name="activation.horz_p[26]" valueReference="4000229" description="Activation of exciter &quot;horz_p.25&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 570 -->
+    <!-- 571 -->
     <ScalarVariable name="activation.horz_p[27]" valueReference="4000230" description="Activation of exciter &quot;horz_p.26&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 571 -->
+    <!-- 572 -->
     <ScalarVariable name="activation.horz_p[28]" valueReference="4000231" description="Activation of exciter &quot;horz_p.27&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 572 -->
+    <!-- 573 -->
     <ScalarVariable name="activation.horz_p[29]" valueReference="4000232" description="Activation of exciter &quot;horz_p.28&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 573 -->
+    <!-- 574 -->
     <ScalarVariable name="activation.horz_p[30]" valueReference="4000233" description="Activation of exciter &quot;horz_p.29&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 574 -->
+    <!-- 575 -->
     <ScalarVariable name="activation.horz_p[31]" valueReference="4000234" description="Activation of exciter &quot;horz_p.30&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 575 -->
+    <!-- 576 -->
     <ScalarVariable name="activation.horz_p[32]" valueReference="4000235" description="Activation of exciter &quot;horz_p.31&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 576 -->
+    <!-- 577 -->
     <ScalarVariable name="activation.horz_p[33]" valueReference="4000236" description="Activation of exciter &quot;horz_p.32&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 577 -->
+    <!-- 578 -->
     <ScalarVariable name="activation.horz_p[34]" valueReference="4000237" description="Activation of exciter &quot;horz_p.33&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 578 -->
+    <!-- 579 -->
     <ScalarVariable name="activation.horz_p[35]" valueReference="4000238" description="Activation of exciter &quot;horz_p.34&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 579 -->
+    <!-- 580 -->
     <ScalarVariable name="activation.horz_p[36]" valueReference="4000239" description="Activation of exciter &quot;horz_p.35&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 580 -->
+    <!-- 581 -->
     <ScalarVariable name="activation.vert_p[25]" valueReference="4000240" description="Activation of exciter &quot;vert_p.24&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 581 -->
+    <!-- 582 -->
     <ScalarVariable name="activation.vert_p[26]" valueReference="4000241" description="Activation of exciter &quot;vert_p.25&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 582 -->
+    <!-- 583 -->
     <ScalarVariable name="activation.vert_p[27]" valueReference="4000242" description="Activation of exciter &quot;vert_p.26&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 583 -->
+    <!-- 584 -->
     <ScalarVariable name="activation.vert_p[28]" valueReference="4000243" description="Activation of exciter &quot;vert_p.27&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 584 -->
+    <!-- 585 -->
     <ScalarVariable name="activation.vert_p[29]" valueReference="4000244" description="Activation of exciter &quot;vert_p.28&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 585 -->
+    <!-- 586 -->
     <ScalarVariable name="activation.vert_p[30]" valueReference="4000245" description="Activation of exciter &quot;vert_p.29&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 586 -->
+    <!-- 587 -->
     <ScalarVariable name="activation.vert_p[31]" valueReference="4000246" description="Activation of exciter &quot;vert_p.30&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 587 -->
+    <!-- 588 -->
     <ScalarVariable name="activation.vert_p[32]" valueReference="4000247" description="Activation of exciter &quot;vert_p.31&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 588 -->
+    <!-- 589 -->
     <ScalarVariable name="activation.vert_p[33]" valueReference="4000248" description="Activation of exciter &quot;vert_p.32&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 589 -->
+    <!-- 590 -->
     <ScalarVariable name="activation.vert_p[34]" valueReference="4000249" description="Activation of exciter &quot;vert_p.33&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 590 -->
+    <!-- 591 -->
     <ScalarVariable name="activation.vert_p[35]" valueReference="4000250" description="Activation of exciter &quot;vert_p.34&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 591 -->
+    <!-- 592 -->
     <ScalarVariable name="activation.vert_p[36]" valueReference="4000251" description="Activation of exciter &quot;vert_p.35&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 592 -->
+    <!-- 593 -->
     <ScalarVariable name="activation.horz_p[37]" valueReference="4000252" description="Activation of exciter &quot;horz_p.36&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 593 -->
+    <!-- 594 -->
     <ScalarVariable name="activation.horz_p[38]" valueReference="4000253" description="Activation of exciter &quot;horz_p.37&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 594 -->
+    <!-- 595 -->
     <ScalarVariable name="activation.horz_p[39]" valueReference="4000254" description="Activation of exciter &quot;horz_p.38&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 595 -->
+    <!-- 596 -->
     <ScalarVariable name="activation.horz_p[40]" valueReference="4000255" description="Activation of exciter &quot;horz_p.39&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 596 -->
+    <!-- 597 -->
     <ScalarVariable name="activation.horz_p[41]" valueReference="4000256" description="Activation of exciter &quot;horz_p.40&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 597 -->
+    <!-- 598 -->
     <ScalarVariable name="activation.horz_p[42]" valueReference="4000257" description="Activation of exciter &quot;horz_p.41&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 598 -->
+    <!-- 599 -->
     <ScalarVariable name="activation.horz_p[43]" valueReference="4000258" description="Activation of exciter &quot;horz_p.42&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 599 -->
+    <!-- 600 -->
     <ScalarVariable name="activation.horz_p[44]" valueReference="4000259" description="Activation of exciter &quot;horz_p.43&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 600 -->
+    <!-- 601 -->
     <ScalarVariable name="activation.horz_p[45]" valueReference="4000260" description="Activation of exciter &quot;horz_p.44&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 601 -->
+    <!-- 602 -->
     <ScalarVariable name="activation.horz_p[46]" valueReference="4000261" description="Activation of exciter &quot;horz_p.45&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 602 -->
+    <!-- 603 -->
     <ScalarVariable name="activation.horz_p[47]" valueReference="4000262" description="Activation of exciter &quot;horz_p.46&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 603 -->
+    <!-- 604 -->
     <ScalarVariable name="activation.horz_p[48]" valueReference="4000263" description="Activation of exciter &quot;horz_p.47&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 604 -->
+    <!-- 605 -->
     <ScalarVariable name="activation.vert_p[37]" valueReference="4000264" description="Activation of exciter &quot;vert_p.36&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 605 -->
+    <!-- 606 -->
     <ScalarVariable name="activation.vert_p[38]" valueReference="4000265" description="Activation of exciter &quot;vert_p.37&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 606 -->
+    <!-- 607 -->
     <ScalarVariable name="activation.vert_p[39]" valueReference="4000266" description="Activation of exciter &quot;vert_p.38&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 607 -->
+    <!-- 608 -->
     <ScalarVariable name="activation.vert_p[40]" valueReference="4000267" description="Activation of exciter &quot;vert_p.39&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 608 -->
+    <!-- 609 -->
     <ScalarVariable name="activation.vert_p[41]" valueReference="4000268" description="Activation of exciter &quot;vert_p.40&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 609 -->
+    <!-- 610 -->
     <ScalarVariable name="activation.vert_p[42]" valueReference="4000269" description="Activation of exciter &quot;vert_p.41&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 610 -->
+    <!-- 611 -->
     <ScalarVariable name="activation.vert_p[43]" valueReference="4000270" description="Activation of exciter &quot;vert_p.42&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 611 -->
+    <!-- 612 -->
     <ScalarVariable name="activation.vert_p[44]" valueReference="4000271" description="Activation of exciter &quot;vert_p.43&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 612 -->
+    <!-- 613 -->
     <ScalarVariable name="activation.vert_p[45]" valueReference="4000272" description="Activation of exciter &quot;vert_p.44&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 613 -->
+    <!-- 614 -->
     <ScalarVariable name="activation.vert_p[46]" valueReference="4000273" description="Activation of exciter &quot;vert_p.45&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 614 -->
+    <!-- 615 -->
     <ScalarVariable name="activation.vert_p[47]" valueReference="4000274" description="Activation of exciter &quot;vert_p.46&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 615 -->
+    <!-- 616 -->
     <ScalarVariable name="activation.vert_p[48]" valueReference="4000275" description="Activation of exciter &quot;vert_p.47&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 616 -->
+    <!-- 617 -->
     <ScalarVariable name="marker[1].x" valueReference="2000000" description="Actual x position of point 1 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 617 -->
+    <!-- 618 -->
     <ScalarVariable name="marker[1].y" valueReference="2000001" description="Actual y position of point 1 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 618 -->
+    <!-- 619 -->
     <ScalarVariable name="marker[1].z" valueReference="2000002" description="Actual z position of point 1 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 619 -->
+    <!-- 620 -->
     <ScalarVariable name="marker[2].x" valueReference="2000003" description="Actual x position of point 2 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 620 -->
+    <!-- 621 -->
     <ScalarVariable name="marker[2].y" valueReference="2000004" description="Actual y position of point 2 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 621 -->
+    <!-- 622 -->
     <ScalarVariable name="marker[2].z" valueReference="2000005" description="Actual z position of point 2 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 622 -->
+    <!-- 623 -->
     <ScalarVariable name="marker[3].x" valueReference="2000006" description="Actual x position of point 3 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 623 -->
+    <!-- 624 -->
     <ScalarVariable name="marker[3].y" valueReference="2000007" description="Actual y position of point 3 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 624 -->
+    <!-- 625 -->
     <ScalarVariable name="marker[3].z" valueReference="2000008" description="Actual z position of point 3 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 625 -->
+    <!-- 626 -->
     <ScalarVariable name="marker[4].x" valueReference="2000009" description="Actual x position of point 4 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 626 -->
+    <!-- 627 -->
     <ScalarVariable name="marker[4].y" valueReference="2000010" description="Actual y position of point 4 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 627 -->
+    <!-- 628 -->
     <ScalarVariable name="marker[4].z" valueReference="2000011" description="Actual z position of point 4 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 628 -->
+    <!-- 629 -->
     <ScalarVariable name="marker[5].x" valueReference="2000012" description="Actual x position of point 5 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 629 -->
+    <!-- 630 -->
     <ScalarVariable name="marker[5].y" valueReference="2000013" description="Actual y position of point 5 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 630 -->
+    <!-- 631 -->
     <ScalarVariable name="marker[5].z" valueReference="2000014" description="Actual z position of point 5 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 631 -->
+    <!-- 632 -->
     <ScalarVariable name="marker[6].x" valueReference="2000015" description="Actual x position of point 6 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 632 -->
+    <!-- 633 -->
     <ScalarVariable name="marker[6].y" valueReference="2000016" description="Actual y position of point 6 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 633 -->
+    <!-- 634 -->
     <ScalarVariable name="marker[6].z" valueReference="2000017" description="Actual z position of point 6 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 634 -->
+    <!-- 635 -->
     <ScalarVariable name="marker[7].x" valueReference="2000018" description="Actual x position of point 7 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 635 -->
+    <!-- 636 -->
     <ScalarVariable name="marker[7].y" valueReference="2000019" description="Actual y position of point 7 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 636 -->
+    <!-- 637 -->
     <ScalarVariable name="marker[7].z" valueReference="2000020" description="Actual z position of point 7 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 637 -->
+    <!-- 638 -->
     <ScalarVariable name="marker[8].x" valueReference="2000021" description="Actual x position of point 8 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 638 -->
+    <!-- 639 -->
     <ScalarVariable name="marker[8].y" valueReference="2000022" description="Actual y position of point 8 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 639 -->
+    <!-- 640 -->
     <ScalarVariable name="marker[8].z" valueReference="2000023" description="Actual z position of point 8 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 640 -->
+    <!-- 641 -->
     <ScalarVariable name="marker[9].x" valueReference="2000024" description="Actual x position of point 9 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 641 -->
+    <!-- 642 -->
     <ScalarVariable name="marker[9].y" valueReference="2000025" description="Actual y position of point 9 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 642 -->
+    <!-- 643 -->
     <ScalarVariable name="marker[9].z" valueReference="2000026" description="Actual z position of point 9 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 643 -->
+    <!-- 644 -->
     <ScalarVariable name="marker[10].x" valueReference="2000027" description="Actual x position of point 10 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 644 -->
+    <!-- 645 -->
     <ScalarVariable name="marker[10].y" valueReference="2000028" description="Actual y position of point 10 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 645 -->
+    <!-- 646 -->
     <ScalarVariable name="marker[10].z" valueReference="2000029" description="Actual z position of point 10 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 646 -->
+    <!-- 647 -->
     <ScalarVariable name="marker[11].x" valueReference="2000030" description="Actual x position of point 11 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 647 -->
+    <!-- 648 -->
     <ScalarVariable name="marker[11].y" valueReference="2000031" description="Actual y position of point 11 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 648 -->
+    <!-- 649 -->
     <ScalarVariable name="marker[11].z" valueReference="2000032" description="Actual z position of point 11 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 649 -->
+    <!-- 650 -->
     <ScalarVariable name="marker[12].x" valueReference="2000033" description="Actual x position of point 12 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 650 -->
+    <!-- 651 -->
     <ScalarVariable name="marker[12].y" valueReference="2000034" description="Actual y position of point 12 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 651 -->
+    <!-- 652 -->
     <ScalarVariable name="marker[12].z" valueReference="2000035" description="Actual z position of point 12 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 652 -->
+    <!-- 653 -->
     <ScalarVariable name="marker[13].x" valueReference="2000036" description="Actual x position of point 13 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 653 -->
+    <!-- 654 -->
     <ScalarVariable name="marker[13].y" valueReference="2000037" description="Actual y position of point 13 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 654 -->
+    <!-- 655 -->
     <ScalarVariable name="marker[13].z" valueReference="2000038" description="Actual z position of point 13 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 655 -->
+    <!-- 656 -->
     <ScalarVariable name="marker[14].x" valueReference="2000039" description="Actual x position of point 14 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 656 -->
+    <!-- 657 -->
     <ScalarVariable name="marker[14].y" valueReference="2000040" description="Actual y position of point 14 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 657 -->
+    <!-- 658 -->
     <ScalarVariable name="marker[14].z" valueReference="2000041" description="Actual z position of point 14 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 658 -->
+    <!-- 659 -->
     <ScalarVariable name="marker[15].x" valueReference="2000042" description="Actual x position of point 15 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 659 -->
+    <!-- 660 -->
     <ScalarVariable name="marker[15].y" valueReference="2000043" description="Actual y position of point 15 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 660 -->
+    <!-- 661 -->
     <ScalarVariable name="marker[15].z" valueReference="2000044" description="Actual z position of point 15 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 661 -->
+    <!-- 662 -->
     <ScalarVariable name="marker[16].x" valueReference="2000045" description="Actual x position of point 16 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 662 -->
+    <!-- 663 -->
     <ScalarVariable name="marker[16].y" valueReference="2000046" description="Actual y position of point 16 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 663 -->
+    <!-- 664 -->
     <ScalarVariable name="marker[16].z" valueReference="2000047" description="Actual z position of point 16 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 664 -->
+    <!-- 665 -->
     <ScalarVariable name="tracking_error" valueReference="100" description="RMS over the target points of |marker - target| at the end of the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real unit="m" min="0.0"/>
     </ScalarVariable>
-    <!-- 665 -->
+    <!-- 666 -->
     <ScalarVariable name="qp_status" valueReference="101" description="Status of the last QP: 0 optimal, 1 iteration limit, 2 numerical failure, -1 forward mode or no step yet" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- 666 -->
+    <!-- 667 -->
     <ScalarVariable name="base.position.x" valueReference="5000000" description="Position x of the origin of frame &quot;base&quot; (at rest (0.05000000000000001, 0.0000000000000000004336808689942018, 0.0000000000000000002168404344971009) m; its 16 attached nodes follow the frame rigidly)" causality="input" variability="continuous">
       <Real start="0.05000000000000001" unit="m"/>
     </ScalarVariable>
-    <!-- 667 -->
+    <!-- 668 -->
     <ScalarVariable name="base.position.y" valueReference="5000001" description="Position y of the origin of frame &quot;base&quot; (at rest (0.05000000000000001, 0.0000000000000000004336808689942018, 0.0000000000000000002168404344971009) m; its 16 attached nodes follow the frame rigidly)" causality="input" variability="continuous">
       <Real start="4.336808689942018e-19" unit="m"/>
     </ScalarVariable>
-    <!-- 668 -->
+    <!-- 669 -->
     <ScalarVariable name="base.position.z" valueReference="5000002" description="Position z of the origin of frame &quot;base&quot; (at rest (0.05000000000000001, 0.0000000000000000004336808689942018, 0.0000000000000000002168404344971009) m; its 16 attached nodes follow the frame rigidly)" causality="input" variability="continuous">
       <Real start="2.168404344971009e-19" unit="m"/>
     </ScalarVariable>
-    <!-- 669 -->
+    <!-- 670 -->
     <ScalarVariable name="base.rotation.x" valueReference="5000003" description="Rotation vector x of frame &quot;base&quot; about its origin, world axes (rest 0)" causality="input" variability="continuous">
       <Real start="0.0" unit="rad"/>
     </ScalarVariable>
-    <!-- 670 -->
+    <!-- 671 -->
     <ScalarVariable name="base.rotation.y" valueReference="5000004" description="Rotation vector y of frame &quot;base&quot; about its origin, world axes (rest 0)" causality="input" variability="continuous">
       <Real start="0.0" unit="rad"/>
     </ScalarVariable>
-    <!-- 671 -->
+    <!-- 672 -->
     <ScalarVariable name="base.rotation.z" valueReference="5000005" description="Rotation vector z of frame &quot;base&quot; about its origin, world axes (rest 0)" causality="input" variability="continuous">
       <Real start="0.0" unit="rad"/>
     </ScalarVariable>
-    <!-- 672 -->
+    <!-- 673 -->
     <ScalarVariable name="base.force.x" valueReference="5000006" description="Force x that the tissue exerts on frame &quot;base&quot;, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 673 -->
+    <!-- 674 -->
     <ScalarVariable name="base.force.y" valueReference="5000007" description="Force y that the tissue exerts on frame &quot;base&quot;, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 674 -->
+    <!-- 675 -->
     <ScalarVariable name="base.force.z" valueReference="5000008" description="Force z that the tissue exerts on frame &quot;base&quot;, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 675 -->
+    <!-- 676 -->
     <ScalarVariable name="base.moment.x" valueReference="5000009" description="Moment x of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 676 -->
+    <!-- 677 -->
     <ScalarVariable name="base.moment.y" valueReference="5000010" description="Moment y of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 677 -->
+    <!-- 678 -->
     <ScalarVariable name="base.moment.z" valueReference="5000011" description="Moment z of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="340" dependencies=""/>
       <Unknown index="341" dependencies=""/>
       <Unknown index="342" dependencies=""/>
       <Unknown index="343" dependencies=""/>
@@ -3069,15 +3072,15 @@
       <Unknown index="663" dependencies=""/>
       <Unknown index="664" dependencies=""/>
       <Unknown index="665" dependencies=""/>
-      <Unknown index="672" dependencies=""/>
+      <Unknown index="666" dependencies=""/>
       <Unknown index="673" dependencies=""/>
       <Unknown index="674" dependencies=""/>
       <Unknown index="675" dependencies=""/>
       <Unknown index="676" dependencies=""/>
       <Unknown index="677" dependencies=""/>
+      <Unknown index="678" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="340" dependencies=""/>
       <Unknown index="341" dependencies=""/>
       <Unknown index="342" dependencies=""/>
       <Unknown index="343" dependencies=""/>
@@ -3401,14 +3404,15 @@
       <Unknown index="661" dependencies=""/>
       <Unknown index="662" dependencies=""/>
       <Unknown index="663" dependencies=""/>
-      <Unknown index="664" dependencies="16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63"/>
-      <Unknown index="665" dependencies=""/>
-      <Unknown index="672" dependencies=""/>
+      <Unknown index="664" dependencies=""/>
+      <Unknown index="665" dependencies="17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64"/>
+      <Unknown index="666" dependencies=""/>
       <Unknown index="673" dependencies=""/>
       <Unknown index="674" dependencies=""/>
       <Unknown index="675" dependencies=""/>
       <Unknown index="676" dependencies=""/>
       <Unknown index="677" dependencies=""/>
+      <Unknown index="678" dependencies=""/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

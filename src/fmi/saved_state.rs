@@ -39,8 +39,9 @@ use crate::model::fnv1a;
 use crate::sim::Snapshot;
 
 pub const MAGIC: &[u8; 8] = b"HSTATFMU";
-/// 3: the reused step matrix's linearisation (2: coupling ports).
-pub const FORMAT_VERSION: u32 = 3;
+/// 4: the threads parameter (3: the reused step matrix's linearisation,
+/// 2: coupling ports).
+pub const FORMAT_VERSION: u32 = 4;
 pub const HEADER: usize = 40;
 
 /// What tells one kind's serialised states from another's.

@@ -31,6 +31,7 @@ pub enum Param {
     ActivationStiffening,
     TargetFrame,
     MatrixReuse,
+    Threads,
 }
 
 /// Static facts about a parameter.
@@ -46,7 +47,7 @@ pub struct ParamInfo {
 }
 
 impl Param {
-    pub const ALL: [Param; 15] = [
+    pub const ALL: [Param; 16] = [
         Param::Mode,
         Param::H,
         Param::WMotion,
@@ -62,6 +63,7 @@ impl Param {
         Param::ActivationStiffening,
         Param::TargetFrame,
         Param::MatrixReuse,
+        Param::Threads,
     ];
 
     pub fn info(self) -> ParamInfo {
@@ -129,6 +131,16 @@ impl Param {
                 None,
                 "Internal steps one assembled and factorised step matrix serves: 1 = a fresh matrix every step (linearised backward Euler); N > 1 = the matrix of the first of N steps is reused by the others, with each step's own forces (a lagged-Jacobian step, about half the cost of a tongue step at N = 4)",
             ),
+            Param::Threads => (
+                "threads",
+                16,
+                Integer,
+                Tunable,
+                None,
+                Some(Value::Integer(1)),
+                None,
+                "Threads the element loop of assembly runs on: 1 = the calling thread only; T > 1 = up to T, one per 128 elements at least (the tongue, 740 elements: two threads take 1.1-1.9 ms off a 15 ms step; the tentacle, 63 elements, stays on one)",
+            ),
         };
         ParamInfo {
             name,
@@ -167,6 +179,8 @@ pub struct Settings {
     pub target_frame: i32,
     /// steps per step matrix (see [`StepParams::matrix_reuse`])
     pub matrix_reuse: i32,
+    /// threads of the element loop (see [`StepParams::threads`])
+    pub threads: i32,
 }
 
 impl Settings {
@@ -194,6 +208,7 @@ impl Settings {
             activation_stiffening: s.activation_stiffening,
             target_frame: 0,
             matrix_reuse: i32::try_from(s.matrix_reuse).unwrap_or(i32::MAX).max(1),
+            threads: 1,
         }
     }
 
@@ -217,6 +232,7 @@ impl Settings {
             Param::ActivationStiffening => Value::Real(self.activation_stiffening),
             Param::TargetFrame => Value::Integer(self.target_frame),
             Param::MatrixReuse => Value::Integer(self.matrix_reuse),
+            Param::Threads => Value::Integer(self.threads),
         }
     }
 
@@ -244,6 +260,9 @@ impl Settings {
             }
             (Param::MatrixReuse, Value::Integer(n)) if n < 1 => {
                 bad("a step matrix serves at least one step")
+            }
+            (Param::Threads, Value::Integer(n)) if n < 1 => {
+                bad("a step runs on one thread at least")
             }
             (Param::H | Param::ChaseTime, Value::Real(x)) if !(x.is_finite() && x > 0.0) => {
                 bad("it must be positive and finite")
@@ -278,6 +297,7 @@ impl Settings {
             (Param::ActivationStiffening, Value::Real(x)) => self.activation_stiffening = x,
             (Param::TargetFrame, Value::Integer(f)) => self.target_frame = f,
             (Param::MatrixReuse, Value::Integer(n)) => self.matrix_reuse = n,
+            (Param::Threads, Value::Integer(n)) => self.threads = n,
             _ => unreachable!("types checked"),
         }
         Ok(())
@@ -319,6 +339,7 @@ impl Settings {
         p.rayleigh_stiffness = self.rayleigh_stiffness;
         p.activation_stiffening = self.activation_stiffening;
         p.matrix_reuse = u32::try_from(self.matrix_reuse).expect("checked: ≥ 1");
+        p.threads = u32::try_from(self.threads).expect("checked: ≥ 1");
         sim.set_step_params(p)
     }
 
@@ -358,5 +379,9 @@ mod tests {
         assert!(Settings::check(Param::Mode, Value::Integer(2)).is_err());
         assert!(Settings::check(Param::WL2, Value::Real(-1.0)).is_err());
         assert!(Settings::check(Param::WL2, Value::Real(0.0)).is_ok());
+        for p in [Param::MatrixReuse, Param::Threads] {
+            assert!(Settings::check(p, Value::Integer(0)).is_err());
+            assert!(Settings::check(p, Value::Integer(2)).is_ok());
+        }
     }
 }

@@ -39,14 +39,16 @@
 
 #![forbid(unsafe_code)]
 
+mod elements;
+
 use crate::attachment::Attachment;
 use crate::element;
 use crate::kkt::{KktError, KktSolver};
-use crate::material::{Definite, Material};
 use crate::model::{Incompressibility, Model};
 use crate::muscle;
 use crate::state::State;
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use elements::{ElementLoop, ElementMaps};
+use nalgebra::{Matrix3, Vector3};
 
 /// Marks a local entry that is not stored (an attached dof, or the lower
 /// triangle twin of a stored entry).
@@ -71,6 +73,10 @@ pub struct StepParams {
     /// fresh matrix every step, the linearised backward Euler of
     /// [`crate::integrator`]; more: its lagged-matrix variant).
     pub matrix_reuse: u32,
+    /// Threads the element loop of assembly runs on (≥ 1; 1 by default:
+    /// an FMU instance takes no core its master did not give it; see
+    /// [`elements`] for how the elements are shared out).
+    pub threads: u32,
 }
 
 impl StepParams {
@@ -86,6 +92,7 @@ impl StepParams {
             post_stabilisation: s.post_stabilisation,
             activation_stiffening: s.activation_stiffening,
             matrix_reuse: s.matrix_reuse,
+            threads: 1,
         }
     }
 }
@@ -95,12 +102,9 @@ pub struct Assembly {
     pub kkt: KktSolver,
     pub n_u: usize,
     pub n_c: usize,
-    /// per element: (index into the column-major local stiffness, stored
-    /// entry) for every stored entry, sorted by stored entry
-    element_maps: Vec<Vec<(u32, u32)>>,
+    element_maps: ElementMaps,
+    element_loop: ElementLoop,
     fibre_maps: Vec<[u32; 36]>,
-    /// per element, the stored positions of its 8 (or 4) × 3 G entries
-    constraint_maps: Vec<Vec<u32>>,
     diagonal: Vec<u32>,
     /// b₀ followed by c (length n_u + n_c)
     pub rhs0: Vec<f64>,
@@ -108,8 +112,8 @@ pub struct Assembly {
     pub exciter_columns: Vec<Vec<(usize, f64)>>,
     /// elastic energy at q_k, J
     pub elastic_energy: f64,
-    /// row scale s_e of each volume constraint (kg/m², see the module doc)
-    pub constraint_scale: Vec<f64>,
+    /// per element, V(q_k) (m³; with volume constraints)
+    volume: Vec<f64>,
     /// the attached nodes' prescribed velocities and coupling blocks
     pub attachment: Attachment,
 }
@@ -170,7 +174,7 @@ impl Assembly {
             }
             map
         };
-        let element_maps = element_dofs
+        let stiffness = element_dofs
             .iter()
             .map(|d| {
                 let m = d.len();
@@ -188,7 +192,7 @@ impl Assembly {
             .iter()
             .map(|d| map_block(d).try_into().expect("a fibre has 6 dofs"))
             .collect();
-        let constraint_maps = if n_c > 0 {
+        let constraint = if n_c > 0 {
             element_dofs
                 .iter()
                 .enumerate()
@@ -215,14 +219,18 @@ impl Assembly {
             kkt,
             n_u,
             n_c,
-            element_maps,
+            element_maps: ElementMaps {
+                stiffness,
+                constraint,
+                constraint_scale,
+            },
+            element_loop: ElementLoop::new(),
             fibre_maps,
-            constraint_maps,
             diagonal,
             rhs0: vec![0.0; n_u + n_c],
             exciter_columns: Vec::new(),
             elastic_energy: 0.0,
-            constraint_scale,
+            volume: vec![0.0; if n_c > 0 { model.elements.len() } else { 0 }],
             attachment: Attachment::new(model),
         })
     }
@@ -263,89 +271,26 @@ impl Assembly {
         }
 
         // elements: K_e into A, f_e into b₀, G rows and c
-        let k_scale = h * p.rayleigh_stiffness + h * h;
-        let mut energy = 0.0;
-        let mut k_local = DMatrix::zeros(0, 0);
-        for (e, el) in model.elements.iter().enumerate() {
-            let nn = el.nodes.len();
-            let nd = 3 * nn;
-            let mut x_buf = [Vector3::zeros(); element::MAX_NODES];
-            for (xa, &n) in x_buf.iter_mut().zip(&el.nodes) {
-                *xa = q[n];
-            }
-            let x = &x_buf[..nn];
-            let mut f_buf = [Vector3::zeros(); element::MAX_NODES];
-            let f_local = &mut f_buf[..nn];
-            if matrix {
-                if k_local.nrows() == nd {
-                    // (a slice fill: DMatrix::fill was 0.4 ms per tongue step)
-                    k_local.as_mut_slice().fill(0.0);
-                } else {
-                    k_local = DMatrix::zeros(nd, nd);
-                }
-            }
-            let stiffness = matrix.then_some(&mut k_local);
-            let law = &model.materials[el.material].law;
-            let scaled;
-            let material: &dyn Material = if stiffening[e] != 1.0 {
-                scaled = law.scaled(stiffening[e]);
-                &scaled
-            } else {
-                law
-            };
-            // with volume constraints, V and ∂V/∂x from the same pass
-            let mut g_buf = [Vector3::zeros(); element::MAX_NODES];
-            let g = &mut g_buf[..nn];
-            let volume = if self.n_c > 0 {
-                let (w, v) = element::internal_force_and_volume(
-                    &el.quadrature,
-                    x,
-                    &Definite(material),
-                    f_local,
-                    stiffness,
-                    g,
-                );
-                energy += w;
-                v
-            } else {
-                energy += element::internal_force(
-                    &el.quadrature,
-                    x,
-                    &Definite(material),
-                    f_local,
-                    stiffness,
-                );
-                0.0
-            };
-            for (a, &n) in el.nodes.iter().enumerate() {
-                force[n] += f_local[a];
-            }
-            if self.n_c > 0 {
-                self.rhs0[n_u + e] = -self.constraint_scale[e] * (volume - el.rest_volume) / h;
-            }
-            if !matrix {
-                continue;
-            }
-            let kl = k_local.as_slice();
-            for &(i, pos) in &self.element_maps[e] {
-                values[pos as usize] += k_scale * kl[i as usize];
-            }
-            if self.n_c > 0 {
-                let scale = self.constraint_scale[e];
-                g.iter_mut().for_each(|ga| *ga *= scale);
-                for (a, ga) in g.iter().enumerate() {
-                    for c in 0..3 {
-                        let pos = self.constraint_maps[e][3 * a + c];
-                        if pos != SKIP {
-                            values[pos as usize] += ga[c];
-                        }
-                    }
-                }
-            }
-            if self.attachment.is_boundary_element(e) {
-                k_local *= k_scale;
-                let gradient = (self.n_c > 0).then_some(&g[..]);
-                self.attachment.keep_element(e, &k_local, gradient);
+        let input = elements::Inputs {
+            model,
+            q,
+            stiffening: &stiffening,
+            k_scale: h * p.rayleigh_stiffness + h * h,
+            matrix,
+        };
+        let energy = self.element_loop.run(
+            p.threads as usize,
+            &self.element_maps,
+            &input,
+            &mut self.attachment,
+            values,
+            &mut force,
+            &mut self.volume,
+        );
+        if self.n_c > 0 {
+            for (e, el) in model.elements.iter().enumerate() {
+                self.rhs0[n_u + e] =
+                    -self.element_maps.constraint_scale[e] * (self.volume[e] - el.rest_volume) / h;
             }
         }
         self.elastic_energy = energy;
@@ -456,3 +401,6 @@ fn constraint_scales(model: &Model) -> Vec<f64> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,305 @@
+//! The element loop of assembly: per element, the internal force f_e, the
+//! elastic energy, the volume V_e and, for a fresh step matrix, the scaled
+//! tangent (hβ + h²) K_e and the scaled constraint row s_e ∂V_e/∂x, added
+//! into the stored values through the scatter maps of [`super::Assembly`].
+//!
+//! **Threads** ([`super::StepParams::threads`] = T > 1): the elements are
+//! cut into T shares of equal size, fixed per model and thread count. The
+//! first share runs on the calling thread and writes the solver's values
+//! directly; it holds the boundary elements (those with an attached node),
+//! whose blocks the attachment keeps. Every other share runs on a scoped
+//! thread of its own, into its own copy of the stored values, the nodal
+//! forces and the volumes, which are then added to the first share's in
+//! share order. The sums are therefore the same bits for a given T whatever
+//! the scheduling, and differ between thread counts by round-off only
+//! (their order of addition). With T = 1, or a model with fewer than
+//! [`MIN_ELEMENTS_PER_SHARE`] elements per share, fewer shares are made
+//! (one: the elements in model order on the calling thread). A thread that
+//! cannot be started leaves its share to the calling thread.
+
+#![forbid(unsafe_code)]
+
+use super::SKIP;
+use crate::attachment::Attachment;
+use crate::element;
+use crate::material::{Definite, Material};
+use crate::model::Model;
+use nalgebra::{DMatrix, Vector3};
+use std::sync::Mutex;
+
+/// Fewest elements a share is given: 128. A share's thread costs about
+/// 50 µs to start and its values about 0.1 ms to add (tongue), while an
+/// element costs 3–5 µs: measured, two threads gain 1.1–1.9 ms per tongue
+/// step (740 elements) and nothing on the tentacle (63).
+pub const MIN_ELEMENTS_PER_SHARE: usize = 128;
+
+/// The fixed per-element maps into the stored values.
+pub(super) struct ElementMaps {
+    /// per element: (index into the column-major local stiffness, stored
+    /// entry) for every stored entry, sorted by stored entry
+    pub stiffness: Vec<Vec<(u32, u32)>>,
+    /// per element, the stored positions of its 8 (or 4) × 3 G entries
+    /// (empty without volume constraints)
+    pub constraint: Vec<Vec<u32>>,
+    /// row scale s_e of each volume constraint (kg/m², see the module doc
+    /// of [`super`]; empty without volume constraints)
+    pub constraint_scale: Vec<f64>,
+}
+
+/// What one step's element loop reads.
+pub(super) struct Inputs<'a> {
+    pub model: &'a Model,
+    pub q: &'a [Vector3<f64>],
+    /// per element: modulus factor 1 + s·ᾱ
+    pub stiffening: &'a [f64],
+    /// hβ + h² (s²)
+    pub k_scale: f64,
+    /// whether to assemble A and G (a fresh step matrix)
+    pub matrix: bool,
+}
+
+/// What a share of the elements adds.
+struct Sums<'a> {
+    /// A's and G's stored values (empty without `matrix`)
+    values: &'a mut [f64],
+    /// per node, N
+    force: &'a mut [Vector3<f64>],
+    /// per element, m³ (only this share's elements are written)
+    volume: &'a mut [f64],
+    /// J
+    energy: f64,
+}
+
+/// A share's own buffers (every share but the first).
+#[derive(Default)]
+struct Buffers {
+    values: Vec<f64>,
+    force: Vec<Vector3<f64>>,
+    volume: Vec<f64>,
+    energy: f64,
+}
+
+/// The element loop's partition and its scratch buffers.
+pub(super) struct ElementLoop {
+    /// the share count `shares` was cut for
+    count: usize,
+    /// elements per share; one share: all elements in model order
+    pub(super) shares: Vec<Vec<usize>>,
+    buffers: Vec<Buffers>,
+}
+
+impl ElementLoop {
+    pub fn new() -> ElementLoop {
+        ElementLoop {
+            count: 0,
+            shares: Vec::new(),
+            buffers: Vec::new(),
+        }
+    }
+
+    /// Runs the element loop with `threads` shares (see the module doc):
+    /// adds into `values`, `force` and `volume` (per element, overwritten),
+    /// keeps the boundary elements' blocks in `attachment`; returns the
+    /// elastic energy (J).
+    #[allow(clippy::too_many_arguments)]
+    pub fn run(
+        &mut self,
+        threads: usize,
+        maps: &ElementMaps,
+        input: &Inputs,
+        attachment: &mut Attachment,
+        values: &mut [f64],
+        force: &mut [Vector3<f64>],
+        volume: &mut [f64],
+    ) -> f64 {
+        let n = input.model.elements.len();
+        let shares = threads.min(n / MIN_ELEMENTS_PER_SHARE).max(1);
+        self.partition(shares, input.model, attachment);
+        let (first, rest) = self.shares.split_first().expect("one share at least");
+        let jobs: Vec<_> = self
+            .buffers
+            .iter_mut()
+            .zip(rest)
+            .map(|(b, elements)| {
+                b.values.clear();
+                b.values.resize(values.len(), 0.0);
+                b.force.clear();
+                b.force.resize(force.len(), Vector3::zeros());
+                b.volume.resize(volume.len(), 0.0);
+                // in a slot, so that a thread that fails to start leaves it
+                Mutex::new(Some(move || {
+                    let mut sums = Sums {
+                        values: &mut b.values,
+                        force: &mut b.force,
+                        volume: &mut b.volume,
+                        energy: 0.0,
+                    };
+                    add_elements(maps, input, elements, &mut sums, None);
+                    b.energy = sums.energy;
+                }))
+            })
+            .collect();
+        let mut own = Sums {
+            values,
+            force,
+            volume,
+            energy: 0.0,
+        };
+        std::thread::scope(|scope| {
+            let running: Vec<_> = jobs
+                .iter()
+                .filter_map(|job| {
+                    std::thread::Builder::new()
+                        .name("hydrostat-assembly".into())
+                        .spawn_scoped(scope, || run_once(job))
+                        .ok()
+                })
+                .collect();
+            add_elements(maps, input, first, &mut own, Some(attachment));
+            jobs.iter().for_each(run_once);
+            for handle in running {
+                if let Err(panic) = handle.join() {
+                    std::panic::resume_unwind(panic);
+                }
+            }
+        });
+        drop(jobs);
+        let mut energy = own.energy;
+        for (b, elements) in self.buffers.iter().zip(rest) {
+            for (v, w) in own.values.iter_mut().zip(&b.values) {
+                *v += w;
+            }
+            for (f, g) in own.force.iter_mut().zip(&b.force) {
+                *f += g;
+            }
+            if !own.volume.is_empty() {
+                for &e in elements {
+                    own.volume[e] = b.volume[e];
+                }
+            }
+            energy += b.energy;
+        }
+        energy
+    }
+
+    /// Cuts the elements into `shares` shares (kept while the count
+    /// stays): one share is model order; more put the boundary elements
+    /// first, so they fall in the calling thread's share.
+    fn partition(&mut self, shares: usize, model: &Model, attachment: &Attachment) {
+        if self.count == shares {
+            return;
+        }
+        self.count = shares;
+        let n = model.elements.len();
+        self.shares = if shares == 1 {
+            vec![(0..n).collect()]
+        } else {
+            let (mut order, inner): (Vec<usize>, Vec<usize>) =
+                (0..n).partition(|&e| attachment.is_boundary_element(e));
+            order.extend(inner);
+            order
+                .chunks(n.div_ceil(shares))
+                .map(<[usize]>::to_vec)
+                .collect()
+        };
+        self.buffers = (1..self.shares.len()).map(|_| Buffers::default()).collect();
+    }
+}
+
+/// Runs the job in `slot` unless another thread took it.
+fn run_once(slot: &Mutex<Option<impl FnOnce()>>) {
+    let job = slot.lock().unwrap_or_else(|e| e.into_inner()).take();
+    if let Some(job) = job {
+        job();
+    }
+}
+
+/// Adds the elements `elements` into `sums`; with `attachment`, keeps the
+/// blocks of the boundary elements among them.
+fn add_elements(
+    maps: &ElementMaps,
+    input: &Inputs,
+    elements: &[usize],
+    sums: &mut Sums,
+    mut attachment: Option<&mut Attachment>,
+) {
+    let model = input.model;
+    let constrained = !maps.constraint_scale.is_empty();
+    let mut k_local = DMatrix::zeros(0, 0);
+    for &e in elements {
+        let el = &model.elements[e];
+        let nn = el.nodes.len();
+        let nd = 3 * nn;
+        let mut x_buf = [Vector3::zeros(); element::MAX_NODES];
+        for (xa, &n) in x_buf.iter_mut().zip(&el.nodes) {
+            *xa = input.q[n];
+        }
+        let x = &x_buf[..nn];
+        let mut f_buf = [Vector3::zeros(); element::MAX_NODES];
+        let f_local = &mut f_buf[..nn];
+        if input.matrix {
+            if k_local.nrows() == nd {
+                // (a slice fill: DMatrix::fill was 0.4 ms per tongue step)
+                k_local.as_mut_slice().fill(0.0);
+            } else {
+                k_local = DMatrix::zeros(nd, nd);
+            }
+        }
+        let stiffness = input.matrix.then_some(&mut k_local);
+        let law = &model.materials[el.material].law;
+        let scaled;
+        let material: &dyn Material = if input.stiffening[e] != 1.0 {
+            scaled = law.scaled(input.stiffening[e]);
+            &scaled
+        } else {
+            law
+        };
+        // with volume constraints, V and ∂V/∂x from the same pass
+        let mut g_buf = [Vector3::zeros(); element::MAX_NODES];
+        let g = &mut g_buf[..nn];
+        if constrained {
+            let (w, v) = element::internal_force_and_volume(
+                &el.quadrature,
+                x,
+                &Definite(material),
+                f_local,
+                stiffness,
+                g,
+            );
+            sums.energy += w;
+            sums.volume[e] = v;
+        } else {
+            sums.energy +=
+                element::internal_force(&el.quadrature, x, &Definite(material), f_local, stiffness);
+        }
+        for (a, &n) in el.nodes.iter().enumerate() {
+            sums.force[n] += f_local[a];
+        }
+        if !input.matrix {
+            continue;
+        }
+        let kl = k_local.as_slice();
+        for &(i, pos) in &maps.stiffness[e] {
+            sums.values[pos as usize] += input.k_scale * kl[i as usize];
+        }
+        if constrained {
+            let scale = maps.constraint_scale[e];
+            g.iter_mut().for_each(|ga| *ga *= scale);
+            for (a, ga) in g.iter().enumerate() {
+                for c in 0..3 {
+                    let pos = maps.constraint[e][3 * a + c];
+                    if pos != SKIP {
+                        sums.values[pos as usize] += ga[c];
+                    }
+                }
+            }
+        }
+        if let Some(attachment) = attachment.as_deref_mut() {
+            if attachment.is_boundary_element(e) {
+                k_local *= input.k_scale;
+                let gradient = constrained.then_some(&g[..]);
+                attachment.keep_element(e, &k_local, gradient);
+            }
+        }
+    }
+}

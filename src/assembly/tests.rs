@@ -1,0 +1,79 @@
+use super::*;
+use crate::model::tongue::models_dir;
+use crate::model::ExciterMode;
+
+fn tongue() -> Model {
+    let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
+    Model::from_json(&text, ExciterMode::File).unwrap()
+}
+
+/// A deformed, moving, active state, with the attached nodes moving too
+/// (so the blocks the attachment keeps enter the right-hand side).
+fn assembled(model: &Model, threads: u32) -> (Vec<f64>, Vec<f64>, f64, usize) {
+    let mut state = State::rest(model);
+    for (n, (x, u)) in state.q.iter_mut().zip(&mut state.u).enumerate() {
+        let s = (n as f64 * 0.37).sin();
+        *x += Vector3::new(1e-3 * s, -5e-4 * s * s, 2e-4);
+        *u = Vector3::new(0.01 * s, 0.02, -0.01 * s);
+    }
+    state.activation = (0..model.n_exciters()).map(|j| 0.05 * j as f64).collect();
+    let p = StepParams {
+        threads,
+        ..StepParams::from_model(model)
+    };
+    let mut assembly = Assembly::new(model, p.incompressibility).unwrap();
+    for (n, v) in assembly.attachment.velocity.iter_mut().enumerate() {
+        if model.dof_base[n].is_none() {
+            *v = Vector3::new(0.0, 0.05, 0.01 * n as f64);
+        }
+    }
+    assembly.assemble(model, &state, &p, true);
+    let shares = assembly.element_loop.shares.len();
+    let values = assembly.kkt.values_mut().to_vec();
+    (values, assembly.rhs0, assembly.elastic_energy, shares)
+}
+
+fn max_relative_difference(a: &[f64], b: &[f64]) -> f64 {
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs() / scale)
+        .fold(0.0, f64::max)
+}
+
+/// Two threads (the tongue's 740 elements make two shares) assemble the
+/// matrix, the right-hand side with the attachment's coupling, and the
+/// energy of one thread, to round-off (the order of the sums differs), and
+/// the same bits every time.
+#[test]
+fn two_threads_assemble_what_one_does() {
+    let model = tongue();
+    let (a1, b1, w1, s1) = assembled(&model, 1);
+    let (a2, b2, w2, s2) = assembled(&model, 2);
+    assert_eq!((s1, s2), (1, 2), "shares made");
+    let (da, db) = (
+        max_relative_difference(&a1, &a2),
+        max_relative_difference(&b1, &b2),
+    );
+    println!("tongue assembly, 2 threads against 1: matrix {da:.1e}, rhs {db:.1e} (relative to the largest entry)");
+    assert!(da <= 1e-14 && db <= 1e-14, "{da:e} {db:e}");
+    assert!((w1 - w2).abs() <= 1e-12 * w1.abs(), "{w1} {w2}");
+    assert!(b1.iter().any(|&v| v != 0.0));
+    let (a3, b3, w3, _) = assembled(&model, 2);
+    assert!(
+        a2 == a3 && b2 == b3 && w2 == w3,
+        "two-thread assembly is not repeatable"
+    );
+}
+
+/// A model too small for two shares of [`elements::MIN_ELEMENTS_PER_SHARE`]
+/// (the tentacle, 63 elements) stays on one thread, in model order: the
+/// same bits as one thread.
+#[test]
+fn a_small_model_assembles_on_one_thread_whatever_the_setting() {
+    let model = Model::build(&crate::model::tentacle::tentacle(), ExciterMode::File).unwrap();
+    let (a1, b1, _, _) = assembled(&model, 1);
+    let (a2, b2, _, shares) = assembled(&model, 8);
+    assert_eq!(shares, 1);
+    assert!(a1 == a2 && b1 == b2);
+}
