@@ -31,6 +31,7 @@ pub mod kkt;
 pub mod material;
 pub mod model;
 pub mod muscle;
+pub mod parallel;
 pub mod projection;
 pub mod scenario;
 pub mod sim;

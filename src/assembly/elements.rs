@@ -12,10 +12,9 @@
 //! forces and the volumes, which are then added to the first share's in
 //! share order. The sums are therefore the same bits for a given T whatever
 //! the scheduling, and differ between thread counts by round-off only
-//! (their order of addition). With T = 1, or a model with fewer than
+//! (their order of addition). The threads are [`crate::parallel`]'s. With T = 1, or a model with fewer than
 //! [`MIN_ELEMENTS_PER_SHARE`] elements per share, fewer shares are made
-//! (one: the elements in model order on the calling thread). A thread that
-//! cannot be started leaves its share to the calling thread.
+//! (one: the elements in model order on the calling thread).
 
 #![forbid(unsafe_code)]
 
@@ -24,8 +23,8 @@ use crate::attachment::Attachment;
 use crate::element;
 use crate::material::{Definite, Material};
 use crate::model::Model;
+use crate::parallel;
 use nalgebra::{DMatrix, Vector3};
-use std::sync::Mutex;
 
 /// Fewest elements a share is given: 128. A share's thread costs about
 /// 50 µs to start and its values about 0.1 ms to add (tongue), while an
@@ -126,8 +125,7 @@ impl ElementLoop {
                 b.force.clear();
                 b.force.resize(force.len(), Vector3::zeros());
                 b.volume.resize(volume.len(), 0.0);
-                // in a slot, so that a thread that fails to start leaves it
-                Mutex::new(Some(move || {
+                move || {
                     let mut sums = Sums {
                         values: &mut b.values,
                         force: &mut b.force,
@@ -136,7 +134,7 @@ impl ElementLoop {
                     };
                     add_elements(maps, input, elements, &mut sums, None);
                     b.energy = sums.energy;
-                }))
+                }
             })
             .collect();
         let mut own = Sums {
@@ -145,25 +143,9 @@ impl ElementLoop {
             volume,
             energy: 0.0,
         };
-        std::thread::scope(|scope| {
-            let running: Vec<_> = jobs
-                .iter()
-                .filter_map(|job| {
-                    std::thread::Builder::new()
-                        .name("hydrostat-assembly".into())
-                        .spawn_scoped(scope, || run_once(job))
-                        .ok()
-                })
-                .collect();
-            add_elements(maps, input, first, &mut own, Some(attachment));
-            jobs.iter().for_each(run_once);
-            for handle in running {
-                if let Err(panic) = handle.join() {
-                    std::panic::resume_unwind(panic);
-                }
-            }
+        parallel::run(jobs, || {
+            add_elements(maps, input, first, &mut own, Some(attachment))
         });
-        drop(jobs);
         let mut energy = own.energy;
         for (b, elements) in self.buffers.iter().zip(rest) {
             for (v, w) in own.values.iter_mut().zip(&b.values) {
@@ -203,14 +185,6 @@ impl ElementLoop {
                 .collect()
         };
         self.buffers = (1..self.shares.len()).map(|_| Buffers::default()).collect();
-    }
-}
-
-/// Runs the job in `slot` unless another thread took it.
-fn run_once(slot: &Mutex<Option<impl FnOnce()>>) {
-    let job = slot.lock().unwrap_or_else(|e| e.into_inner()).take();
-    if let Some(job) = job {
-        job();
     }
 }
 
