@@ -220,6 +220,13 @@ fn tongue_cases() {
         };
         if tag == "21 muscles" {
             bench(case("tongue forward", false, QpBackend::Dense), &targets);
+            bench(
+                Case {
+                    threads: THREADS,
+                    ..case("tongue forward 2 threads", false, QpBackend::Dense)
+                },
+                &targets,
+            );
         }
         let label: &'static str =
             Box::leak(format!("tongue inverse {tag} dense-qp").into_boxed_str());

@@ -93,7 +93,7 @@
       <Integer start="1" min="1"/>
     </ScalarVariable>
     <!-- 16 -->
-    <ScalarVariable name="threads" valueReference="16" description="Threads the element loop of assembly runs on: 1 = the calling thread only; T &gt; 1 = up to T, one per 128 elements at least (the tongue, 740 elements: two threads take 1.1-1.9 ms off a 15 ms step; the tentacle, 63 elements, stays on one)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="threads" valueReference="16" description="Threads the element loop of assembly runs on: 1 = the calling thread only; T &gt; 1 = up to T, one per 128 elements at least (the tongue, 740 elements: two threads take 0.3-1.9 ms off a 15 ms step; the tentacle, 63 elements, stays on one)" causality="parameter" variability="tunable" initial="exact">
       <Integer start="1" min="1"/>
     </ScalarVariable>
     <!-- 17 -->

@@ -28,8 +28,9 @@ use nalgebra::{DMatrix, Vector3};
 
 /// Fewest elements a share is given: 128. A share's thread costs about
 /// 50 µs to start and its values about 0.1 ms to add (tongue), while an
-/// element costs 3–5 µs: measured, two threads gain 1.1–1.9 ms per tongue
-/// step (740 elements) and nothing on the tentacle (63).
+/// element costs 3–5 µs: measured, two threads take the tongue's
+/// assembly (740 elements) from 3.55 to 2.0 ms when repeated alone, and
+/// 0.3–1.9 ms off its step; nothing off the tentacle's (63).
 pub const MIN_ELEMENTS_PER_SHARE: usize = 128;
 
 /// The fixed per-element maps into the stored values.
