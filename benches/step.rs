@@ -12,7 +12,8 @@
 //! (`StepParams::matrix_reuse`): their steps are unequal (one in four
 //! factorises), so every figure of those rows is a mean, and so is the
 //! ratio's denominator (a quarter of a factorisation per step). The
-//! "2 threads" rows run the element loop of assembly on two threads
+//! "2 threads" rows (tongue only: the tentacle's 63 elements stay on one
+//! thread) run the element loop of assembly on two threads
 //! (`StepParams::threads`); every other row runs on one core.
 //!
 //! `cargo bench --bench step memory` (not in the default run: about a
@@ -185,13 +186,6 @@ fn tentacle_cases() {
             Case {
                 reuse: Some(REUSE),
                 ..case(l(REUSED), true, QpBackend::Dense, false)
-            },
-            &targets,
-        );
-        bench(
-            Case {
-                threads: THREADS,
-                ..case(l(THREADED), true, QpBackend::Dense, false)
             },
             &targets,
         );

@@ -2,11 +2,11 @@
 //! ([`crate::assembly::StepParams::threads`]).
 //!
 //! [`run`] starts one scoped thread per job and does its own work on the
-//! calling thread meanwhile. Nothing is shared between the jobs: each
-//! owns what it writes, so the results do not depend on the scheduling.
-//! A job whose thread cannot be started (the system is out of threads) is
-//! run by the calling thread after its own work; a job's panic is raised
-//! again on the calling thread once every job has ended.
+//! calling thread meanwhile; after it, the calling thread runs any job no
+//! thread has taken yet (one whose thread could not be started, or has
+//! not started). Nothing is shared between the jobs: each owns what it
+//! writes, so the results do not depend on who runs it. A job's panic is
+//! raised again on the calling thread once every job has ended.
 
 #![forbid(unsafe_code)]
 

@@ -197,3 +197,30 @@ fn two_assembly_threads_track_like_one_on_the_tongue() {
         (1e-6, 1e-9),
     );
 }
+
+/// With two threads a restored snapshot steps as the original did, bit for
+/// bit (the shares and their order of addition are fixed).
+#[test]
+fn two_assembly_threads_replay_bit_identically_on_the_tongue() {
+    let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
+    let model = Arc::new(Model::from_json(&text, ExciterMode::File).unwrap());
+    let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
+    let mut sim = Simulation::new(model, "tip14").unwrap();
+    threads(&mut sim, true);
+    let run = |sim: &mut Simulation, steps: usize| {
+        for _ in 0..steps {
+            let t = sim.state.time;
+            let (x, v) = traj.sample(t);
+            sim.targets = x;
+            sim.target_velocities = v;
+            sim.target_time = t;
+            sim.step().unwrap();
+        }
+        (sim.state.q.clone(), sim.state.activation.clone())
+    };
+    run(&mut sim, 3);
+    let saved = sim.snapshot();
+    let first = run(&mut sim, 3);
+    sim.restore(&saved).unwrap();
+    assert_eq!(run(&mut sim, 3), first, "replay with two threads differs");
+}

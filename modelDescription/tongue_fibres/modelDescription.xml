@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="tongue_fibres" guid="{35e7d01e-eb20-9bb7-f0b0-a30260ccd10e}" description="ICP/GIPSA-lab hexahedral tongue (Gérard 2002, Buchaillard et al. 2009) as distributed with ArtiSynth Models (tongue3d): Mooney-Rivlin tissue, hard incompressibility, 21 muscles of point-to-point fibres with fascicle scaling (the published toolkit&apos;s default); one exciter per muscle (21). Converted by hydrostat_fmu::model::tongue from models/tongue/source; licence and citations in models/tongue/README.md. Inverse-dynamics muscle controller FMU: inputs are the target positions of the 14 points of target set &quot;tip14&quot;, outputs the activations of the 1574 exciters, one per fibre." generationTool="hydrostat-fmu 0.1.0" version="0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="tongue_fibres" guid="{8cda1fe5-9696-a542-0915-2480bf482f1f}" description="ICP/GIPSA-lab hexahedral tongue (Gérard 2002, Buchaillard et al. 2009) as distributed with ArtiSynth Models (tongue3d): Mooney-Rivlin tissue, hard incompressibility, 21 muscles of point-to-point fibres with fascicle scaling (the published toolkit&apos;s default); one exciter per muscle (21). Converted by hydrostat_fmu::model::tongue from models/tongue/source; licence and citations in models/tongue/README.md. Inverse-dynamics muscle controller FMU: inputs are the target positions of the 14 points of target set &quot;tip14&quot;, outputs the activations of the 1574 exciters, one per fibre." generationTool="hydrostat-fmu 0.1.0" version="0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="tongue_fibres" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -93,7 +93,7 @@
       <Integer start="1" min="1"/>
     </ScalarVariable>
     <!-- 16 -->
-    <ScalarVariable name="threads" valueReference="16" description="Threads the element loop of assembly runs on: 1 = the calling thread only; T &gt; 1 = up to T, one per 128 elements at least (the tongue, 740 elements: two threads take 0.3-1.9 ms off a 15 ms step; the tentacle, 63 elements, stays on one)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="threads" valueReference="16" description="Threads the element loop of assembly runs on: 1 = the calling thread only; T &gt; 1 = up to T, one per 128 elements at least (a model with fewer than 256 elements stays on one; the tongue&apos;s 740 make up to 5 shares). Restoring an FMU state restores this parameter too" causality="parameter" variability="tunable" initial="exact">
       <Integer start="1" min="1"/>
     </ScalarVariable>
     <!-- 17 -->

@@ -4,17 +4,18 @@
 //! into the stored values through the scatter maps of [`super::Assembly`].
 //!
 //! **Threads** ([`super::StepParams::threads`] = T > 1): the elements are
-//! cut into T shares of equal size, fixed per model and thread count. The
-//! first share runs on the calling thread and writes the solver's values
-//! directly; it holds the boundary elements (those with an attached node),
-//! whose blocks the attachment keeps. Every other share runs on a scoped
-//! thread of its own, into its own copy of the stored values, the nodal
-//! forces and the volumes, which are then added to the first share's in
-//! share order. The sums are therefore the same bits for a given T whatever
-//! the scheduling, and differ between thread counts by round-off only
-//! (their order of addition). The threads are [`crate::parallel`]'s. With T = 1, or a model with fewer than
-//! [`MIN_ELEMENTS_PER_SHARE`] elements per share, fewer shares are made
-//! (one: the elements in model order on the calling thread).
+//! cut into S = min(T, n / [`MIN_ELEMENTS_PER_SHARE`]) shares of about
+//! n / S elements, fixed per model and thread count (S = 1: all elements
+//! in model order on the calling thread, the serial loop). The first
+//! share runs on the calling thread and writes the solver's values
+//! directly; it holds every boundary element (one with an attached node),
+//! whose blocks the attachment keeps. Each other share is a job of
+//! [`crate::parallel::run`] (a thread of its own, or the calling thread
+//! if it gets there first) and writes its own copy of the stored values,
+//! the nodal forces and the volumes, which are then added to the first
+//! share's in share order. The sums are therefore the same bits for a
+//! given T whatever the scheduling, and differ between thread counts by
+//! round-off only (their order of addition).
 
 #![forbid(unsafe_code)]
 
@@ -166,9 +167,11 @@ impl ElementLoop {
     }
 
     /// Cuts the elements into `shares` shares (kept while the count
-    /// stays): one share is model order; more put the boundary elements
-    /// first, so they fall in the calling thread's share.
-    fn partition(&mut self, shares: usize, model: &Model, attachment: &Attachment) {
+    /// stays): one share is model order; with more, the first share holds
+    /// every boundary element (it alone keeps their blocks) and inner ones
+    /// up to ⌈n / shares⌉, and the other shares split the remaining inner
+    /// elements evenly.
+    pub(super) fn partition(&mut self, shares: usize, model: &Model, attachment: &Attachment) {
         if self.count == shares {
             return;
         }
@@ -177,14 +180,23 @@ impl ElementLoop {
         self.shares = if shares == 1 {
             vec![(0..n).collect()]
         } else {
-            let (mut order, inner): (Vec<usize>, Vec<usize>) =
+            let (mut first, inner): (Vec<usize>, Vec<usize>) =
                 (0..n).partition(|&e| attachment.is_boundary_element(e));
-            order.extend(inner);
-            order
-                .chunks(n.div_ceil(shares))
-                .map(<[usize]>::to_vec)
-                .collect()
+            let fill = n
+                .div_ceil(shares)
+                .saturating_sub(first.len())
+                .min(inner.len());
+            first.extend(&inner[..fill]);
+            let rest = &inner[fill..];
+            let size = rest.len().div_ceil(shares - 1).max(1);
+            let mut all = vec![first];
+            all.extend(rest.chunks(size).map(<[usize]>::to_vec));
+            all
         };
+        debug_assert!(self.shares[1..]
+            .iter()
+            .flatten()
+            .all(|&e| !attachment.is_boundary_element(e)));
         self.buffers = (1..self.shares.len()).map(|_| Buffers::default()).collect();
     }
 }

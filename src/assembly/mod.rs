@@ -74,8 +74,8 @@ pub struct StepParams {
     /// [`crate::integrator`]; more: its lagged-matrix variant).
     pub matrix_reuse: u32,
     /// Threads the element loop of assembly runs on (≥ 1; 1 by default:
-    /// an FMU instance takes no core its master did not give it; see
-    /// [`elements`] for how the elements are shared out).
+    /// an FMU instance takes no core its master did not give it; how the
+    /// elements are shared out: `src/assembly/elements.rs`).
     pub threads: u32,
 }
 

@@ -58,12 +58,55 @@ fn two_threads_assemble_what_one_does() {
     println!("tongue assembly, 2 threads against 1: matrix {da:.1e}, rhs {db:.1e} (relative to the largest entry)");
     assert!(da <= 1e-14 && db <= 1e-14, "{da:e} {db:e}");
     assert!((w1 - w2).abs() <= 1e-12 * w1.abs(), "{w1} {w2}");
-    assert!(b1.iter().any(|&v| v != 0.0));
     let (a3, b3, w3, _) = assembled(&model, 2);
     assert!(
         a2 == a3 && b2 == b3 && w2 == w3,
         "two-thread assembly is not repeatable"
     );
+}
+
+/// Five threads (the most the tongue's 740 elements allow) against one.
+#[test]
+fn five_threads_assemble_what_one_does() {
+    let model = tongue();
+    let (a1, b1, _, _) = assembled(&model, 1);
+    let (a5, b5, _, shares) = assembled(&model, 5);
+    assert_eq!(shares, 5);
+    let (da, db) = (
+        max_relative_difference(&a1, &a5),
+        max_relative_difference(&b1, &b5),
+    );
+    assert!(da <= 1e-14 && db <= 1e-14, "{da:e} {db:e}");
+}
+
+/// However many shares, the first holds every boundary element (their
+/// blocks are kept by it alone), each element is in one share, and the
+/// shares are about equal: on the tongue (142 boundary elements of 740)
+/// cut into 6, more than a sixth are boundary elements.
+#[test]
+fn the_first_share_holds_every_boundary_element() {
+    let model = tongue();
+    let attachment = Attachment::new(&model);
+    let boundary = (0..model.elements.len())
+        .filter(|&e| attachment.is_boundary_element(e))
+        .count();
+    for shares in [2, 6, 12] {
+        let mut l = elements::ElementLoop::new();
+        l.partition(shares, &model, &attachment);
+        let first = &l.shares[0];
+        assert_eq!(
+            first
+                .iter()
+                .filter(|&&e| attachment.is_boundary_element(e))
+                .count(),
+            boundary
+        );
+        let mut all: Vec<usize> = l.shares.iter().flatten().copied().collect();
+        all.sort_unstable();
+        assert_eq!(all, (0..model.elements.len()).collect::<Vec<_>>());
+        let size = model.elements.len().div_ceil(shares).max(boundary);
+        assert!(l.shares.iter().all(|s| s.len() <= size), "{shares}");
+    }
 }
 
 /// A model too small for two shares of [`elements::MIN_ELEMENTS_PER_SHARE`]

@@ -11,7 +11,8 @@ use std::sync::Arc;
 
 /// Version of the variable layout and FMU semantics; part of the GUID, so
 /// a change of layout gives a new GUID.
-pub const LAYOUT_VERSION: u32 = 2;
+/// 3: the parameters matrix_reuse (vr 15) and threads (vr 16).
+pub const LAYOUT_VERSION: u32 = 3;
 
 pub struct FmuDefinition {
     pub config: FmuConfig,

@@ -139,7 +139,7 @@ impl Param {
                 None,
                 Some(Value::Integer(1)),
                 None,
-                "Threads the element loop of assembly runs on: 1 = the calling thread only; T > 1 = up to T, one per 128 elements at least (the tongue, 740 elements: two threads take 0.3-1.9 ms off a 15 ms step; the tentacle, 63 elements, stays on one)",
+                "Threads the element loop of assembly runs on: 1 = the calling thread only; T > 1 = up to T, one per 128 elements at least (a model with fewer than 256 elements stays on one; the tongue's 740 make up to 5 shares). Restoring an FMU state restores this parameter too",
             ),
         };
         ParamInfo {
