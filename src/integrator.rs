@@ -372,12 +372,13 @@ impl Integrator {
                 q[n] = attachment.position[n];
             }
         }
+        let mut basis = state.projection.clone();
         if let Some(projection) = self
             .projection
             .as_mut()
             .filter(|_| self.params.post_stabilisation)
         {
-            projection.project(model, &mut q);
+            projection.project(model, &mut q, &mut basis);
         }
         let finite = |v: &[Vector3<f64>]| v.iter().all(|x| x.iter().all(|c| c.is_finite()));
         if !finite(&q) || !finite(&u) {
@@ -410,6 +411,7 @@ impl Integrator {
         };
         state.q = q;
         state.u = u;
+        state.projection = basis;
         state.frames = end;
         state.activation.copy_from_slice(a);
         state.steps += 1;

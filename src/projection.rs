@@ -24,12 +24,23 @@
 //! later iterations cost about 0.1 ms). It stops when every element's
 //! relative volume error is below the tolerance or after the iteration
 //! limit. Velocities are not changed.
+//!
+//! **Reusing S.** One factorised S serves up to [`S_REUSE`] projections:
+//! a later one takes G₀ at its own start but keeps S from where it was
+//! assembled (the [`ProjectionBasis`] of the state, so that a restored
+//! state reassembles the same S and replays bit-identically). S changes
+//! by about twice G's relative change over those steps, so each
+//! iteration gains fewer orders: measured on the tongue /r/, 1.98
+//! iterations per projection with a fresh S, 2.93 with S serving four, and
+//! the projection 1.2 → 0.8 ms per step. A projection that does not reach
+//! the tolerance with a reused S goes on with a fresh one.
 
 #![forbid(unsafe_code)]
 
 use crate::element;
 use crate::kkt::factor::{stored_position, Factor};
 use crate::model::Model;
+use crate::state::ProjectionBasis;
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
 use faer::MatMut;
 use nalgebra::Vector3;
@@ -37,9 +48,14 @@ use nalgebra::Vector3;
 /// Relative element volume error below which no projection is done: 1e-8,
 /// four orders below the 1e-4 conservation target.
 pub const TOLERANCE: f64 = 1e-8;
-/// Largest number of projection iterations per step; with quadratic
-/// convergence two suffice at h = 10 ms, the rest is a safeguard.
+/// Largest number of projection iterations per step (per S); with a
+/// fresh S two suffice at h = 10 ms, with a reused one three, the rest is
+/// a safeguard.
 pub const MAX_ITERATIONS: usize = 4;
+/// Projections one assembled and factorised S serves: 4 (measured on the
+/// tongue, module doc; more makes the reused S's iterations too slow to
+/// gain, fewer factorises more often).
+pub const S_REUSE: u32 = 4;
 
 /// One coupling term of S: element pair (e, f) through local nodes (a, b)
 /// of a shared free node with inverse mass w.
@@ -63,6 +79,8 @@ pub struct VolumeProjection {
     values: Vec<f64>,
     /// per element, ∂V/∂x of its nodes at the projection's start
     grads: Vec<[Vector3<f64>; element::MAX_NODES]>,
+    /// the positions the factorised S was assembled at
+    factored_at: Option<Vec<Vector3<f64>>>,
 }
 
 impl VolumeProjection {
@@ -120,24 +138,84 @@ impl VolumeProjection {
             factor: analysis.factor,
             perm: analysis.perm,
             couplings,
+            factored_at: None,
         })
     }
 
-    /// Projects q onto the volume constraints; returns the largest relative
-    /// element volume error left.
-    pub fn project(&mut self, model: &Model, q: &mut [Vector3<f64>]) -> f64 {
+    /// Projects q onto the volume constraints with the S of `basis` while
+    /// it may serve (else, or if that does not converge, a fresh S at q,
+    /// which becomes the basis); returns the largest relative element
+    /// volume error left.
+    pub fn project(
+        &mut self,
+        model: &Model,
+        q: &mut [Vector3<f64>],
+        basis: &mut Option<ProjectionBasis>,
+    ) -> f64 {
+        let reusable = basis.as_ref().filter(|b| b.age < S_REUSE);
+        let reused = reusable.is_some_and(|b| self.factorise_at(model, &b.q).is_ok());
         let mut grads = std::mem::take(&mut self.grads);
-        let worst = self.iterate(model, q, &mut grads);
+        let (mut worst, solved) = self.iterate(model, q, &mut grads, reused);
+        let mut fresh = solved && !reused;
+        if reused && worst > TOLERANCE && worst.is_finite() {
+            (worst, fresh) = self.iterate(model, q, &mut grads, false);
+        }
+        if fresh {
+            // (None if that factorisation failed)
+            *basis = self
+                .factored_at
+                .clone()
+                .map(|q| ProjectionBasis { q, age: 1 });
+        } else if let Some(b) = basis.as_mut().filter(|_| reused && solved) {
+            b.age += 1;
+        }
         self.grads = grads;
         worst
     }
 
+    /// Makes the factor S at `at` (nothing if it is already).
+    fn factorise_at(&mut self, model: &Model, at: &[Vector3<f64>]) -> Result<(), ()> {
+        if self.factored_at.as_deref() == Some(at) {
+            return Ok(());
+        }
+        let mut grads = std::mem::take(&mut self.grads);
+        for (e, el) in model.elements.iter().enumerate() {
+            let nn = el.nodes.len();
+            let x: Vec<Vector3<f64>> = el.nodes.iter().map(|&n| at[n]).collect();
+            element::exact_volume_and_gradient(el.kind, &el.quadrature, &x, &mut grads[e][..nn]);
+        }
+        let result = self.assemble_and_factorise(&grads, at);
+        self.grads = grads;
+        result
+    }
+
+    /// S = G M⁻¹ Gᵀ from the gradients `grads` (taken at `at`), factorised.
+    fn assemble_and_factorise(
+        &mut self,
+        grads: &[[Vector3<f64>; element::MAX_NODES]],
+        at: &[Vector3<f64>],
+    ) -> Result<(), ()> {
+        self.factored_at = None;
+        self.values.iter_mut().for_each(|v| *v = 0.0);
+        for c in &self.couplings {
+            self.values[c.position] += c.inv_mass
+                * grads[c.e as usize][c.a as usize].dot(&grads[c.f as usize][c.b as usize]);
+        }
+        self.factorise()?;
+        self.factored_at = Some(at.to_vec());
+        Ok(())
+    }
+
+    /// Chord iterations from q, with G₀ at q and the factorised S
+    /// (`reuse`) or a fresh one at q; returns the largest relative volume
+    /// error left and whether S was needed (q was not within the tolerance).
     fn iterate(
         &mut self,
         model: &Model,
         q: &mut [Vector3<f64>],
         grads: &mut [[Vector3<f64>; element::MAX_NODES]],
-    ) -> f64 {
+        reuse: bool,
+    ) -> (f64, bool) {
         let n_e = model.elements.len();
         let mut g = vec![0.0; n_e];
         for iteration in 0..=MAX_ITERATIONS {
@@ -162,22 +240,16 @@ impl VolumeProjection {
                 g[e] = v - el.rest_volume;
                 worst = worst.max((g[e] / el.rest_volume).abs());
             }
+            let needed = iteration > 0;
             if worst <= TOLERANCE || iteration == MAX_ITERATIONS || !worst.is_finite() {
-                return worst;
+                return (worst, needed);
             }
-            if iteration == 0 {
-                self.values.iter_mut().for_each(|v| *v = 0.0);
-                for c in &self.couplings {
-                    self.values[c.position] += c.inv_mass
-                        * grads[c.e as usize][c.a as usize].dot(&grads[c.f as usize][c.b as usize]);
-                }
-                if self.factorise().is_err() {
-                    return worst;
-                }
+            if iteration == 0 && !reuse && self.assemble_and_factorise(grads, q).is_err() {
+                return (worst, true);
             }
             let mut lambda: Vec<f64> = g.iter().map(|v| -v).collect();
             if self.solve(&mut lambda).is_err() {
-                return worst;
+                return (worst, true);
             }
             for (e, el) in model.elements.iter().enumerate() {
                 for (a, &n) in el.nodes.iter().enumerate() {
@@ -244,8 +316,10 @@ mod tests {
             ..crate::state::State::rest(&model)
         }
         .max_volume_error(&model);
-        let worst = projection.project(&model, &mut q);
+        let mut basis = None;
+        let worst = projection.project(&model, &mut q, &mut basis);
         println!("projection: volume error {before:.2e} -> {worst:.2e}");
+        assert_eq!(basis.as_ref().map(|b| b.age), Some(1));
         assert!(
             before > 1e-3 && worst <= TOLERANCE,
             "{before:e} -> {worst:e}"
@@ -255,5 +329,50 @@ mod tests {
                 assert_eq!(*x, model.rest[n]);
             }
         }
+    }
+
+    /// A reused S (assembled at the rest positions, 1e-3 away) still
+    /// brings a stretched tentacle to the tolerance, in more iterations,
+    /// and counts one more projection served; a fresh object given the
+    /// same basis reassembles the same S: the same bits.
+    #[test]
+    fn a_reused_s_converges_and_replays() {
+        let model = Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap();
+        let stretched = || {
+            let mut q = model.rest.clone();
+            for (n, x) in q.iter_mut().enumerate() {
+                if model.dof_base[n].is_some() {
+                    x.x *= 1.001;
+                    x.z += 1e-4 * (60.0 * x.x).sin();
+                }
+            }
+            q
+        };
+        let rest_basis = Some(crate::state::ProjectionBasis {
+            q: model.rest.clone(),
+            age: 1,
+        });
+        let mut results = Vec::new();
+        for _ in 0..2 {
+            let mut projection = VolumeProjection::new(&model).unwrap();
+            let (mut q, mut basis) = (stretched(), rest_basis.clone());
+            let worst = projection.project(&model, &mut q, &mut basis);
+            assert!(worst <= TOLERANCE, "{worst:e}");
+            assert_eq!(
+                basis.as_ref().map(|b| (b.age, b.q == model.rest)),
+                Some((2, true))
+            );
+            results.push(q);
+        }
+        assert!(results[0] == results[1]);
+        // a basis that has served S_REUSE projections is replaced
+        let mut projection = VolumeProjection::new(&model).unwrap();
+        let mut basis = rest_basis.map(|b| crate::state::ProjectionBasis { age: S_REUSE, ..b });
+        let mut q = stretched();
+        projection.project(&model, &mut q, &mut basis);
+        assert_eq!(
+            basis.as_ref().map(|b| (b.age, b.q == stretched())),
+            Some((1, true))
+        );
     }
 }

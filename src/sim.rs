@@ -24,7 +24,7 @@ use crate::frame::{Pose, Wrench};
 use crate::integrator::{Integrator, StepError, StepTimings};
 use crate::inverse::{qp::QpStatus, Controller, InverseParams};
 use crate::model::Model;
-use crate::state::{Linearisation, State};
+use crate::state::{Linearisation, ProjectionBasis, State};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
@@ -427,6 +427,16 @@ impl Snapshot {
                 l.activation.iter().for_each(|&a| put(&mut out, a));
             }
         }
+        // the projection's S: its age (0 = none), q
+        match &s.projection {
+            None => put_u(&mut out, 0),
+            Some(b) => {
+                put_u(&mut out, u64::from(b.age.max(1)));
+                for v in &b.q {
+                    v.iter().for_each(|&c| put(&mut out, c));
+                }
+            }
+        }
         out
     }
 
@@ -489,6 +499,16 @@ impl Snapshot {
                 age,
             })
         };
+        let age = u32::try_from(floats(1)?[0].to_bits()).map_err(|_| "bad projection age")?;
+        let projection = if age == 0 {
+            None
+        } else {
+            let q = floats(3 * nq)?;
+            Some(ProjectionBasis {
+                q: q.chunks(3).map(Vector3::from_column_slice).collect(),
+                age,
+            })
+        };
         if pos != bytes.len() {
             return Err("saved state has trailing bytes".into());
         }
@@ -501,6 +521,7 @@ impl Snapshot {
                 activation,
                 frames,
                 linearisation,
+                projection,
             },
             targets,
             target_velocities,

@@ -32,6 +32,19 @@ pub struct State {
     /// one at q_k). Part of the state so that a restored state steps
     /// exactly as the original did.
     pub linearisation: Option<Linearisation>,
+    /// Where the volume projection's matrix S was last assembled, when it
+    /// may serve the coming projections ([`crate::projection`]); part of
+    /// the state for the same reason.
+    pub projection: Option<ProjectionBasis>,
+}
+
+/// Where the volume projection's factorised S was assembled.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProjectionBasis {
+    /// m, the positions then, one per node
+    pub q: Vec<Vector3<f64>>,
+    /// projections it has served so far
+    pub age: u32,
 }
 
 /// Where a reused step matrix was assembled ([`crate::integrator`]).
@@ -56,6 +69,7 @@ impl State {
             activation: vec![0.0; model.n_exciters()],
             frames: model.frames.iter().map(Pose::rest).collect(),
             linearisation: None,
+            projection: None,
         }
     }
 

@@ -26,7 +26,7 @@
 use hydrostat_fmu::model::tongue::{models_dir, Tongue};
 use hydrostat_fmu::model::{tentacle, ExciterMode, Model};
 use hydrostat_fmu::scenario::{run_inverse, Record, Targets, Trajectory};
-use hydrostat_fmu::sim::Simulation;
+use hydrostat_fmu::sim::{Simulation, Snapshot};
 use std::sync::Arc;
 
 fn max_activation_difference(a: &Record, b: &Record) -> f64 {
@@ -198,15 +198,20 @@ fn two_assembly_threads_track_like_one_on_the_tongue() {
     );
 }
 
-/// With two threads a restored snapshot steps as the original did, bit for
-/// bit (the shares and their order of addition are fixed).
+/// With two threads and the projection's reused S a restored snapshot
+/// steps as the original did, bit for bit, in the same simulation and in
+/// a new one from the snapshot's bytes (the shares and their order of
+/// addition are fixed; the state says where S was assembled).
 #[test]
 fn two_assembly_threads_replay_bit_identically_on_the_tongue() {
     let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
     let model = Arc::new(Model::from_json(&text, ExciterMode::File).unwrap());
     let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
-    let mut sim = Simulation::new(model, "tip14").unwrap();
-    threads(&mut sim, true);
+    let new_sim = || {
+        let mut sim = Simulation::new(model.clone(), "tip14").unwrap();
+        threads(&mut sim, true);
+        sim
+    };
     let run = |sim: &mut Simulation, steps: usize| {
         for _ in 0..steps {
             let t = sim.state.time;
@@ -218,9 +223,25 @@ fn two_assembly_threads_replay_bit_identically_on_the_tongue() {
         }
         (sim.state.q.clone(), sim.state.activation.clone())
     };
-    run(&mut sim, 3);
+    let mut sim = new_sim();
+    run(&mut sim, 14);
     let saved = sim.snapshot();
+    // saved with S serving its second projection (measured: ages 1 2 3 4
+    // from step 12 on)
+    assert!(saved.state.projection.as_ref().is_some_and(|b| b.age > 1));
     let first = run(&mut sim, 3);
     sim.restore(&saved).unwrap();
-    assert_eq!(run(&mut sim, 3), first, "replay with two threads differs");
+    assert_eq!(
+        run(&mut sim, 3),
+        first,
+        "replay in the same simulation differs"
+    );
+    let mut other = new_sim();
+    let bytes = Snapshot::from_bytes(&saved.to_bytes()).unwrap();
+    other.restore(&bytes).unwrap();
+    assert_eq!(
+        run(&mut other, 3),
+        first,
+        "replay in a new simulation differs"
+    );
 }
