@@ -31,9 +31,11 @@
 //! state reassembles the same S and replays bit-identically). S changes
 //! by about twice G's relative change over those steps, so each
 //! iteration gains fewer orders: measured on the tongue /r/, 1.98
-//! iterations per projection with a fresh S, 2.93 with S serving four, and
-//! the projection 1.2 → 0.8 ms per step. A projection that does not reach
-//! the tolerance with a reused S goes on with a fresh one.
+//! iterations per projection with a fresh S every step, about 3 with S
+//! reused, and the projection 1.12–1.19 → 0.56–0.86 ms per step. A
+//! projection that does not reach the tolerance with a reused S goes on
+//! with a fresh one (on the /r/, in its fastest motion: S then serves one
+//! to three projections instead of four).
 
 #![forbid(unsafe_code)]
 
