@@ -369,6 +369,11 @@ impl Simulation {
     }
 }
 
+/// A reused matrix's point in a snapshot's bytes: its age, the positions
+/// and (for the step matrix) the activations.
+type Aged<Q, A> = (u32, Q, A);
+type ReadPoint = Aged<Vec<Vector3<f64>>, Vec<f64>>;
+
 impl Snapshot {
     /// Little-endian payload: counts, then every float of the snapshot in a
     /// fixed order (no framing: the FMI layer adds magic, version, model hash
@@ -416,27 +421,22 @@ impl Snapshot {
         put_u(&mut out, self.last.qp_status as i64 as u64);
         put(&mut out, self.last.tracking_error);
         put(&mut out, self.last.kkt_residual);
-        // the reused matrix's linearisation: its age (0 = none), q, a
-        match &s.linearisation {
-            None => put_u(&mut out, 0),
-            Some(l) => {
-                put_u(&mut out, u64::from(l.age.max(1)));
-                for v in &l.q {
-                    v.iter().for_each(|&c| put(&mut out, c));
-                }
-                l.activation.iter().for_each(|&a| put(&mut out, a));
+        // what the reused matrices were assembled at: an age (0 = none),
+        // the positions, for the step matrix its activations
+        let aged = |out: &mut Vec<u8>, at: Option<Aged<&[Vector3<f64>], &[f64]>>| match at {
+            None => put_u(out, 0),
+            Some((age, q, extra)) => {
+                put_u(out, u64::from(age.max(1)));
+                q.iter()
+                    .flat_map(|v| v.iter())
+                    .chain(extra)
+                    .for_each(|&c| put(out, c));
             }
-        }
-        // the projection's S: its age (0 = none), q
-        match &s.projection {
-            None => put_u(&mut out, 0),
-            Some(b) => {
-                put_u(&mut out, u64::from(b.age.max(1)));
-                for v in &b.q {
-                    v.iter().for_each(|&c| put(&mut out, c));
-                }
-            }
-        }
+        };
+        let l = s.linearisation.as_ref();
+        aged(&mut out, l.map(|l| (l.age, &l.q[..], &l.activation[..])));
+        let b = s.projection.as_ref();
+        aged(&mut out, b.map(|b| (b.age, &b.q[..], &[][..])));
         out
     }
 
@@ -488,27 +488,19 @@ impl Snapshot {
         let frame_rates = sixes(nf)?.into_iter().map(Pose::from_array).collect();
         let wrenches = sixes(nf)?.into_iter().map(Wrench::from_array).collect();
         let rest = floats(4)?;
-        let age = u32::try_from(floats(1)?[0].to_bits()).map_err(|_| "bad linearisation age")?;
-        let linearisation = if age == 0 {
-            None
-        } else {
+        // an age (0: none), then the positions and `extra` more floats
+        let mut aged = |extra: usize| -> Result<Option<ReadPoint>, String> {
+            let age = u32::try_from(floats(1)?[0].to_bits()).map_err(|_| "bad age")?;
+            if age == 0 {
+                return Ok(None);
+            }
             let q = floats(3 * nq)?;
-            Some(Linearisation {
-                q: q.chunks(3).map(Vector3::from_column_slice).collect(),
-                activation: floats(na)?,
-                age,
-            })
+            let q = q.chunks(3).map(Vector3::from_column_slice).collect();
+            Ok(Some((age, q, floats(extra)?)))
         };
-        let age = u32::try_from(floats(1)?[0].to_bits()).map_err(|_| "bad projection age")?;
-        let projection = if age == 0 {
-            None
-        } else {
-            let q = floats(3 * nq)?;
-            Some(ProjectionBasis {
-                q: q.chunks(3).map(Vector3::from_column_slice).collect(),
-                age,
-            })
-        };
+        let linearisation =
+            aged(na)?.map(|(age, q, activation)| Linearisation { q, activation, age });
+        let projection = aged(0)?.map(|(age, q, _)| ProjectionBasis { q, age });
         if pos != bytes.len() {
             return Err("saved state has trailing bytes".into());
         }
