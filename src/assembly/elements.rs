@@ -67,8 +67,6 @@ struct Sums<'a> {
     force: &'a mut [Vector3<f64>],
     /// per element, m³ (only this share's elements are written)
     volume: &'a mut [f64],
-    /// J
-    energy: f64,
 }
 
 /// A share's own buffers (every share but the first).
@@ -132,10 +130,8 @@ impl ElementLoop {
                         values: &mut b.values,
                         force: &mut b.force,
                         volume: &mut b.volume,
-                        energy: 0.0,
                     };
-                    add_elements(maps, input, elements, &mut sums, None);
-                    b.energy = sums.energy;
+                    b.energy = add_elements(maps, input, elements, &mut sums, None);
                 }
             })
             .collect();
@@ -143,12 +139,11 @@ impl ElementLoop {
             values,
             force,
             volume,
-            energy: 0.0,
         };
+        let mut energy = 0.0;
         parallel::run(jobs, || {
-            add_elements(maps, input, first, &mut own, Some(attachment))
+            energy = add_elements(maps, input, first, &mut own, Some(attachment))
         });
-        let mut energy = own.energy;
         for (b, elements) in self.buffers.iter().zip(rest) {
             for (v, w) in own.values.iter_mut().zip(&b.values) {
                 *v += w;
@@ -202,15 +197,17 @@ impl ElementLoop {
 }
 
 /// Adds the elements `elements` into `sums`; with `attachment`, keeps the
-/// blocks of the boundary elements among them.
+/// blocks of the boundary elements among them. Returns their elastic
+/// energy (J).
 fn add_elements(
     maps: &ElementMaps,
     input: &Inputs,
     elements: &[usize],
     sums: &mut Sums,
     mut attachment: Option<&mut Attachment>,
-) {
+) -> f64 {
     let model = input.model;
+    let mut energy = 0.0;
     let constrained = !maps.constraint_scale.is_empty();
     let mut k_local = DMatrix::zeros(0, 0);
     for &e in elements {
@@ -253,10 +250,10 @@ fn add_elements(
                 stiffness,
                 g,
             );
-            sums.energy += w;
+            energy += w;
             sums.volume[e] = v;
         } else {
-            sums.energy +=
+            energy +=
                 element::internal_force(&el.quadrature, x, &Definite(material), f_local, stiffness);
         }
         for (a, &n) in el.nodes.iter().enumerate() {
@@ -289,4 +286,5 @@ fn add_elements(
             }
         }
     }
+    energy
 }
