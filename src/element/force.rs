@@ -52,15 +52,6 @@ struct Stiffness<'a> {
 }
 
 impl Stiffness<'_> {
-    /// Adds `v` to the entry `(r, c)` and, off the diagonal, to its mirror.
-    #[inline(always)]
-    fn add_entry(&mut self, r: usize, c: usize, v: f64) {
-        self.k[c * self.nd + r] += v;
-        if r != c {
-            self.k[r * self.nd + c] += v;
-        }
-    }
-
     /// Adds the block `K_ab` (`a < b`) and its mirror `K_ba = K_abᵀ`; for
     /// `a = b` the symmetric part of `blk`.
     #[inline(always)]

@@ -22,9 +22,9 @@
 //!
 //! Only the upper triangle `r ≤ c` of each is formed, in tiles of 4
 //! columns × 8 rows whose accumulators stay in SIMD registers (no
-//! horizontal sums); the products are then combined block by block and
-//! each entry is added to `K` together with its mirror, so `K` is exactly
-//! symmetric. When every point has rank 1 with the swap on its basis
+//! horizontal sums); the products are then combined block by block into
+//! the batch's `K`, each entry with its mirror (so `K` is exactly
+//! symmetric), which is added to the element's in one contiguous pass. When every point has rank 1 with the swap on its basis
 //! matrix and the same ratio `τ / c₀₀` (the warped corotated tangent
 //! `μ 𝕀 + λ R ⊗ R + μ 𝒮(R)`: `μ / λ`), `X = (τ / c₀₀) P` is not formed.
 //! The staging columns and products live in a per-thread scratch that is
@@ -120,6 +120,8 @@ struct Scratch {
     p: [[f64; ND]; ND],
     x: [[f64; ND]; ND],
     l: [[f64; MAX_NODES]; MAX_NODES],
+    /// the batch's `K` (both triangles), `k[column][row]`
+    k: [[f64; ND]; ND],
 }
 
 thread_local! {
@@ -130,6 +132,7 @@ thread_local! {
         p: [[0.0; ND]; ND],
         x: [[0.0; ND]; ND],
         l: [[0.0; MAX_NODES]; MAX_NODES],
+        k: [[0.0; ND]; ND],
     }));
 }
 
@@ -223,8 +226,11 @@ impl WithSimd for Contraction<'_, '_, '_> {
             }
         };
         let p = &sc.p;
+        let kk = &mut sc.k;
         // K[(a,i),(b,k)] = P[(a,i),(b,k)] + X[(a,k),(b,i)] + δ_ik L_ab, a ≤ b,
-        // from the upper triangles (out[column][row], row ≤ column)
+        // from the upper triangles (out[column][row], row ≤ column), and its
+        // mirror
+        assert!(n <= MAX_NODES);
         for b in 0..n {
             for a in 0..b {
                 for i in 0..3 {
@@ -233,21 +239,27 @@ impl WithSimd for Contraction<'_, '_, '_> {
                         if i == k {
                             v += sc.l[b][a];
                         }
-                        blocks.add_entry(3 * a + i, 3 * b + k, v);
+                        kk[3 * b + k][3 * a + i] = v;
+                        kk[3 * a + i][3 * b + k] = v;
                     }
                 }
             }
             // the diagonal block: its upper triangle, X_bb symmetric
             for k in 0..3 {
                 for i in 0..=k {
-                    let c = 3 * b + k;
-                    let r = 3 * b + i;
+                    let (r, c) = (3 * b + i, 3 * b + k);
                     let mut v = p[c][r] + x_scale * x[c][r];
                     if i == k {
                         v += sc.l[b][b];
                     }
-                    blocks.add_entry(r, c, v);
+                    kk[c][r] = v;
+                    kk[r][c] = v;
                 }
+            }
+        }
+        for (col, kc) in blocks.k.chunks_exact_mut(nd).zip(kk.iter()) {
+            for (v, &add) in col.iter_mut().zip(kc) {
+                *v += add;
             }
         }
     }
