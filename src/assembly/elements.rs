@@ -31,7 +31,10 @@ use nalgebra::{DMatrix, Vector3};
 /// 50 µs to start and its values about 0.1 ms to add (tongue), while an
 /// element costs 3–5 µs: measured, two threads take the tongue's
 /// assembly (740 elements) from 3.55 to 2.0 ms when repeated alone, and
-/// 0.3–1.9 ms off its step; nothing off the tentacle's (63).
+/// 0.3–1.9 ms off its step; nothing off the tentacle's (63). With the
+/// SIMD stiffness contraction (elements about 1.5× cheaper), on a machine
+/// half as fast, two threads still take the tongue's assembly within the
+/// step from 5.7–6.2 to 4.0–4.6 ms.
 pub const MIN_ELEMENTS_PER_SHARE: usize = 128;
 
 /// The fixed per-element maps into the stored values.

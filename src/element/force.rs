@@ -25,9 +25,10 @@
 //!   of up to `BATCH` = 8 (one batch for the 2×2×2 Gauss rule), each term
 //!   summed over a batch as outer products of stacked dof columns in SIMD
 //!   tiles ([`separable`]; every point may have its own rank and swap
-//!   matrix). Measured per hex element (instructions, callgrind): 15k
-//!   against 23k for the corotated law and 24k against 44k for
-//!   Mooney-Rivlin with the earlier per-entry sums over the points.
+//!   matrix). Measured per hex element, what the stiffness adds to the
+//!   force pass (instructions, callgrind, the tangent's evaluation
+//!   included): 11k against 23k for the corotated law and 20k against 44k
+//!   for Mooney-Rivlin with the earlier per-entry sums over the points.
 //! - **generic** (a 9×9 `T`, e.g. the exact corotated tangent): per point,
 //!   in two stages, `H_b = T · ∇N_b` over `l`, then over `j`.
 //!

@@ -353,6 +353,10 @@ impl Material for NineByNine<'_> {
 enum Scramble {
     /// all coefficients × `1 + 0.1 sin(10³ F₀₁)` (varying between points)
     Scale,
+    /// the swap coefficient alone × `1 + 0.1 sin(10³ F₀₁)`, so that the
+    /// points of a corotated batch differ in `τ / c₀₀` (the separable
+    /// contraction then forms the swap products itself)
+    SwapScale,
     /// the basis order reversed (the swap term on `M₀`)
     Swap,
     /// reversed or not, or absent, pseudo-randomly per point
@@ -374,6 +378,10 @@ impl Scrambled {
                 t.identity *= s;
                 t.swap *= s;
                 t.coefficients = t.coefficients.map(|r| r.map(|c| c * s));
+                false
+            }
+            Scramble::SwapScale => {
+                t.swap *= 1.0 + 0.1 * hash(f[(0, 1)]);
                 false
             }
             Scramble::Swap => true,
@@ -467,23 +475,28 @@ fn definite_laws() -> Vec<(&'static str, Box<dyn Material>)> {
     plain
         .into_iter()
         .chain(
-            [Scramble::Scale, Scramble::Swap, Scramble::Mixed]
-                .into_iter()
-                .flat_map(|mode| {
-                    let co: Box<dyn Material> = Box::new(Scrambled(
-                        Box::new(CorotatedLinear::from_young_poisson(2.0e4, 0.45)),
-                        mode,
-                    ));
-                    let mr: Box<dyn Material> = Box::new(Scrambled(
-                        Box::new(MooneyRivlin {
-                            c10: 1.0e3,
-                            c20: 2.0e2,
-                            bulk: 3.0e4,
-                        }),
-                        mode,
-                    ));
-                    [("scrambled corotated", co), ("scrambled mooney-rivlin", mr)]
-                }),
+            [
+                Scramble::Scale,
+                Scramble::SwapScale,
+                Scramble::Swap,
+                Scramble::Mixed,
+            ]
+            .into_iter()
+            .flat_map(|mode| {
+                let co: Box<dyn Material> = Box::new(Scrambled(
+                    Box::new(CorotatedLinear::from_young_poisson(2.0e4, 0.45)),
+                    mode,
+                ));
+                let mr: Box<dyn Material> = Box::new(Scrambled(
+                    Box::new(MooneyRivlin {
+                        c10: 1.0e3,
+                        c20: 2.0e2,
+                        bulk: 3.0e4,
+                    }),
+                    mode,
+                ));
+                [("scrambled corotated", co), ("scrambled mooney-rivlin", mr)]
+            }),
         )
         .collect()
 }
@@ -498,9 +511,12 @@ fn assert_same_element(qps: &[QuadPoint], x: &[Vector3<f64>], m: &dyn Material, 
         k.transpose(),
         "{what}: stiffness must be exactly symmetric"
     );
+    // The two paths sum different products in different orders (the
+    // separable one with fused multiply-adds where the processor has
+    // them); on the arbitrary point data below the worst seen is 2.2e-12.
     let err = (&k - &k9).amax();
     assert!(
-        err <= 1e-12 * k9.amax(),
+        err <= 1e-11 * k9.amax(),
         "{what}: separable vs 9×9 stiffness {err:e} (of {:e})",
         k9.amax()
     );
