@@ -27,10 +27,10 @@
 //! symmetric), which is added to the element's in one contiguous pass. When every point has rank 1 with the swap on its basis
 //! matrix and the same ratio `τ / c₀₀` (the warped corotated tangent
 //! `μ 𝕀 + λ R ⊗ R + μ 𝒮(R)`: `μ / λ`), `X = (τ / c₀₀) P` is not formed.
-//! The staging columns and products live in a per-thread scratch that is
-//! allocated once and never cleared: every entry read has been written
-//! by the same call. The kernel is compiled for the widest instruction set the
-//! processor has (`pulp` dispatch: AVX2 with fused multiply-adds on
+//! The staging columns and products live in a per-thread scratch
+//! (27 KB) that is never cleared: every entry read has been written by
+//! the same call. The kernel is compiled for the widest instruction set
+//! the processor has (`pulp` dispatch: AVX2 with fused multiply-adds on
 //! x86-64, plain code elsewhere), so the last bits of `K` depend on the
 //! processor; no test compares them bit for bit. Every point may have its
 //! own rank, coefficients and swap matrix.
@@ -124,8 +124,8 @@ struct Scratch {
     k: [[f64; ND]; ND],
 }
 
-thread_local! {
-    static SCRATCH: RefCell<Box<Scratch>> = RefCell::new(Box::new(Scratch {
+impl Scratch {
+    const EMPTY: Self = Scratch {
         basis: Terms::EMPTY,
         swap: Terms::EMPTY,
         identity: Terms::EMPTY,
@@ -133,7 +133,15 @@ thread_local! {
         x: [[0.0; ND]; ND],
         l: [[0.0; MAX_NODES]; MAX_NODES],
         k: [[0.0; ND]; ND],
-    }));
+    };
+}
+
+thread_local! {
+    // Constant-initialised and without a destructor (plain arrays): no
+    // lazy initialisation on access, and nothing registered to run at
+    // thread exit, which matters when the FMU's library is unloaded while
+    // the master's threads live on.
+    static SCRATCH: RefCell<Scratch> = const { RefCell::new(Scratch::EMPTY) };
 }
 
 /// `K_ab += Σ_q w_q Σ_jl T_q[(i,j),(k,l)] g_a,j g_b,l` over the points of
