@@ -24,8 +24,9 @@
 //! columns × 8 rows whose accumulators stay in SIMD registers (no
 //! horizontal sums); the products are then combined block by block into
 //! the batch's `K`, each entry with its mirror (so `K` is exactly
-//! symmetric), which is added to the element's in one contiguous pass. When every point has rank 1 with the swap on its basis
-//! matrix and the same ratio `τ / c₀₀` (the warped corotated tangent
+//! symmetric), which is added to the element's in one contiguous pass.
+//! When every point has rank 1 with the swap on its basis matrix and the
+//! same ratio `τ / c₀₀` (the warped corotated tangent
 //! `μ 𝕀 + λ R ⊗ R + μ 𝒮(R)`: `μ / λ`), `X = (τ / c₀₀) P` is not formed.
 //! The staging columns and products live in a per-thread scratch
 //! (27 KB) that is never cleared: every entry read has been written by
@@ -237,7 +238,8 @@ impl WithSimd for Contraction<'_, '_, '_> {
         let kk = &mut sc.k;
         // K[(a,i),(b,k)] = P[(a,i),(b,k)] + X[(a,k),(b,i)] + δ_ik L_ab, a ≤ b,
         // from the upper triangles (out[column][row], row ≤ column), and its
-        // mirror
+        // mirror (`element_pass` has checked n ≤ MAX_NODES; restated here
+        // so that the fixed-size indexing below needs no bounds checks)
         assert!(n <= MAX_NODES);
         for b in 0..n {
             for a in 0..b {
