@@ -22,7 +22,9 @@
 //!   ```
 //!
 //!   The 9×9 tangent is never formed. The points are processed in batches
-//!   of up to `BATCH` = 8 (one batch for the 2×2×2 Gauss rule), each term
+//!   of up to `BATCH` = 8 (one batch for the 2×2×2 Gauss rule): the
+//!   material evaluates a batch's points in one call
+//!   ([`Material::energy_stress_separable_tangents`](crate::material::Material::energy_stress_separable_tangents)), and each term
 //!   summed over a batch as outer products of stacked dof columns in SIMD
 //!   tiles ([`separable`]; every point may have its own rank and swap
 //!   matrix). Measured per hex element, what the stiffness adds to the
@@ -192,17 +194,24 @@ fn element_pass<M: Material + ?Sized>(
         k: k.as_mut_slice(),
     };
     for batch in qps.chunks(BATCH) {
+        let nb = batch.len();
+        let mut fs = [Matrix3::zeros(); BATCH];
+        for (qp, f) in batch.iter().zip(&mut fs) {
+            *f = deformation_gradient(qp, x);
+        }
+        // the batch's points at once (the corotated law's rotations)
+        let mut evaluated = [None; BATCH];
+        material.energy_stress_separable_tangents(&fs[..nb], &mut evaluated[..nb]);
         let mut separable: [Option<(&QuadPoint, SeparableTangent)>; BATCH] = [None; BATCH];
-        for (qp, slot) in batch.iter().zip(&mut separable) {
-            let f = deformation_gradient(qp, x);
+        for (((qp, f), ev), slot) in batch.iter().zip(&fs).zip(&evaluated).zip(&mut separable) {
             let w = qp.weight;
-            add_volume(qp, &f);
-            if let Some((psi, p, t)) = material.energy_stress_separable_tangent(&f) {
+            add_volume(qp, f);
+            if let Some((psi, p, t)) = ev {
                 energy += w * psi;
-                add_force(force, &qp.grad, &p, w);
-                *slot = Some((qp, t));
+                add_force(force, &qp.grad, p, w);
+                *slot = Some((qp, *t));
             } else {
-                let (psi, p, t) = material.energy_stress_tangent(&f);
+                let (psi, p, t) = material.energy_stress_tangent(f);
                 energy += w * psi;
                 add_force(force, &qp.grad, &p, w);
                 add_generic(&mut blocks, &qp.grad, w, &t);

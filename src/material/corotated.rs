@@ -45,7 +45,8 @@
 //! kept away from zero by [`SINGULAR_SUM_FLOOR`] (relative) so the tangent
 //! stays finite.
 
-use super::{vec_index, Mat3, Material, SeparableTangent, Tangent};
+pub use super::horn::{nearest_rotation, nearest_rotations, HORN_GAP_FLOOR};
+use super::{vec_index, Mat3, Material, SeparableEvaluation, SeparableTangent, Tangent};
 use nalgebra::{Vector3, SVD};
 
 /// Relative floor (dimensionless, × `Σ|σ_i|`) for `|σ_i + σ_j|` in the
@@ -73,144 +74,6 @@ pub struct Polar {
     pub sigma: Vector3<f64>,
     /// Eigenvectors of `S` (columns), a proper rotation.
     pub v: Mat3,
-}
-
-/// Relative floor (dimensionless) of the spectral gap of Horn's matrix
-/// below which [`nearest_rotation`] gives up (and [`rotation`] falls back
-/// to the SVD): the largest diagonal cofactor of `B − λ I`, about
-/// `8 (σ₁+σ₂)(σ₁+σ₃)(σ₂+σ₃)`, is compared with `‖F‖³`. Horn's `R` is
-/// accurate to about `ε / g²` for a relative gap `g = min(σ_i+σ_j)/‖F‖`
-/// (the quartic's root to `ε / g`, the eigenvector to that over `g`), the
-/// SVD's to `ε / g`; with this floor Horn's stays within ~1e-12.
-pub const HORN_GAP_FLOOR: f64 = 1e-2;
-
-/// The proper rotation `R` maximising `tr(Rᵀ F)`, i.e. the rotation of the
-/// polar decomposition with signed singular values (for an inverted `F` the
-/// smallest singular value is the negative one), by Horn's quaternion
-/// method: `tr(R(q)ᵀ F) = qᵀ B q` for the unit quaternion `q = (w, x, y, z)`
-/// and a symmetric, traceless 4×4 matrix `B(F)`, so `q` is the eigenvector
-/// of the largest eigenvalue `λ = σ₁ + σ₂ + σ₃ = tr S` (signed `σ`; the other
-/// eigenvalues are `σ_i − σ_j − σ_k`).
-///
-/// `λ` is the largest root of the characteristic polynomial
-/// `p(λ) = λ⁴ − 2‖F‖² λ² − 8 det F λ + ‖F‖⁴ − 4‖cof F‖²`, found by Newton's
-/// method from the upper bound `√3 ‖F‖` (monotone for a polynomial with
-/// real roots; stopped once the error predicted after the step,
-/// `p''/(2p') step²`, is at round-off). The eigenvector is
-/// the column of `adj(B − λ I) = c q qᵀ` with the largest diagonal entry
-/// (`|c| = 8 |(σ₁+σ₂)(σ₁+σ₃)(σ₂+σ₃)|`, the product of the gaps). Returns
-/// `None` when `F` is not finite or zero, when Newton does not settle, or
-/// when `λ` is (nearly) a multiple eigenvalue (two signed singular values
-/// summing to ~0, [`HORN_GAP_FLOOR`]), where `R` is not well defined. About
-/// 200 flops: ~60 ns against ~600 ns for the SVD.
-pub fn nearest_rotation(f: &Mat3) -> Option<Mat3> {
-    let m = |i: usize, j: usize| f[(i, j)];
-    // Horn's matrix, quaternion order (w, x, y, z): b_ii on the diagonal.
-    let (b00, b11) = (m(0, 0) + m(1, 1) + m(2, 2), m(0, 0) - m(1, 1) - m(2, 2));
-    let (b22, b33) = (m(1, 1) - m(0, 0) - m(2, 2), m(2, 2) - m(0, 0) - m(1, 1));
-    let (b01, b02, b03) = (m(2, 1) - m(1, 2), m(0, 2) - m(2, 0), m(1, 0) - m(0, 1));
-    let (b12, b13, b23) = (m(0, 1) + m(1, 0), m(0, 2) + m(2, 0), m(1, 2) + m(2, 1));
-    let n2 = f.norm_squared();
-    if !(n2.is_finite() && n2 > 0.0) {
-        return None;
-    }
-    let norm = n2.sqrt();
-    let (c0, c1, c2) = (f.column(0), f.column(1), f.column(2));
-    let cof2 =
-        c1.cross(&c2).norm_squared() + c2.cross(&c0).norm_squared() + c0.cross(&c1).norm_squared();
-    let (k2, k1, k0) = (-2.0 * n2, -8.0 * f.determinant(), n2 * n2 - 4.0 * cof2);
-    let mut lambda = (3.0 * n2).sqrt();
-    let mut converged = false;
-    for _ in 0..100 {
-        let l2 = lambda * lambda;
-        let p = (l2 + k2) * l2 + k1 * lambda + k0;
-        let dp = (4.0 * l2 + 2.0 * k2) * lambda + k1;
-        let ddp = 12.0 * l2 + 2.0 * k2;
-        let step = p / dp;
-        if !step.is_finite() {
-            break;
-        }
-        lambda -= step;
-        // error left after the step ≈ (p''/2p') step² (quadratic convergence)
-        if (ddp / dp * step * step).abs() <= f64::EPSILON * norm
-            || step.abs() <= f64::EPSILON * norm
-        {
-            converged = true;
-            break;
-        }
-    }
-    if !converged {
-        return None;
-    }
-    // A = B − λ I; its diagonal cofactors are c q_i².
-    let (a00, a11, a22, a33) = (b00 - lambda, b11 - lambda, b22 - lambda, b33 - lambda);
-    let d = [
-        det3([a11, b12, b13], [b12, a22, b23], [b13, b23, a33]),
-        det3([a00, b02, b03], [b02, a22, b23], [b03, b23, a33]),
-        det3([a00, b01, b03], [b01, a11, b13], [b03, b13, a33]),
-        det3([a00, b01, b02], [b01, a11, b12], [b02, b12, a22]),
-    ];
-    let mut k = 0;
-    for i in 1..4 {
-        if d[i].abs() > d[k].abs() {
-            k = i;
-        }
-    }
-    if d[k].is_nan() || d[k].abs() <= HORN_GAP_FLOOR * n2 * norm {
-        return None;
-    }
-    // Column k of adj(A): entry i is (−1)^(i+k) det(A without row k, column i).
-    let q = match k {
-        0 => [
-            d[0],
-            -det3([b01, b12, b13], [b02, a22, b23], [b03, b23, a33]),
-            det3([b01, a11, b13], [b02, b12, b23], [b03, b13, a33]),
-            -det3([b01, a11, b12], [b02, b12, a22], [b03, b13, b23]),
-        ],
-        1 => [
-            -det3([b01, b02, b03], [b12, a22, b23], [b13, b23, a33]),
-            d[1],
-            -det3([a00, b01, b03], [b02, b12, b23], [b03, b13, a33]),
-            det3([a00, b01, b02], [b02, b12, a22], [b03, b13, b23]),
-        ],
-        2 => [
-            det3([b01, b02, b03], [a11, b12, b13], [b13, b23, a33]),
-            -det3([a00, b02, b03], [b01, b12, b13], [b03, b23, a33]),
-            d[2],
-            -det3([a00, b01, b02], [b01, a11, b12], [b03, b13, b23]),
-        ],
-        _ => [
-            -det3([b01, b02, b03], [a11, b12, b13], [b12, a22, b23]),
-            det3([a00, b02, b03], [b01, b12, b13], [b02, a22, b23]),
-            -det3([a00, b01, b03], [b01, a11, b13], [b02, b12, b23]),
-            d[3],
-        ],
-    };
-    // R(q / |q|) = I + 2 w [v]× + 2 [v]×², v = (x, y, z)
-    let s = 2.0 / (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-    let [w, x, y, z] = q;
-    let (xx, yy, zz) = (s * x * x, s * y * y, s * z * z);
-    let (xy, xz, yz) = (s * x * y, s * x * z, s * y * z);
-    let (wx, wy, wz) = (s * w * x, s * w * y, s * w * z);
-    let r = Mat3::new(
-        1.0 - (yy + zz),
-        xy - wz,
-        xz + wy,
-        xy + wz,
-        1.0 - (xx + zz),
-        yz - wx,
-        xz - wy,
-        yz + wx,
-        1.0 - (xx + yy),
-    );
-    r.iter().all(|v| v.is_finite()).then_some(r)
-}
-
-/// Determinant of the 3×3 matrix with rows `r0`, `r1`, `r2`.
-#[inline(always)]
-fn det3(r0: [f64; 3], r1: [f64; 3], r2: [f64; 3]) -> f64 {
-    r0[0] * (r1[1] * r2[2] - r1[2] * r2[1]) - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0])
-        + r0[2] * (r1[0] * r2[1] - r1[1] * r2[0])
 }
 
 /// The rotation `R` of the polar decomposition (see [`polar_decomposition`]):
@@ -420,16 +283,47 @@ impl Material for CorotatedLinear {
         &self,
         f: &Mat3,
     ) -> Option<(f64, Mat3, SeparableTangent)> {
-        let r = rotation(f);
-        Some((
-            self.energy_from(f, &r),
-            self.stress_from(f, &r),
-            self.warped_separable_tangent(&r),
-        ))
+        Some(self.warped_from(f, &rotation(f)))
+    }
+
+    /// As one by one, with the rotations of up to [`ROTATION_LANES`]
+    /// points at a time from [`nearest_rotations`] (the same bits).
+    fn energy_stress_definite_separable_tangents(
+        &self,
+        fs: &[Mat3],
+        out: &mut [SeparableEvaluation],
+    ) {
+        for (fc, oc) in fs
+            .chunks(ROTATION_LANES)
+            .zip(out.chunks_mut(ROTATION_LANES))
+        {
+            let rotations: [Option<Mat3>; ROTATION_LANES] =
+                match <&[Mat3; ROTATION_LANES]>::try_from(fc) {
+                    Ok(full) => nearest_rotations(full.each_ref()),
+                    Err(_) => std::array::from_fn(|l| fc.get(l).and_then(nearest_rotation)),
+                };
+            for ((f, o), r) in fc.iter().zip(oc).zip(rotations) {
+                let r = r.unwrap_or_else(|| polar_decomposition_svd(f).r);
+                *o = Some(self.warped_from(f, &r));
+            }
+        }
     }
 }
 
+/// Points whose rotations [`CorotatedLinear`] computes together: 8, a hex
+/// element's Gauss points (one batch of `element::internal_force`).
+const ROTATION_LANES: usize = 8;
+
 impl CorotatedLinear {
+    /// `(W, P, warped separable tangent)` at `f` with its rotation `r`.
+    fn warped_from(&self, f: &Mat3, r: &Mat3) -> (f64, Mat3, SeparableTangent) {
+        (
+            self.energy_from(f, r),
+            self.stress_from(f, r),
+            self.warped_separable_tangent(r),
+        )
+    }
+
     fn warped_tangent(&self, r: &Mat3) -> Tangent {
         let mut t = Tangent::zeros();
         for b in 0..3 {

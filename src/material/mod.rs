@@ -46,6 +46,7 @@
 #![forbid(unsafe_code)]
 
 pub mod corotated;
+mod horn;
 pub mod mooney_rivlin;
 #[cfg(test)]
 pub(crate) mod testing;
@@ -183,7 +184,31 @@ pub trait Material: Send + Sync {
         let _ = f;
         None
     }
+
+    /// [`Material::energy_stress_separable_tangent`] at each of `fs`, into
+    /// `out` (as long). Default: point by point; a law evaluates several
+    /// points at once where that is faster, with the same results.
+    fn energy_stress_separable_tangents(&self, fs: &[Mat3], out: &mut [SeparableEvaluation]) {
+        for (f, o) in fs.iter().zip(out) {
+            *o = self.energy_stress_separable_tangent(f);
+        }
+    }
+
+    /// [`Material::energy_stress_definite_separable_tangent`] at each of
+    /// `fs`, as [`Material::energy_stress_separable_tangents`].
+    fn energy_stress_definite_separable_tangents(
+        &self,
+        fs: &[Mat3],
+        out: &mut [SeparableEvaluation],
+    ) {
+        for (f, o) in fs.iter().zip(out) {
+            *o = self.energy_stress_definite_separable_tangent(f);
+        }
+    }
 }
+
+/// `(W, P, T)` of a law with a separable tangent at one point, or `None`.
+pub type SeparableEvaluation = Option<(f64, Mat3, SeparableTangent)>;
 
 /// A material whose tangent is its [`Material::energy_stress_definite_tangent`]
 /// (energy and stress unchanged): what the integrator assembles.
@@ -213,6 +238,16 @@ impl<M: Material + ?Sized> Material for Definite<'_, M> {
         f: &Mat3,
     ) -> Option<(f64, Mat3, SeparableTangent)> {
         self.0.energy_stress_definite_separable_tangent(f)
+    }
+    fn energy_stress_separable_tangents(&self, fs: &[Mat3], out: &mut [SeparableEvaluation]) {
+        self.0.energy_stress_definite_separable_tangents(fs, out)
+    }
+    fn energy_stress_definite_separable_tangents(
+        &self,
+        fs: &[Mat3],
+        out: &mut [SeparableEvaluation],
+    ) {
+        self.0.energy_stress_definite_separable_tangents(fs, out)
     }
 }
 
@@ -339,6 +374,16 @@ impl Material for MaterialSpec {
         f: &Mat3,
     ) -> Option<(f64, Mat3, SeparableTangent)> {
         dispatch!(self, m => m.energy_stress_definite_separable_tangent(f))
+    }
+    fn energy_stress_separable_tangents(&self, fs: &[Mat3], out: &mut [SeparableEvaluation]) {
+        dispatch!(self, m => m.energy_stress_separable_tangents(fs, out))
+    }
+    fn energy_stress_definite_separable_tangents(
+        &self,
+        fs: &[Mat3],
+        out: &mut [SeparableEvaluation],
+    ) {
+        dispatch!(self, m => m.energy_stress_definite_separable_tangents(fs, out))
     }
 }
 
