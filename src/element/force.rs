@@ -22,9 +22,7 @@
 //!   ```
 //!
 //!   The 9×9 tangent is never formed. The points are processed in batches
-//!   of up to `BATCH` = 8 (one batch for the 2×2×2 Gauss rule): the
-//!   material evaluates a batch's points in one call
-//!   ([`Material::energy_stress_separable_tangents`](crate::material::Material::energy_stress_separable_tangents)), and each term
+//!   of up to `BATCH` = 8 (one batch for the 2×2×2 Gauss rule), each term
 //!   summed over a batch as outer products of stacked dof columns in SIMD
 //!   tiles ([`separable`]; every point may have its own rank and swap
 //!   matrix). Measured per hex element, what the stiffness adds to the
@@ -38,6 +36,12 @@
 //! gradient from the same deformation gradients (what the incompressibility
 //! constraint needs), bit for bit equal to the separate passes of
 //! [`super::volume`] and [`super::volume_gradient`].
+//!
+//! With or without the stiffness, the material evaluates the points of a
+//! batch in one call ([`Material::energies_and_stresses`],
+//! [`Material::energy_stress_separable_tangents`]): the corotated law
+//! computes their rotations together (`material::horn`), with the results
+//! of point-by-point calls.
 //!
 //! Everything lives on the stack; nothing is allocated per element.
 
@@ -180,12 +184,16 @@ fn element_pass<M: Material + ?Sized>(
         }
     };
     let Some(k) = stiffness else {
-        for qp in qps {
-            let f = deformation_gradient(qp, x);
-            let (psi, p) = material.energy_and_stress(&f);
-            energy += qp.weight * psi;
-            add_force(force, &qp.grad, &p, qp.weight);
-            add_volume(qp, &f);
+        for batch in qps.chunks(BATCH) {
+            let nb = batch.len();
+            let fs = deformation_gradients(batch, x);
+            let mut evaluated = [(0.0, Matrix3::zeros()); BATCH];
+            material.energies_and_stresses(&fs[..nb], &mut evaluated[..nb]);
+            for ((qp, f), (psi, p)) in batch.iter().zip(&fs).zip(&evaluated) {
+                energy += qp.weight * psi;
+                add_force(force, &qp.grad, p, qp.weight);
+                add_volume(qp, f);
+            }
         }
         return (energy, volume);
     };
@@ -195,10 +203,7 @@ fn element_pass<M: Material + ?Sized>(
     };
     for batch in qps.chunks(BATCH) {
         let nb = batch.len();
-        let mut fs = [Matrix3::zeros(); BATCH];
-        for (qp, f) in batch.iter().zip(&mut fs) {
-            *f = deformation_gradient(qp, x);
-        }
+        let fs = deformation_gradients(batch, x);
         // the batch's points at once (the corotated law's rotations)
         let mut evaluated = [None; BATCH];
         material.energy_stress_separable_tangents(&fs[..nb], &mut evaluated[..nb]);
@@ -222,6 +227,16 @@ fn element_pass<M: Material + ?Sized>(
         }
     }
     (energy, volume)
+}
+
+/// `F` at each point of a batch (of at most `BATCH`).
+#[inline]
+fn deformation_gradients(batch: &[QuadPoint], x: &[Vector3<f64>]) -> [Matrix3<f64>; BATCH] {
+    let mut fs = [Matrix3::zeros(); BATCH];
+    for (qp, f) in batch.iter().zip(&mut fs) {
+        *f = deformation_gradient(qp, x);
+    }
+    fs
 }
 
 #[inline]

@@ -286,26 +286,35 @@ impl Material for CorotatedLinear {
         Some(self.warped_from(f, &rotation(f)))
     }
 
-    /// As one by one, with the rotations of up to [`ROTATION_LANES`]
-    /// points at a time from [`nearest_rotations`] (the same bits).
+    /// As one by one, with the rotations from [`for_each_rotation`].
     fn energy_stress_definite_separable_tangents(
         &self,
         fs: &[Mat3],
         out: &mut [SeparableEvaluation],
     ) {
-        for (fc, oc) in fs
-            .chunks(ROTATION_LANES)
-            .zip(out.chunks_mut(ROTATION_LANES))
-        {
-            let rotations: [Option<Mat3>; ROTATION_LANES] =
-                match <&[Mat3; ROTATION_LANES]>::try_from(fc) {
-                    Ok(full) => nearest_rotations(full.each_ref()),
-                    Err(_) => std::array::from_fn(|l| fc.get(l).and_then(nearest_rotation)),
-                };
-            for ((f, o), r) in fc.iter().zip(oc).zip(rotations) {
-                let r = r.unwrap_or_else(|| polar_decomposition_svd(f).r);
-                *o = Some(self.warped_from(f, &r));
-            }
+        for_each_rotation(fs, |i, f, r| out[i] = Some(self.warped_from(f, r)));
+    }
+
+    /// As one by one, with the rotations from [`for_each_rotation`].
+    fn energies_and_stresses(&self, fs: &[Mat3], out: &mut [(f64, Mat3)]) {
+        for_each_rotation(fs, |i, f, r| {
+            out[i] = (self.energy_from(f, r), self.stress_from(f, r))
+        });
+    }
+}
+
+/// Visits `(i, F_i, R_i)` for each of `fs` in order, `R_i` = [`rotation`]
+/// of `F_i` (the same bits), the rotations of up to [`ROTATION_LANES`]
+/// points at a time from [`nearest_rotations`].
+fn for_each_rotation(fs: &[Mat3], mut visit: impl FnMut(usize, &Mat3, &Mat3)) {
+    for (c, fc) in fs.chunks(ROTATION_LANES).enumerate() {
+        let horn: [Option<Mat3>; ROTATION_LANES] = match <&[Mat3; ROTATION_LANES]>::try_from(fc) {
+            Ok(full) => nearest_rotations(full.each_ref()),
+            Err(_) => std::array::from_fn(|l| fc.get(l).and_then(nearest_rotation)),
+        };
+        for (l, (f, r)) in fc.iter().zip(horn).enumerate() {
+            let r = r.unwrap_or_else(|| polar_decomposition_svd(f).r);
+            visit(c * ROTATION_LANES + l, f, &r);
         }
     }
 }

@@ -194,6 +194,14 @@ pub trait Material: Send + Sync {
         }
     }
 
+    /// [`Material::energy_and_stress`] at each of `fs`, into `out`, as
+    /// [`Material::energy_stress_separable_tangents`].
+    fn energies_and_stresses(&self, fs: &[Mat3], out: &mut [(f64, Mat3)]) {
+        for (f, o) in fs.iter().zip(out) {
+            *o = self.energy_and_stress(f);
+        }
+    }
+
     /// [`Material::energy_stress_definite_separable_tangent`] at each of
     /// `fs`, as [`Material::energy_stress_separable_tangents`].
     fn energy_stress_definite_separable_tangents(
@@ -238,6 +246,9 @@ impl<M: Material + ?Sized> Material for Definite<'_, M> {
         f: &Mat3,
     ) -> Option<(f64, Mat3, SeparableTangent)> {
         self.0.energy_stress_definite_separable_tangent(f)
+    }
+    fn energies_and_stresses(&self, fs: &[Mat3], out: &mut [(f64, Mat3)]) {
+        self.0.energies_and_stresses(fs, out)
     }
     fn energy_stress_separable_tangents(&self, fs: &[Mat3], out: &mut [SeparableEvaluation]) {
         self.0.energy_stress_definite_separable_tangents(fs, out)
@@ -374,6 +385,9 @@ impl Material for MaterialSpec {
         f: &Mat3,
     ) -> Option<(f64, Mat3, SeparableTangent)> {
         dispatch!(self, m => m.energy_stress_definite_separable_tangent(f))
+    }
+    fn energies_and_stresses(&self, fs: &[Mat3], out: &mut [(f64, Mat3)]) {
+        dispatch!(self, m => m.energies_and_stresses(fs, out))
     }
     fn energy_stress_separable_tangents(&self, fs: &[Mat3], out: &mut [SeparableEvaluation]) {
         dispatch!(self, m => m.energy_stress_separable_tangents(fs, out))
