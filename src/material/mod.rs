@@ -404,6 +404,7 @@ impl Material for MaterialSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::material::testing::Rng;
 
     #[test]
     fn spec_serde_round_trip_uses_snake_case_tag() {
@@ -564,6 +565,39 @@ mod tests {
                     assert!((ts.to_tangent() - t).norm() <= 1e-12 * t.norm(), "{spec:?}")
                 }
                 None => assert!(matches!(spec, MaterialSpec::CorotatedLinear { .. })),
+            }
+        }
+    }
+
+    /// The batch evaluations (the corotated law's interleaved rotations)
+    /// give the bits of point-by-point calls, through the spec and
+    /// `Definite`: a full batch of 8 and a tail of 3, each with an `F` whose
+    /// rotation falls back to the SVD (a mirror).
+    #[test]
+    fn batch_evaluations_give_the_bits_of_single_points() {
+        let mut rng = Rng::new(21);
+        let mut fs: Vec<Mat3> = (0..11)
+            .map(|_| rng.rotation(3.0) * rng.deformation(0.2, 1.4))
+            .collect();
+        for i in [5, 9] {
+            fs[i] = Mat3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, -1.0));
+        }
+        let bits = |v: &dyn std::fmt::Debug| format!("{v:?}");
+        for spec in both_laws() {
+            let def = Definite(&spec);
+            let mut separable = vec![None; fs.len()];
+            def.energy_stress_separable_tangents(&fs, &mut separable);
+            let mut plain = vec![(0.0, Mat3::zeros()); fs.len()];
+            def.energies_and_stresses(&fs, &mut plain);
+            for (i, f) in fs.iter().enumerate() {
+                let one = def.energy_stress_separable_tangent(f);
+                assert!(one.is_some(), "{spec:?}");
+                assert_eq!(bits(&separable[i]), bits(&one), "{spec:?}, point {i}");
+                assert_eq!(
+                    bits(&plain[i]),
+                    bits(&def.energy_and_stress(f)),
+                    "{spec:?}, point {i}"
+                );
             }
         }
     }
