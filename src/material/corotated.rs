@@ -80,10 +80,12 @@ pub struct Polar {
 /// [`nearest_rotation`], or the SVD where that gives up. NaN for non-finite
 /// input.
 pub fn rotation(f: &Mat3) -> Mat3 {
-    match nearest_rotation(f) {
-        Some(r) => r,
-        None => polar_decomposition_svd(f).r,
-    }
+    or_svd(f, nearest_rotation(f))
+}
+
+/// Horn's rotation `horn` of `f`, or the SVD's where it gave up.
+fn or_svd(f: &Mat3, horn: Option<Mat3>) -> Mat3 {
+    horn.unwrap_or_else(|| polar_decomposition_svd(f).r)
 }
 
 /// The polar decomposition of `f` with `R` a proper rotation (also for
@@ -313,8 +315,7 @@ fn for_each_rotation(fs: &[Mat3], mut visit: impl FnMut(usize, &Mat3, &Mat3)) {
             Err(_) => std::array::from_fn(|l| fc.get(l).and_then(nearest_rotation)),
         };
         for (l, (f, r)) in fc.iter().zip(horn).enumerate() {
-            let r = r.unwrap_or_else(|| polar_decomposition_svd(f).r);
-            visit(c * ROTATION_LANES + l, f, &r);
+            visit(c * ROTATION_LANES + l, f, &or_svd(f, r));
         }
     }
 }
