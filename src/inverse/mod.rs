@@ -293,15 +293,18 @@ impl Controller {
         let p = &self.params;
         let n = model.n_exciters();
         let m = v0.len();
-        let frob = hv.norm_l2();
-        let s = if p.normalise && frob > 0.0 {
-            1.0 / frob
-        } else {
-            1.0
-        };
+        let frob = if p.normalise { frobenius_norm(hv) } else { 0.0 };
+        let s = if frob > 0.0 { 1.0 / frob } else { 1.0 };
         let tw = |i: usize| p.target_weights.get(i / 3).copied().unwrap_or(1.0);
         let row_scale: Vec<f64> = (0..m).map(|i| (p.w_motion * tw(i)).sqrt() * s).collect();
-        let a_mat = Mat::from_fn(m, n, |i, j| row_scale[i] * hv[(i, j)]);
+        // row-scaled copy, column by column (a closure per entry, with its
+        // bounds checks, was 2 % of the 276-fibre step)
+        let mut a_mat = hv.clone();
+        for j in 0..n {
+            for (v, &r) in a_mat.col_as_slice_mut(j).iter_mut().zip(&row_scale) {
+                *v *= r;
+            }
+        }
         let b: Vec<f64> = (0..m)
             .map(|i| row_scale[i] * (vstar[i / 3][i % 3] - v0[i]))
             .collect();
@@ -339,6 +342,22 @@ impl Controller {
             x = lower.clone();
         }
         (x, report)
+    }
+}
+
+/// ‖H‖_F as the square root of the plain sum of squares, unless that sum
+/// over- or underflows (entries beyond about 10^±150), where faer's scaled
+/// `norm_l2` takes over. The scaled norm costs 141 µs for the 48 × 276
+/// H_v of the tentacle's fibres and 741 µs for the tongue's 42 × 1574,
+/// against 3.4 and 21 µs for the plain sum (measured); the two agree to
+/// round-off, and within the fast path's range the lost subnormal parts
+/// weigh at most ~10⁻¹¹ of the result.
+fn frobenius_norm(h: &Mat<f64>) -> f64 {
+    let squares = h.squared_norm_l2();
+    if squares.is_finite() && squares >= f64::MIN_POSITIVE / f64::EPSILON {
+        squares.sqrt()
+    } else {
+        h.norm_l2()
     }
 }
 
@@ -440,5 +459,27 @@ fn sensitivities(
             }
         }
         (hv, v0, Some(x))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frobenius_norm_matches_the_scaled_norm_also_beyond_the_range_of_squares() {
+        for scale in [1.0, 1e-3, 1e200, 1e-200, 1e-310] {
+            let h = Mat::from_fn(48, 276, |i, j| {
+                scale * (((7 * i + 13 * j) % 17) as f64 - 8.0)
+            });
+            let (fast, robust) = (frobenius_norm(&h), h.norm_l2());
+            assert!(fast.is_finite() && fast > 0.0, "scale {scale}: {fast}");
+            assert!(
+                (fast - robust).abs() <= 1e-13 * robust,
+                "scale {scale}: {fast} against {robust}"
+            );
+        }
+        assert_eq!(frobenius_norm(&Mat::zeros(3, 4)), 0.0);
+        assert!(frobenius_norm(&Mat::from_fn(2, 2, |_, _| f64::NAN)).is_nan());
     }
 }
