@@ -28,6 +28,7 @@ pub mod hinge;
 pub mod integrator;
 pub mod inverse;
 pub mod kkt;
+pub mod lanes;
 pub mod material;
 pub mod model;
 pub mod muscle;

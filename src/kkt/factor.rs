@@ -19,7 +19,8 @@
 
 #![forbid(unsafe_code)]
 
-use super::{all_finite, KktError};
+use super::KktError;
+use crate::lanes::all_finite;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization};
 use faer::linalg::matmul::matmul;

@@ -50,6 +50,7 @@
 
 pub(crate) mod factor;
 
+use crate::lanes::{all_finite, fold_lanes};
 use factor::Factor;
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
 use faer::{Mat, MatMut, MatRef};
@@ -443,7 +444,7 @@ impl KktSolver {
         let (n_u, n_c, w) = (self.n_u, self.n_c, self.weight);
         // r_u + w Gᵀ r_c, in the stored order
         let mut xp = self.permuted(rhs.as_ref());
-        let rc = Mat::from_fn(n_c, ncols, |e, j| rhs[(n_u + e, j)]);
+        let rc = rhs.as_ref().subrows(n_u, n_c).to_owned();
         for j in 0..ncols {
             self.add_g_transpose(w, rc.col_as_slice(j), xp.col_as_slice_mut(j));
         }
@@ -515,7 +516,26 @@ impl KktSolver {
 
     /// The velocity rows of `x` in the stored (AMD) order.
     fn permuted(&self, x: MatRef<'_, f64>) -> Mat<f64> {
-        Mat::from_fn(self.n_u, x.ncols(), |i, j| x[(self.perm[i], j)])
+        // column by column from slices (faer's `from_fn`, a closure and an
+        // index computation per entry, took twice as long)
+        let mut out = Mat::zeros(self.n_u, x.ncols());
+        for j in 0..x.ncols() {
+            let dst = out.col_as_slice_mut(j);
+            match x.col(j).try_as_col_major() {
+                Some(col) => {
+                    let src = col.as_slice();
+                    for (o, &p) in dst.iter_mut().zip(&self.perm) {
+                        *o = src[p];
+                    }
+                }
+                None => {
+                    for (o, &p) in dst.iter_mut().zip(&self.perm) {
+                        *o = x[(p, j)];
+                    }
+                }
+            }
+        }
+        out
     }
 
     /// out −= K x, with K = [A Gᵀ; G 0] as stored; `x` and `out` in the
@@ -584,40 +604,12 @@ impl KktSolver {
     }
 }
 
-/// `f` folded over `values` in `LANES` independent accumulators, which
-/// vectorises (a single running sum or maximum is a chain of dependent
-/// operations: 0.8 ms over the tongue's factor).
-fn fold_lanes(values: &[f64], f: impl Fn(f64, f64) -> f64) -> [f64; LANES] {
-    let mut acc = [0.0f64; LANES];
-    let chunks = values.chunks_exact(LANES);
-    let rest = chunks.remainder();
-    for chunk in chunks {
-        for i in 0..LANES {
-            acc[i] = f(acc[i], chunk[i]);
-        }
-    }
-    for (a, &v) in acc.iter_mut().zip(rest) {
-        *a = f(*a, v);
-    }
-    acc
-}
-
-/// Whether every value is finite: v·0 is 0 for a finite v, NaN for NaN or ±∞.
-fn all_finite(values: &[f64]) -> bool {
-    fold_lanes(values, |z, v| z + v * 0.0)
-        .iter()
-        .all(|&z| z == 0.0)
-}
-
 /// Whether every value is finite, and the largest magnitude.
 fn finite_and_max_abs(values: &[f64]) -> (bool, f64) {
     // a comparison, not f64::max, whose NaN rule costs a blend per lane
     let max = fold_lanes(values, |m, v| if v.abs() > m { v.abs() } else { m });
     (all_finite(values), max.iter().fold(0.0, |m, &v| m.max(v)))
 }
-
-/// Independent accumulators of the vectorised passes.
-const LANES: usize = 8;
 
 #[cfg(test)]
 mod tests;

@@ -3,6 +3,7 @@
 //! [parent module](super) documentation, and the small vector helpers the
 //! backends share with them.
 
+use crate::lanes::all_finite;
 use faer::MatRef;
 
 /// One instance of the box-constrained least-squares QP (see the
@@ -50,11 +51,18 @@ pub fn validate(p: &LsqBoxProblem<'_>) -> Result<(), String> {
         }
     }
     for j in 0..n {
-        for i in 0..m {
-            let v = p.a[(i, j)];
-            if !v.is_finite() {
-                return Err(format!("qp: A[{i}, {j}] = {v} is not finite"));
-            }
+        let col = p.a.col(j);
+        // the vectorised check on contiguous columns (entry by entry, the
+        // check was 1 % of the 276-fibre tentacle step); the search for the
+        // culprit only when it fails
+        if col
+            .try_as_col_major()
+            .is_some_and(|c| all_finite(c.as_slice()))
+        {
+            continue;
+        }
+        if let Some(i) = (0..m).find(|&i| !col[i].is_finite()) {
+            return Err(format!("qp: A[{i}, {j}] = {} is not finite", col[i]));
         }
     }
     for (name, v) in [
