@@ -195,6 +195,8 @@ impl CorotatedLinear {
             coefficients: [[self.lambda, 0.0], [0.0, 0.0]],
             swap: self.mu,
             swap_index: 0,
+            // R is a proper rotation (Horn's or the SVD's)
+            orthogonal_basis: true,
         }
     }
 

@@ -95,6 +95,11 @@ pub struct SeparableTangent {
     pub swap: f64,
     /// `s < rank`, which basis matrix the swap term uses.
     pub swap_index: usize,
+    /// Whether `M_0` is orthogonal (to round-off): then
+    /// `(M_0 g_a) · (M_0 g_b) = g_a · g_b`, and the element contraction may
+    /// take the identity term's node products from those of the basis
+    /// term (`element::force`).
+    pub orthogonal_basis: bool,
 }
 
 impl SeparableTangent {

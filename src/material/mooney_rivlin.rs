@@ -159,6 +159,7 @@ impl MooneyRivlin {
             coefficients: [[w2, cross], [cross, gg]],
             swap: (2.0 / 3.0) * w1 * k.a * k.i1 - self.bulk * (k.j - 1.0) * k.j,
             swap_index: 1,
+            orthogonal_basis: false,
         }
     }
 }

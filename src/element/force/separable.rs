@@ -27,7 +27,11 @@
 //! symmetric), which is added to the element's in one contiguous pass.
 //! When every point has rank 1 with the swap on its basis matrix and the
 //! same ratio `τ / c₀₀` (the warped corotated tangent
-//! `μ 𝕀 + λ R ⊗ R + μ 𝒮(R)`: `μ / λ`), `X = (τ / c₀₀) P` is not formed.
+//! `μ 𝕀 + λ R ⊗ R + μ 𝒮(R)`: `μ / λ`), `X = (τ / c₀₀) P` is not formed;
+//! when besides every basis matrix is orthogonal (`R`) with the same
+//! `σ / c₀₀`, neither is `L`: `u_a · u_b = g_a · g_b` makes it
+//! `L_ab = (σ / c₀₀) tr P_ab` (measured: the corotated hex element with
+//! stiffness 2.16–2.28 → 1.93–2.04 µs).
 //! The staging columns and products live in a per-thread scratch
 //! (27 KB) that is never cleared: every entry read has been written by
 //! the same call. The kernel is compiled for the widest instruction set
@@ -180,7 +184,8 @@ impl WithSimd for Contraction<'_, '_, '_> {
         debug_assert!(points.len() <= BATCH);
         let n = blocks.nd / 3;
         let nd = 3 * n;
-        let ratio = swap_ratio(points);
+        let (ratio, identity_ratio) = uniform_ratios(points).unzip();
+        let identity_ratio = identity_ratio.flatten();
         sc.basis.count = 0;
         sc.swap.count = 0;
         sc.identity.count = 0;
@@ -217,16 +222,33 @@ impl WithSimd for Contraction<'_, '_, '_> {
                 }
                 right[..nd].copy_from_slice(&us[..nd]);
             }
-            for j in 0..3 {
-                let (left, right) = sc.identity.push();
-                for (a, ga) in qp.grad.iter().enumerate() {
-                    left[a] = w * t.identity * ga[j];
-                    right[a] = ga[j];
+            if identity_ratio.is_none() {
+                for j in 0..3 {
+                    let (left, right) = sc.identity.push();
+                    for (a, ga) in qp.grad.iter().enumerate() {
+                        left[a] = w * t.identity * ga[j];
+                        right[a] = ga[j];
+                    }
                 }
             }
         }
         sc.basis.upper(simd, nd, &mut sc.p);
-        sc.identity.upper(simd, n, &mut sc.l);
+        // (`element_pass` has checked n ≤ MAX_NODES; restated here so that
+        // the fixed-size indexing below needs no bounds checks)
+        assert!(n <= MAX_NODES);
+        match identity_ratio {
+            // L_ab = (σ / c₀₀) tr P_ab: Σ_i u_a,i u_b,i = g_a · g_b
+            Some(q) => {
+                let p = &sc.p;
+                for b in 0..n {
+                    for a in 0..=b {
+                        let trace: f64 = (0..3).map(|i| p[3 * b + i][3 * a + i]).sum();
+                        sc.l[b][a] = q * trace;
+                    }
+                }
+            }
+            None => sc.identity.upper(simd, n, &mut sc.l),
+        }
         let (x, x_scale) = match ratio {
             Some(ratio) => (&sc.p, ratio),
             None => {
@@ -238,9 +260,7 @@ impl WithSimd for Contraction<'_, '_, '_> {
         let kk = &mut sc.k;
         // K[(a,i),(b,k)] = P[(a,i),(b,k)] + X[(a,k),(b,i)] + δ_ik L_ab, a ≤ b,
         // from the upper triangles (out[column][row], row ≤ column), and its
-        // mirror (`element_pass` has checked n ≤ MAX_NODES; restated here
-        // so that the fixed-size indexing below needs no bounds checks)
-        assert!(n <= MAX_NODES);
+        // mirror
         for b in 0..n {
             for a in 0..b {
                 for i in 0..3 {
@@ -276,19 +296,24 @@ impl WithSimd for Contraction<'_, '_, '_> {
 }
 
 /// `τ / c₀₀` when every point has rank 1, the swap on its basis matrix and
-/// this same ratio (then `X = ratio · P`).
-fn swap_ratio(points: &[Option<(&QuadPoint, SeparableTangent)>]) -> Option<f64> {
-    let mut ratio = None;
+/// this same ratio (then `X = (τ / c₀₀) P`); with it `σ / c₀₀` when besides
+/// every basis matrix is orthogonal and this ratio is the same too (then
+/// `L_ab = (σ / c₀₀) tr P_ab`, since `(M g_a) · (M g_b) = g_a · g_b`).
+fn uniform_ratios(points: &[Option<(&QuadPoint, SeparableTangent)>]) -> Option<(f64, Option<f64>)> {
+    let mut ratios = None;
     for (_, t) in points.iter().flatten() {
         let c = t.coefficients[0][0];
         if t.rank != 1 || t.swap_index != 0 || c == 0.0 {
             return None;
         }
-        let r = t.swap / c;
-        if ratio.is_some_and(|q| q != r) || !r.is_finite() {
-            return None;
-        }
-        ratio = Some(r);
+        let swap = t.swap / c;
+        let identity = Some(t.identity / c).filter(|q| t.orthogonal_basis && q.is_finite());
+        ratios = match ratios {
+            _ if !swap.is_finite() => return None,
+            None => Some((swap, identity)),
+            Some((s, _)) if s != swap => return None,
+            Some((s, q)) => Some((s, if q == identity { q } else { None })),
+        };
     }
-    ratio
+    ratios
 }
