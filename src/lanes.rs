@@ -33,9 +33,39 @@ pub fn all_finite(values: &[f64]) -> bool {
         .all(|&z| z == 0.0)
 }
 
+/// The largest magnitude (0 for no values), NaN if any value is NaN:
+/// unlike `f64::max`, which drops a NaN, the NaN sticks (and a comparison
+/// costs less per lane than `f64::max`'s NaN rule).
+pub fn max_abs(values: &[f64]) -> f64 {
+    let larger = |m: f64, v: f64| {
+        let a = v.abs();
+        if a > m || a.is_nan() {
+            a
+        } else {
+            m
+        }
+    };
+    fold_lanes(values, larger).into_iter().fold(0.0, larger)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn max_abs_is_the_largest_magnitude_and_keeps_a_nan_wherever_it_is() {
+        let mut v: Vec<f64> = (0..2 * LANES + 3).map(|i| (i as f64) - 9.5).collect();
+        assert_eq!(max_abs(&v), 9.5);
+        assert_eq!(max_abs(&[]), 0.0);
+        for i in 0..v.len() {
+            let keep = v[i];
+            v[i] = f64::NAN;
+            assert!(max_abs(&v).is_nan(), "NaN at {i}");
+            v[i] = f64::NEG_INFINITY;
+            assert_eq!(max_abs(&v), f64::INFINITY, "-inf at {i}");
+            v[i] = keep;
+        }
+    }
 
     #[test]
     fn all_finite_finds_a_non_finite_value_in_any_lane_and_the_tail() {

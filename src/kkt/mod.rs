@@ -50,7 +50,7 @@
 
 pub(crate) mod factor;
 
-use crate::lanes::{all_finite, fold_lanes};
+use crate::lanes::max_abs;
 use factor::Factor;
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
 use faer::{Mat, MatMut, MatRef};
@@ -335,14 +335,15 @@ impl KktSolver {
     /// Condenses the constraints into A_w and factorises it (LLᵀ).
     pub fn factorise(&mut self) -> Result<(), KktError> {
         self.factorised = false;
-        let (finite, max_abs) = finite_and_max_abs(&self.values);
-        if !finite {
+        // one pass: the largest magnitude is finite iff every value is
+        let largest = max_abs(&self.values);
+        if !largest.is_finite() {
             let position = self.values.iter().position(|v| !v.is_finite());
             return Err(KktError::NonFinite {
                 position: position.unwrap_or(0),
             });
         }
-        self.max_abs = max_abs;
+        self.max_abs = largest;
         let scale = self.diagonal_scale();
         let nnz_a = self.nnz_a();
         let a_values = if self.n_c > 0 {
@@ -588,27 +589,31 @@ impl KktSolver {
         let kmax = if self.factorised {
             self.max_abs
         } else {
-            self.values.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+            max_abs(&self.values)
+        };
+        // NaN anywhere in r, x or b makes the result NaN (f64::max would
+        // drop it and report the rest)
+        let column_max = |m: MatRef<'_, f64>, k: usize| match m.col(k).try_as_col_major() {
+            Some(col) => max_abs(col.as_slice()),
+            None => max_abs(&m.col(k).iter().copied().collect::<Vec<_>>()),
         };
         let mut worst: f64 = 0.0;
         for k in 0..x.ncols() {
-            let rn = (0..r.nrows()).fold(0.0f64, |m, i| m.max(r[(i, k)].abs()));
-            let xn = (0..x.nrows()).fold(0.0f64, |m, i| m.max(x[(i, k)].abs()));
-            let bn = (0..b.nrows()).fold(0.0f64, |m, i| m.max(b[(i, k)].abs()));
+            let (rn, xn, bn) = (
+                column_max(r.as_ref(), k),
+                column_max(x, k),
+                column_max(b, k),
+            );
             let denom = kmax * xn + bn;
+            if rn.is_nan() || denom.is_nan() {
+                return f64::NAN;
+            }
             if denom > 0.0 {
                 worst = worst.max(rn / denom);
             }
         }
         worst
     }
-}
-
-/// Whether every value is finite, and the largest magnitude.
-fn finite_and_max_abs(values: &[f64]) -> (bool, f64) {
-    // a comparison, not f64::max, whose NaN rule costs a blend per lane
-    let max = fold_lanes(values, |m, v| if v.abs() > m { v.abs() } else { m });
-    (all_finite(values), max.iter().fold(0.0, |m, &v| m.max(v)))
 }
 
 #[cfg(test)]

@@ -134,3 +134,21 @@ fn non_finite_value_is_reported() {
     kkt.values_mut()[p] = f64::NAN;
     assert_eq!(kkt.factorise(), Err(KktError::NonFinite { position: p }));
 }
+
+/// Regression: the residual's maxima were `f64::max` folds, which drop a
+/// NaN, so a solution with a NaN entry could report a small residual.
+#[test]
+fn relative_residual_of_a_solution_with_a_nan_is_nan() {
+    let (mut kkt, _) = small_system();
+    kkt.factorise().unwrap();
+    let b = Mat::from_fn(7, 1, |i, _| i as f64 + 1.0);
+    let mut x = b.clone();
+    kkt.solve_in_place(x.as_mut());
+    assert!(kkt.relative_residual(x.as_ref(), b.as_ref()) < 1e-14);
+    for i in 0..7 {
+        let mut bad = x.clone();
+        bad[(i, 0)] = f64::NAN;
+        let res = kkt.relative_residual(bad.as_ref(), b.as_ref());
+        assert!(res.is_nan(), "NaN at row {i}: residual {res}");
+    }
+}
