@@ -22,7 +22,7 @@
 use super::SKIP;
 use crate::attachment::Attachment;
 use crate::element;
-use crate::material::{Definite, Material};
+use crate::material::{Definite, MaterialSpec};
 use crate::model::Model;
 use crate::parallel;
 use nalgebra::{DMatrix, Vector3};
@@ -235,7 +235,7 @@ fn add_elements(
         let stiffness = input.matrix.then_some(&mut k_local);
         let law = &model.materials[el.material].law;
         let scaled;
-        let material: &dyn Material = if input.stiffening[e] != 1.0 {
+        let material: &MaterialSpec = if input.stiffening[e] != 1.0 {
             scaled = law.scaled(input.stiffening[e]);
             &scaled
         } else {

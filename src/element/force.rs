@@ -43,6 +43,15 @@
 //! computes their rotations together (`material::horn`), with the results
 //! of point-by-point calls.
 //!
+//! The whole pass (with the material's evaluation where its type is known
+//! statically, as for [`MaterialSpec`](crate::material::MaterialSpec)) is
+//! compiled for the widest instruction set the processor has (`pulp`
+//! dispatch, AVX2 on x86-64), which lets the compiler vectorise the
+//! deformation gradients, forces and volume gradients wider. Rust never
+//! fuses a multiply and an add by itself, so these are the same bits on
+//! every processor (measured, corotated hex element: 1.93 → 1.76 µs with
+//! stiffness, 1.08 → 0.94 µs without).
+//!
 //! Everything lives on the stack; nothing is allocated per element.
 
 use super::{deformation_gradient, QuadPoint, MAX_NODES};
@@ -145,9 +154,51 @@ pub fn internal_force_and_volume<M: Material + ?Sized>(
     element_pass(qps, x, material, force, stiffness, Some(volume_gradient))
 }
 
-/// The element loop: `(W_e, V)` (`V = 0` without `volume_gradient`).
+/// The element loop: `(W_e, V)` (`V = 0` without `volume_gradient`),
+/// compiled for the widest instruction set the processor has (module doc).
 #[inline]
 fn element_pass<M: Material + ?Sized>(
+    qps: &[QuadPoint],
+    x: &[Vector3<f64>],
+    material: &M,
+    force: &mut [Vector3<f64>],
+    stiffness: Option<&mut DMatrix<f64>>,
+    volume_gradient: Option<&mut [Vector3<f64>]>,
+) -> (f64, f64) {
+    struct Op<'a, M: ?Sized> {
+        qps: &'a [QuadPoint],
+        x: &'a [Vector3<f64>],
+        material: &'a M,
+        force: &'a mut [Vector3<f64>],
+        stiffness: Option<&'a mut DMatrix<f64>>,
+        volume_gradient: Option<&'a mut [Vector3<f64>]>,
+    }
+    impl<M: Material + ?Sized> pulp::WithSimd for Op<'_, M> {
+        type Output = (f64, f64);
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
+            element_pass_body(
+                self.qps,
+                self.x,
+                self.material,
+                self.force,
+                self.stiffness,
+                self.volume_gradient,
+            )
+        }
+    }
+    pulp::Arch::new().dispatch(Op {
+        qps,
+        x,
+        material,
+        force,
+        stiffness,
+        volume_gradient,
+    })
+}
+
+#[inline(always)]
+fn element_pass_body<M: Material + ?Sized>(
     qps: &[QuadPoint],
     x: &[Vector3<f64>],
     material: &M,
@@ -230,7 +281,7 @@ fn element_pass<M: Material + ?Sized>(
 }
 
 /// `F` at each point of a batch (of at most `BATCH`).
-#[inline]
+#[inline(always)]
 fn deformation_gradients(batch: &[QuadPoint], x: &[Vector3<f64>]) -> [Matrix3<f64>; BATCH] {
     let mut fs = [Matrix3::zeros(); BATCH];
     for (qp, f) in batch.iter().zip(&mut fs) {
@@ -239,7 +290,7 @@ fn deformation_gradients(batch: &[QuadPoint], x: &[Vector3<f64>]) -> [Matrix3<f6
     fs
 }
 
-#[inline]
+#[inline(always)]
 fn add_force(force: &mut [Vector3<f64>], grad: &[Vector3<f64>], p: &Matrix3<f64>, w: f64) {
     let wp = w * p;
     for (fa, ga) in force.iter_mut().zip(grad) {

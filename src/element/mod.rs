@@ -177,7 +177,7 @@ impl std::fmt::Display for GeometryError {
 impl std::error::Error for GeometryError {}
 
 /// Deformation gradient `F = Σ_a x_a ⊗ ∂N_a/∂X` at a quadrature point.
-#[inline]
+#[inline(always)]
 pub fn deformation_gradient(qp: &QuadPoint, x: &[Vector3<f64>]) -> Matrix3<f64> {
     debug_assert_eq!(qp.grad.len(), x.len());
     let mut f = Matrix3::zeros();
