@@ -224,13 +224,9 @@ fn add_elements(
         let x = &x_buf[..nn];
         let mut f_buf = [Vector3::zeros(); element::MAX_NODES];
         let f_local = &mut f_buf[..nn];
-        if input.matrix {
-            if k_local.nrows() == nd {
-                // (a slice fill: DMatrix::fill was 0.4 ms per tongue step)
-                k_local.as_mut_slice().fill(0.0);
-            } else {
-                k_local = DMatrix::zeros(nd, nd);
-            }
+        if input.matrix && k_local.nrows() != nd {
+            // (overwritten by the element pass: not cleared per element)
+            k_local = DMatrix::zeros(nd, nd);
         }
         let stiffness = input.matrix.then_some(&mut k_local);
         let law = &model.materials[el.material].law;
@@ -244,20 +240,17 @@ fn add_elements(
         // with volume constraints, V and ∂V/∂x from the same pass
         let mut g_buf = [Vector3::zeros(); element::MAX_NODES];
         let g = &mut g_buf[..nn];
+        let (w, v) = element::element_matrices(
+            &el.quadrature,
+            x,
+            &Definite(material),
+            f_local,
+            stiffness,
+            constrained.then_some(&mut *g),
+        );
+        energy += w;
         if constrained {
-            let (w, v) = element::internal_force_and_volume(
-                &el.quadrature,
-                x,
-                &Definite(material),
-                f_local,
-                stiffness,
-                g,
-            );
-            energy += w;
             sums.volume[e] = v;
-        } else {
-            energy +=
-                element::internal_force(&el.quadrature, x, &Definite(material), f_local, stiffness);
         }
         for (a, &n) in el.nodes.iter().enumerate() {
             sums.force[n] += f_local[a];

@@ -65,9 +65,21 @@ type Block = [[f64; 3]; 3];
 struct Stiffness<'a> {
     k: &'a mut [f64],
     nd: usize,
+    /// `k` is to be overwritten and nothing has been written yet: its
+    /// content is stale and is not to be read ([`element_matrices`])
+    blank: bool,
 }
 
 impl Stiffness<'_> {
+    /// Zeros `k` if it is blank, before the first addition.
+    #[inline(always)]
+    fn clear_if_blank(&mut self) {
+        if self.blank {
+            self.k.fill(0.0);
+            self.blank = false;
+        }
+    }
+
     /// Adds the block `K_ab` (`a < b`) and its mirror `K_ba = K_abᵀ`; for
     /// `a = b` the symmetric part of `blk`.
     #[inline(always)]
@@ -126,7 +138,7 @@ pub fn internal_force<M: Material + ?Sized>(
     force: &mut [Vector3<f64>],
     stiffness: Option<&mut DMatrix<f64>>,
 ) -> f64 {
-    element_pass(qps, x, material, force, stiffness, None).0
+    element_pass(qps, x, material, force, stiffness, false, None).0
 }
 
 /// [`internal_force`] and, from the same deformation gradients, the
@@ -151,7 +163,41 @@ pub fn internal_force_and_volume<M: Material + ?Sized>(
         x.len(),
         "internal_force_and_volume: volume gradient length"
     );
-    element_pass(qps, x, material, force, stiffness, Some(volume_gradient))
+    element_pass(
+        qps,
+        x,
+        material,
+        force,
+        stiffness,
+        false,
+        Some(volume_gradient),
+    )
+}
+
+/// What assembly needs of an element: [`internal_force_and_volume`] (or
+/// [`internal_force`], without `volume_gradient`) with the stiffness
+/// **overwritten**: its previous content is never read, so the caller need
+/// not clear it, and the separable contraction of a single batch (the hex
+/// element's 2×2×2 rule) writes it directly instead of adding a scratch
+/// copy (measured: the tentacle's assembly 0.164 → 0.155 ms, the element
+/// alone 1.77 → 1.75 µs). Returns `(W_e, V)` (`V = 0` without
+/// `volume_gradient`).
+pub(crate) fn element_matrices<M: Material + ?Sized>(
+    qps: &[QuadPoint],
+    x: &[Vector3<f64>],
+    material: &M,
+    force: &mut [Vector3<f64>],
+    stiffness: Option<&mut DMatrix<f64>>,
+    volume_gradient: Option<&mut [Vector3<f64>]>,
+) -> (f64, f64) {
+    if let Some(vg) = volume_gradient.as_deref() {
+        assert_eq!(
+            vg.len(),
+            x.len(),
+            "element_matrices: volume gradient length"
+        );
+    }
+    element_pass(qps, x, material, force, stiffness, true, volume_gradient)
 }
 
 /// The element loop: `(W_e, V)` (`V = 0` without `volume_gradient`),
@@ -163,6 +209,7 @@ fn element_pass<M: Material + ?Sized>(
     material: &M,
     force: &mut [Vector3<f64>],
     stiffness: Option<&mut DMatrix<f64>>,
+    overwrite: bool,
     volume_gradient: Option<&mut [Vector3<f64>]>,
 ) -> (f64, f64) {
     struct Op<'a, M: ?Sized> {
@@ -171,6 +218,7 @@ fn element_pass<M: Material + ?Sized>(
         material: &'a M,
         force: &'a mut [Vector3<f64>],
         stiffness: Option<&'a mut DMatrix<f64>>,
+        overwrite: bool,
         volume_gradient: Option<&'a mut [Vector3<f64>]>,
     }
     impl<M: Material + ?Sized> pulp::WithSimd for Op<'_, M> {
@@ -183,6 +231,7 @@ fn element_pass<M: Material + ?Sized>(
                 self.material,
                 self.force,
                 self.stiffness,
+                self.overwrite,
                 self.volume_gradient,
             )
         }
@@ -193,6 +242,7 @@ fn element_pass<M: Material + ?Sized>(
         material,
         force,
         stiffness,
+        overwrite,
         volume_gradient,
     })
 }
@@ -204,6 +254,7 @@ fn element_pass_body<M: Material + ?Sized>(
     material: &M,
     force: &mut [Vector3<f64>],
     stiffness: Option<&mut DMatrix<f64>>,
+    overwrite: bool,
     mut volume_gradient: Option<&mut [Vector3<f64>]>,
 ) -> (f64, f64) {
     let n = x.len();
@@ -251,6 +302,7 @@ fn element_pass_body<M: Material + ?Sized>(
     let mut blocks = Stiffness {
         nd: 3 * n,
         k: k.as_mut_slice(),
+        blank: overwrite,
     };
     for batch in qps.chunks(BATCH) {
         let nb = batch.len();
@@ -277,6 +329,7 @@ fn element_pass_body<M: Material + ?Sized>(
             separable::add_separable(&mut blocks, &separable);
         }
     }
+    blocks.clear_if_blank();
     (energy, volume)
 }
 
@@ -303,6 +356,7 @@ const BATCH: usize = 8;
 
 /// `K_ab += w Σ_jl T[(i,j),(k,l)] g_a,j g_b,l` for a 9×9 `T`, blocks `b ≥ a`.
 fn add_generic(blocks: &mut Stiffness, grad: &[Vector3<f64>], w: f64, t: &Tangent) {
+    blocks.clear_if_blank();
     let n = grad.len();
     // h[b][p][k] = Σ_l T[(p, k + 3l)] ∇N_b,l
     let mut h = [[[0.0; 3]; 9]; MAX_NODES];

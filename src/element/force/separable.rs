@@ -24,7 +24,11 @@
 //! columns × 8 rows whose accumulators stay in SIMD registers (no
 //! horizontal sums); the products are then combined block by block into
 //! the batch's `K`, each entry with its mirror (so `K` is exactly
-//! symmetric), which is added to the element's in one contiguous pass.
+//! symmetric), which is added to the element's in one contiguous pass, or,
+//! when the element's matrix is still blank and of the full `3 MAX_NODES`
+//! size (the hex element's one batch, written by
+//! [`element_matrices`](super::element_matrices)), combined straight
+//! into it.
 //! When every point has rank 1 with the swap on its basis matrix and the
 //! same ratio `τ / c₀₀` (the warped corotated tangent
 //! `μ 𝕀 + λ R ⊗ R + μ 𝒮(R)`: `μ / λ`), `X = (τ / c₀₀) P` is not formed;
@@ -256,40 +260,66 @@ impl WithSimd for Contraction<'_, '_, '_> {
                 (&sc.x, 1.0)
             }
         };
-        let p = &sc.p;
-        let kk = &mut sc.k;
-        // K[(a,i),(b,k)] = P[(a,i),(b,k)] + X[(a,k),(b,i)] + δ_ik L_ab, a ≤ b,
-        // from the upper triangles (out[column][row], row ≤ column), and its
-        // mirror
-        for b in 0..n {
-            for a in 0..b {
-                for i in 0..3 {
-                    for k in 0..3 {
-                        let mut v = p[3 * b + k][3 * a + i] + x_scale * x[3 * b + i][3 * a + k];
-                        if i == k {
-                            v += sc.l[b][a];
-                        }
-                        kk[3 * b + k][3 * a + i] = v;
-                        kk[3 * a + i][3 * b + k] = v;
-                    }
-                }
-            }
-            // the diagonal block: its upper triangle, X_bb symmetric
-            for k in 0..3 {
-                for i in 0..=k {
-                    let (r, c) = (3 * b + i, 3 * b + k);
-                    let mut v = p[c][r] + x_scale * x[c][r];
-                    if i == k {
-                        v += sc.l[b][b];
-                    }
-                    kk[c][r] = v;
-                    kk[r][c] = v;
+        // the first writer of a matrix of the full size (a hex element's
+        // single batch): K straight into it, no scratch copy to add
+        let full: Option<&mut [[f64; ND]; ND]> = match blocks.k.as_chunks_mut::<ND>() {
+            (columns, []) if blocks.blank => columns.try_into().ok(),
+            _ => None,
+        };
+        if let Some(k) = full {
+            combine(n, &sc.p, x, x_scale, &sc.l, |c, r, v| k[c][r] = v);
+            blocks.blank = false;
+        } else {
+            let kk = &mut sc.k;
+            combine(n, &sc.p, x, x_scale, &sc.l, |c, r, v| kk[c][r] = v);
+            blocks.clear_if_blank();
+            for (col, kc) in blocks.k.chunks_exact_mut(nd).zip(kk.iter()) {
+                for (v, &add) in col.iter_mut().zip(kc) {
+                    *v += add;
                 }
             }
         }
-        for (col, kc) in blocks.k.chunks_exact_mut(nd).zip(kk.iter()) {
-            for (v, &add) in col.iter_mut().zip(kc) {
-                *v += add;
+    }
+}
+
+/// `K[(a,i),(b,k)] = P[(a,i),(b,k)] + s X[(a,k),(b,i)] + δ_ik L_ab`, `a ≤ b`,
+/// from the upper triangles (`out[column][row]`, row ≤ column), and its
+/// mirror: each entry given to `put(column, row, value)`.
+#[inline(always)]
+fn combine(
+    n: usize,
+    p: &[[f64; ND]; ND],
+    x: &[[f64; ND]; ND],
+    s: f64,
+    l: &[[f64; MAX_NODES]; MAX_NODES],
+    mut put: impl FnMut(usize, usize, f64),
+) {
+    // (`element_pass` has checked n ≤ MAX_NODES; restated here so that the
+    // fixed-size indexing below needs no bounds checks)
+    assert!(n <= MAX_NODES);
+    for b in 0..n {
+        for a in 0..b {
+            for i in 0..3 {
+                for k in 0..3 {
+                    let mut v = p[3 * b + k][3 * a + i] + s * x[3 * b + i][3 * a + k];
+                    if i == k {
+                        v += l[b][a];
+                    }
+                    put(3 * b + k, 3 * a + i, v);
+                    put(3 * a + i, 3 * b + k, v);
+                }
+            }
+        }
+        // the diagonal block: its upper triangle, X_bb symmetric
+        for k in 0..3 {
+            for i in 0..=k {
+                let (r, c) = (3 * b + i, 3 * b + k);
+                let mut v = p[c][r] + s * x[c][r];
+                if i == k {
+                    v += l[b][b];
+                }
+                put(c, r, v);
+                put(r, c, v);
             }
         }
     }

@@ -606,3 +606,51 @@ fn fused_volume_is_bit_identical_to_the_separate_passes() {
         }
     }
 }
+
+/// The assembly entry point overwrites a stale stiffness (NaNs here, which
+/// any read would spread): the same energy, forces and matrix as the adding
+/// `internal_force` into zeros, for the separable contraction in one batch
+/// (the hex's 2×2×2 rule) and in two (11 points), and the 9×9 path.
+#[test]
+fn element_matrices_overwrite_a_stale_stiffness() {
+    let mut rng = Rng::new(70);
+    let check = |qps: &[QuadPoint], x: &[Vector3<f64>], m: &dyn Material, what: &str| {
+        let (w, f, k) = eval(qps, x, m, true);
+        let n = x.len();
+        for with_volume in [false, true] {
+            let mut f2 = vec![Vector3::zeros(); n];
+            let mut k2 = DMatrix::from_element(3 * n, 3 * n, f64::NAN);
+            let mut g = vec![Vector3::zeros(); n];
+            let (w2, _) = element_matrices(
+                qps,
+                x,
+                m,
+                &mut f2,
+                Some(&mut k2),
+                with_volume.then_some(&mut g[..]),
+            );
+            assert_eq!((w2, &f2), (w, &f), "{what}: energy and forces");
+            assert_eq!(k2, k, "{what}, volume {with_volume}: stiffness");
+        }
+    };
+    for m in materials() {
+        for (kind, rest) in [
+            (ElementKind::Hex8, distorted_hex(&mut rng, 0.2)),
+            (ElementKind::Tet4, distorted_tet(&mut rng, 0.2)),
+        ] {
+            let qps = rest_quadrature(kind, &rest).unwrap();
+            let x = deformed(&mut rng, &rest, 0.1);
+            check(&qps, &x, m.as_ref(), &format!("{kind:?}"));
+            check(&qps, &x, &NineByNine(m.as_ref()), &format!("{kind:?}, 9×9"));
+        }
+        let qps: Vec<QuadPoint> = (0..11)
+            .map(|_| QuadPoint {
+                weight: rng.range(0.01, 0.2),
+                shape: vec![0.125; 8],
+                grad: (0..8).map(|_| rng.vector(1.5)).collect(),
+            })
+            .collect();
+        let x: Vec<_> = (0..8).map(|_| rng.vector(0.3)).collect();
+        check(&qps, &x, m.as_ref(), "11 points");
+    }
+}
