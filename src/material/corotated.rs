@@ -290,7 +290,7 @@ impl Material for CorotatedLinear {
         Some(self.warped_from(f, &rotation(f)))
     }
 
-    /// As one by one, with the rotations from [`for_each_rotation`].
+    /// As one by one, with the rotations from `for_each_rotation`.
     fn energy_stress_definite_separable_tangents(
         &self,
         fs: &[Mat3],
