@@ -158,20 +158,8 @@ pub fn internal_force_and_volume<M: Material + ?Sized>(
     stiffness: Option<&mut DMatrix<f64>>,
     volume_gradient: &mut [Vector3<f64>],
 ) -> (f64, f64) {
-    assert_eq!(
-        volume_gradient.len(),
-        x.len(),
-        "internal_force_and_volume: volume gradient length"
-    );
-    element_pass(
-        qps,
-        x,
-        material,
-        force,
-        stiffness,
-        false,
-        Some(volume_gradient),
-    )
+    let volume_gradient = Some(volume_gradient);
+    element_pass(qps, x, material, force, stiffness, false, volume_gradient)
 }
 
 /// What assembly needs of an element: [`internal_force_and_volume`] (or
@@ -190,19 +178,13 @@ pub(crate) fn element_matrices<M: Material + ?Sized>(
     stiffness: Option<&mut DMatrix<f64>>,
     volume_gradient: Option<&mut [Vector3<f64>]>,
 ) -> (f64, f64) {
-    if let Some(vg) = volume_gradient.as_deref() {
-        assert_eq!(
-            vg.len(),
-            x.len(),
-            "element_matrices: volume gradient length"
-        );
-    }
     element_pass(qps, x, material, force, stiffness, true, volume_gradient)
 }
 
-/// The element loop: `(W_e, V)` (`V = 0` without `volume_gradient`),
-/// compiled for the widest instruction set the processor has (module doc).
-#[inline]
+/// The element loop ([`Pass::run`]) compiled for the widest instruction
+/// set the processor has (module doc): `(W_e, V)`, `V = 0` without
+/// `volume_gradient`; with `overwrite` the stiffness is written, else
+/// added to.
 fn element_pass<M: Material + ?Sized>(
     qps: &[QuadPoint],
     x: &[Vector3<f64>],
@@ -212,31 +194,7 @@ fn element_pass<M: Material + ?Sized>(
     overwrite: bool,
     volume_gradient: Option<&mut [Vector3<f64>]>,
 ) -> (f64, f64) {
-    struct Op<'a, M: ?Sized> {
-        qps: &'a [QuadPoint],
-        x: &'a [Vector3<f64>],
-        material: &'a M,
-        force: &'a mut [Vector3<f64>],
-        stiffness: Option<&'a mut DMatrix<f64>>,
-        overwrite: bool,
-        volume_gradient: Option<&'a mut [Vector3<f64>]>,
-    }
-    impl<M: Material + ?Sized> pulp::WithSimd for Op<'_, M> {
-        type Output = (f64, f64);
-        #[inline(always)]
-        fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
-            element_pass_body(
-                self.qps,
-                self.x,
-                self.material,
-                self.force,
-                self.stiffness,
-                self.overwrite,
-                self.volume_gradient,
-            )
-        }
-    }
-    pulp::Arch::new().dispatch(Op {
+    pulp::Arch::new().dispatch(Pass {
         qps,
         x,
         material,
@@ -247,90 +205,120 @@ fn element_pass<M: Material + ?Sized>(
     })
 }
 
-#[inline(always)]
-fn element_pass_body<M: Material + ?Sized>(
-    qps: &[QuadPoint],
-    x: &[Vector3<f64>],
-    material: &M,
-    force: &mut [Vector3<f64>],
-    stiffness: Option<&mut DMatrix<f64>>,
+/// One element pass: its inputs, and what it adds to or writes.
+struct Pass<'a, M: ?Sized> {
+    qps: &'a [QuadPoint],
+    x: &'a [Vector3<f64>],
+    material: &'a M,
+    /// added to
+    force: &'a mut [Vector3<f64>],
+    /// added to, or with `overwrite` written
+    stiffness: Option<&'a mut DMatrix<f64>>,
     overwrite: bool,
-    mut volume_gradient: Option<&mut [Vector3<f64>]>,
-) -> (f64, f64) {
-    let n = x.len();
-    assert!(n <= MAX_NODES, "internal_force: {n} nodes > {MAX_NODES}");
-    assert_eq!(force.len(), n, "internal_force: force length");
-    if let Some(k) = stiffness.as_deref() {
-        assert_eq!(k.shape(), (3 * n, 3 * n), "internal_force: stiffness shape");
+    /// written
+    volume_gradient: Option<&'a mut [Vector3<f64>]>,
+}
+
+impl<M: Material + ?Sized> pulp::WithSimd for Pass<'_, M> {
+    type Output = (f64, f64);
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
+        self.run()
     }
-    for qp in qps {
-        assert_eq!(
-            qp.grad.len(),
-            n,
-            "internal_force: quadrature point node count"
-        );
-    }
-    let mut energy = 0.0;
-    let mut volume = 0.0;
-    if let Some(vg) = volume_gradient.as_deref_mut() {
-        vg.fill(Vector3::zeros());
-    }
-    // the same operations, in the same order, as `volume` and `volume_gradient`
-    let mut add_volume = |qp: &QuadPoint, f: &Matrix3<f64>| {
-        if let Some(vg) = volume_gradient.as_deref_mut() {
-            volume += qp.weight * f.determinant();
-            let c = qp.weight * cofactor(f);
-            for (g, ga) in vg.iter_mut().zip(&qp.grad) {
-                *g += c * ga;
-            }
+}
+
+impl<M: Material + ?Sized> Pass<'_, M> {
+    /// The element loop: `(W_e, V)` (`V = 0` without a volume gradient).
+    #[inline(always)]
+    fn run(self) -> (f64, f64) {
+        let Pass {
+            qps,
+            x,
+            material,
+            force,
+            stiffness,
+            overwrite,
+            mut volume_gradient,
+        } = self;
+        let n = x.len();
+        assert!(n <= MAX_NODES, "internal_force: {n} nodes > {MAX_NODES}");
+        assert_eq!(force.len(), n, "internal_force: force length");
+        if let Some(k) = stiffness.as_deref() {
+            assert_eq!(k.shape(), (3 * n, 3 * n), "internal_force: stiffness shape");
         }
-    };
-    let Some(k) = stiffness else {
+        for qp in qps {
+            assert_eq!(
+                qp.grad.len(),
+                n,
+                "internal_force: quadrature point node count"
+            );
+        }
+        if let Some(vg) = volume_gradient.as_deref() {
+            assert_eq!(vg.len(), n, "internal_force: volume gradient length");
+        }
+        let mut energy = 0.0;
+        let mut volume = 0.0;
+        if let Some(vg) = volume_gradient.as_deref_mut() {
+            vg.fill(Vector3::zeros());
+        }
+        // the same operations, in the same order, as `volume` and `volume_gradient`
+        let mut add_volume = |qp: &QuadPoint, f: &Matrix3<f64>| {
+            if let Some(vg) = volume_gradient.as_deref_mut() {
+                volume += qp.weight * f.determinant();
+                let c = qp.weight * cofactor(f);
+                for (g, ga) in vg.iter_mut().zip(&qp.grad) {
+                    *g += c * ga;
+                }
+            }
+        };
+        let Some(k) = stiffness else {
+            for batch in qps.chunks(BATCH) {
+                let nb = batch.len();
+                let fs = deformation_gradients(batch, x);
+                let mut evaluated = [(0.0, Matrix3::zeros()); BATCH];
+                material.energies_and_stresses(&fs[..nb], &mut evaluated[..nb]);
+                for ((qp, f), (psi, p)) in batch.iter().zip(&fs).zip(&evaluated) {
+                    energy += qp.weight * psi;
+                    add_force(force, &qp.grad, p, qp.weight);
+                    add_volume(qp, f);
+                }
+            }
+            return (energy, volume);
+        };
+        let mut blocks = Stiffness {
+            nd: 3 * n,
+            k: k.as_mut_slice(),
+            blank: overwrite,
+        };
         for batch in qps.chunks(BATCH) {
             let nb = batch.len();
             let fs = deformation_gradients(batch, x);
-            let mut evaluated = [(0.0, Matrix3::zeros()); BATCH];
-            material.energies_and_stresses(&fs[..nb], &mut evaluated[..nb]);
-            for ((qp, f), (psi, p)) in batch.iter().zip(&fs).zip(&evaluated) {
-                energy += qp.weight * psi;
-                add_force(force, &qp.grad, p, qp.weight);
+            // the batch's points at once (the corotated law's rotations)
+            let mut evaluated = [None; BATCH];
+            material.energy_stress_separable_tangents(&fs[..nb], &mut evaluated[..nb]);
+            let mut separable: [Option<(&QuadPoint, SeparableTangent)>; BATCH] = [None; BATCH];
+            for (((qp, f), ev), slot) in batch.iter().zip(&fs).zip(&evaluated).zip(&mut separable) {
+                let w = qp.weight;
                 add_volume(qp, f);
+                if let Some((psi, p, t)) = ev {
+                    energy += w * psi;
+                    add_force(force, &qp.grad, p, w);
+                    *slot = Some((qp, *t));
+                } else {
+                    let (psi, p, t) = material.energy_stress_tangent(f);
+                    energy += w * psi;
+                    add_force(force, &qp.grad, &p, w);
+                    add_generic(&mut blocks, &qp.grad, w, &t);
+                }
+            }
+            if separable.iter().any(Option::is_some) {
+                separable::add_separable(&mut blocks, &separable);
             }
         }
-        return (energy, volume);
-    };
-    let mut blocks = Stiffness {
-        nd: 3 * n,
-        k: k.as_mut_slice(),
-        blank: overwrite,
-    };
-    for batch in qps.chunks(BATCH) {
-        let nb = batch.len();
-        let fs = deformation_gradients(batch, x);
-        // the batch's points at once (the corotated law's rotations)
-        let mut evaluated = [None; BATCH];
-        material.energy_stress_separable_tangents(&fs[..nb], &mut evaluated[..nb]);
-        let mut separable: [Option<(&QuadPoint, SeparableTangent)>; BATCH] = [None; BATCH];
-        for (((qp, f), ev), slot) in batch.iter().zip(&fs).zip(&evaluated).zip(&mut separable) {
-            let w = qp.weight;
-            add_volume(qp, f);
-            if let Some((psi, p, t)) = ev {
-                energy += w * psi;
-                add_force(force, &qp.grad, p, w);
-                *slot = Some((qp, *t));
-            } else {
-                let (psi, p, t) = material.energy_stress_tangent(f);
-                energy += w * psi;
-                add_force(force, &qp.grad, &p, w);
-                add_generic(&mut blocks, &qp.grad, w, &t);
-            }
-        }
-        if separable.iter().any(Option::is_some) {
-            separable::add_separable(&mut blocks, &separable);
-        }
+        blocks.clear_if_blank();
+        (energy, volume)
     }
-    blocks.clear_if_blank();
-    (energy, volume)
 }
 
 /// `F` at each point of a batch (of at most `BATCH`).
