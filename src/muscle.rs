@@ -20,7 +20,7 @@
 //! i.e. the damping block c n nᵀ in the same pattern.
 //!
 //! The activation-to-force map f_a = Λ(q)·a is linear: column j of Λ is the
-//! nodal force of exciter j at unit activation ([`exciter_columns`]).
+//! nodal force of exciter j at unit activation ([`exciter_column`]).
 
 #![forbid(unsafe_code)]
 
@@ -48,30 +48,16 @@ pub fn fibre_activations(model: &Model, a: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// Adds the nodal fibre forces for per-fibre activations `alpha` into `force`
-/// (one vector per node).
-pub fn add_forces(model: &Model, q: &[Vector3<f64>], alpha: &[f64], force: &mut [Vector3<f64>]) {
-    for (f, fib) in model.fibres.iter().enumerate() {
-        if alpha[f] == 0.0 {
-            continue;
-        }
-        let (n, _) = direction(q, fib.nodes);
-        let t = alpha[f] * fib.max_force;
-        force[fib.nodes[0]] += n * t;
-        force[fib.nodes[1]] -= n * t;
-    }
-}
-
 /// Column j of Λ: the (node, force at unit activation) pairs of exciter
-/// j's fibres at positions q (N), two per fibre.
+/// j's fibres (N), two per fibre, given every fibre's [`direction`].
 pub fn exciter_column<'a>(
     model: &'a Model,
-    q: &'a [Vector3<f64>],
+    directions: &'a [(Vector3<f64>, f64)],
     j: usize,
 ) -> impl Iterator<Item = (usize, Vector3<f64>)> + 'a {
     model.exciters[j].fibres.iter().flat_map(move |&f| {
         let fib = &model.fibres[f];
-        let (n, _) = direction(q, fib.nodes);
+        let (n, _) = directions[f];
         [
             (fib.nodes[0], n * fib.max_force),
             (fib.nodes[1], -n * fib.max_force),

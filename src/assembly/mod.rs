@@ -104,7 +104,12 @@ pub struct Assembly {
     pub n_c: usize,
     element_maps: ElementMaps,
     element_loop: ElementLoop,
-    fibre_maps: Vec<[u32; 36]>,
+    /// per fibre: (stored entry, index into the column-major signed
+    /// blocks [B, −B]) of each stored entry of its 6 × 6 tangent
+    /// [B −B; −B B], in local row-major order
+    fibre_maps: Vec<Vec<(u32, u8)>>,
+    /// per fibre at q_k: unit direction and length (m)
+    fibre_directions: Vec<(Vector3<f64>, f64)>,
     diagonal: Vec<u32>,
     /// b₀ followed by c (length n_u + n_c)
     pub rhs0: Vec<f64>,
@@ -190,7 +195,18 @@ impl Assembly {
             .collect();
         let fibre_maps = fibre_dofs
             .iter()
-            .map(|d| map_block(d).try_into().expect("a fibre has 6 dofs"))
+            .map(|d| {
+                let map = map_block(d);
+                (0..36)
+                    .filter(|&k| map[k] != SKIP)
+                    .map(|k| {
+                        let (a, b) = (k / 6, k % 6);
+                        let entry = (b % 3) * 3 + a % 3;
+                        let negative = (a < 3) != (b < 3);
+                        (map[k], (entry + 9 * usize::from(negative)) as u8)
+                    })
+                    .collect()
+            })
             .collect();
         let constraint = if n_c > 0 {
             element_dofs
@@ -226,6 +242,7 @@ impl Assembly {
             },
             element_loop: ElementLoop::new(),
             fibre_maps,
+            fibre_directions: Vec::new(),
             diagonal,
             rhs0: vec![0.0; n_u + n_c],
             exciter_columns: Vec::new(),
@@ -255,6 +272,9 @@ impl Assembly {
             &mut no_values
         };
         self.rhs0.fill(0.0);
+        self.fibre_directions.clear();
+        self.fibre_directions
+            .extend(model.fibres.iter().map(|f| muscle::direction(q, f.nodes)));
 
         // mass, damping-by-mass, momentum, gravity
         let mut force = vec![Vector3::zeros(); q.len()];
@@ -320,7 +340,7 @@ impl Assembly {
         for (j, (col, att)) in self.exciter_columns.iter_mut().zip(attached).enumerate() {
             col.clear();
             att.clear();
-            for (n, f) in muscle::exciter_column(model, q, j) {
+            for (n, f) in muscle::exciter_column(model, &self.fibre_directions, j) {
                 match model.dof_base[n] {
                     Some(b) => col.extend((0..3).map(|c| (b + c, f[c]))),
                     None => att.push((n, f)),
@@ -330,8 +350,8 @@ impl Assembly {
     }
 
     /// Adds the fibre tangents (tensions from `state.activation`, the
-    /// previous step's activations) and dashpots to A, keeping the blocks
-    /// of fibres with an attached end.
+    /// previous step's activations; directions at q_k) and dashpots to A,
+    /// keeping the blocks of fibres with an attached end.
     fn add_fibre_tangents(&mut self, model: &Model, state: &State, h: f64) {
         let alpha_prev = muscle::fibre_activations(model, &state.activation);
         let values = self.kkt.values_mut();
@@ -341,7 +361,7 @@ impl Assembly {
             let block = if idle {
                 Matrix3::zeros()
             } else {
-                let (n, l) = muscle::direction(&state.q, fib.nodes);
+                let (n, l) = self.fibre_directions[f];
                 muscle::stiffness_block(&n, l, tension) * (h * h)
                     + n * n.transpose() * (h * fib.damping)
             };
@@ -351,15 +371,12 @@ impl Assembly {
             if idle {
                 continue;
             }
-            let map = &self.fibre_maps[f];
-            for a in 0..6 {
-                for b in 0..6 {
-                    let pos = map[a * 6 + b];
-                    if pos != SKIP {
-                        let sign = if (a < 3) == (b < 3) { 1.0 } else { -1.0 };
-                        values[pos as usize] += sign * block[(a % 3, b % 3)];
-                    }
-                }
+            let mut signed = [0.0; 18];
+            for (k, &v) in block.as_slice().iter().enumerate() {
+                (signed[k], signed[k + 9]) = (v, -v);
+            }
+            for &(pos, k) in &self.fibre_maps[f] {
+                values[pos as usize] += signed[k as usize];
             }
         }
     }
