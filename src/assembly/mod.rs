@@ -33,9 +33,12 @@
 //! from the blocks kept with the matrix.
 //!
 //! Each element's and fibre's local matrix is added through a scatter map
-//! computed once (local dof pair → stored entry of the upper triangle; for
-//! elements a list of the stored pairs only, in stored order), so a step
-//! never sorts, searches or branches on skipped entries.
+//! computed once (local dof pair → stored entry of the upper triangle, as
+//! a list of the stored pairs only: for elements in stored order, for
+//! fibres in local order with each entry's sign in the fibre's
+//! [B −B; −B B]), so a step never sorts, searches or branches on skipped
+//! entries. A fibre's direction at q_k is computed once, for its tangent
+//! and for its exciter's column of Λ.
 
 #![forbid(unsafe_code)]
 
