@@ -13,17 +13,16 @@ const BPP_BUDGET: usize = 3;
 
 impl Work {
     /// PDAS with the block-principal-pivoting safeguard (see the module
-    /// documentation), from the active set predicted by `self.x`. Returns
+    /// documentation), from the bounds `self.x` lies on. Returns
     /// `Optimal` when no variable is infeasible and the KKT check passes;
     /// `IterationLimit` at the limit, on a cycle or at a singular face (the
     /// interior-point fallback takes over); `NumericalFailure` if the linear
     /// algebra broke down.
     pub(super) fn active_set(&mut self, max_iter: usize, tol: f64) -> (QpStatus, usize) {
         let n = self.n;
-        self.gradient();
         for i in 0..n {
             if self.state[i] != PINNED {
-                self.state[i] = self.predict(i, self.g[i]);
+                self.state[i] = self.bound_of_warm_start(i);
             }
         }
         self.history.clear();
@@ -101,6 +100,20 @@ impl Work {
         match self.state[i] {
             FREE => self.predict(i, 0.0),
             _ => self.predict(i, self.g[i]),
+        }
+    }
+
+    /// Initial state of variable `i`: the bound the warm start lies on, free
+    /// if it lies on none. (See the module documentation for why its
+    /// multiplier is not consulted.)
+    #[inline]
+    fn bound_of_warm_start(&self, i: usize) -> u8 {
+        if self.x[i] == self.lo[i] {
+            LOWER
+        } else if self.x[i] == self.hi[i] {
+            UPPER
+        } else {
+            FREE
         }
     }
 

@@ -18,19 +18,27 @@
 //! 2. **Primal–dual active set (PDAS)**, Hintermüller, Ito & Kunisch (SIAM J.
 //!    Optim. 13, 2002), which for box constraints is the block principal
 //!    pivoting method of Júdice & Pires (Comput. Oper. Res. 21, 1994). The
-//!    initial active set is predicted from the incoming `x` (the previous
-//!    step's solution): with `ĝ` evaluated there, variable `i` starts on its
-//!    lower bound if `xᵢ − ĝᵢ/Hᵢᵢ < lowerᵢ`, on its upper bound if
-//!    `xᵢ − ĝᵢ/Hᵢᵢ > upperᵢ`, free otherwise (the `1/Hᵢᵢ` scaling makes the
-//!    rule invariant under rescaling single exciters). Each iteration fixes the
+//!    initial active set is the set of bounds the incoming `x` (the previous
+//!    step's solution) lies on: a variable on a bound starts there, the
+//!    others start free. Its multipliers at the incoming `x` are not
+//!    consulted: a one-variable prediction from them (start free where
+//!    `xᵢ − ĝᵢ/Hᵢᵢ` is inside the box) frees many correlated fibres at once
+//!    whose joint face solve overshoots, and PDAS then needs more exchanges
+//!    (measured on the controller's problems: 4.7 → 1.8 iterations per
+//!    solve for the tentacle's 276 fibres, 6.1 → 2.9 for the tongue's
+//!    1574, 2.3 → 1.4 for its 21 muscles); the first face solve gives the
+//!    multipliers with the coupling accounted for. Each iteration fixes the
 //!    active variables on their bounds and solves for the free ones
 //!    (`H_FF x_F = …`, done as a Newton step from the current point plus at
 //!    most two refinement steps, so the result is accurate to the rounding
 //!    of the gradient). A free variable outside the box or an active one
 //!    whose multiplier `μᵢ = ĝᵢ` has the wrong sign is *infeasible*; if there
 //!    are none, `x` satisfies the KKT conditions. Otherwise every infeasible
-//!    variable is exchanged (free → the violated bound, active → free or the
-//!    opposite bound, by the same prediction rule). Consecutive controller
+//!    variable is exchanged (free → the violated bound, active → free or
+//!    the opposite bound by the prediction rule: on its lower bound if
+//!    `xᵢ − μᵢ/Hᵢᵢ < lowerᵢ`, on its upper bound if `xᵢ − μᵢ/Hᵢᵢ > upperᵢ`,
+//!    free otherwise, the `1/Hᵢᵢ` scaling making it invariant under
+//!    rescaling single exciters). Consecutive controller
 //!    steps differ little, so 1–3 iterations is the typical case.
 //! 3. **When PDAS is not converging.** PDAS can cycle when `H` is not an
 //!    M-matrix. As in Kim & Park's block principal pivoting (SIAM J. Sci.
@@ -220,7 +228,7 @@ impl QpSolver for DenseSolver {
         let opts = &self.options;
         // 1. Copy the problem, pin variables, load the warm start.
         w.setup(p, x);
-        // 2–3. Primal–dual active set from the predicted active set.
+        // 2–3. Primal–dual active set from the bounds the warm start is on.
         let (mut status, mut iterations) = w.active_set(opts.max_active_set_iter, opts.tol);
         if status != QpStatus::Optimal {
             // 4. Interior-point fallback from the better of the PDAS iterate

@@ -61,6 +61,44 @@ fn diagonal_problem_matches_analytic_solution() {
     assert!(expect.iter().any(|&v| v > 0.0 && v < 1.0));
 }
 
+/// Regression test for the initial active set: predicting it from the warm
+/// start's multipliers freed many correlated exciters at once, and PDAS then
+/// needed several exchanges per controller step (4.7 per solve for the
+/// tentacle's 276 fibres). Starting on the bounds the warm start lies on
+/// keeps a slowly drifting problem with correlated columns (fibres of 21
+/// muscles) at 1.5 iterations per step; the prediction needed 3.6.
+#[test]
+fn drifting_correlated_problem_stays_at_few_iterations_from_the_warm_bounds() {
+    let mut rng = Rng::new(5);
+    let (m, n, muscles) = (42, 400, 21);
+    let base = Mat::from_fn(m, muscles, |_, _| rng.normal());
+    let mut prob = random_problem(&mut rng, m, n, 0.0, BoxKind::Unit);
+    prob.a = Mat::from_fn(m, n, |i, j| base[(i, j % muscles)] + 0.15 * rng.normal());
+    for d in prob.diag.iter_mut() {
+        *d *= 1e-2;
+    }
+    let mut solver = DenseSolver::new();
+    let mut x = vec![0.0; n];
+    assert_eq!(solver.solve(&prob.view(), &mut x).status, QpStatus::Optimal);
+    let steps = 40;
+    let mut total = 0;
+    for _ in 0..steps {
+        for v in prob.b.iter_mut() {
+            *v += 0.1 * rng.normal();
+        }
+        for j in 0..n {
+            for i in 0..m {
+                prob.a[(i, j)] += 1e-3 * rng.normal();
+            }
+        }
+        let report = solver.solve(&prob.view(), &mut x);
+        assert_eq!(report.status, QpStatus::Optimal);
+        total += report.iterations;
+    }
+    let mean = total as f64 / steps as f64;
+    assert!(mean <= 2.5, "{mean} iterations per step");
+}
+
 #[test]
 fn warm_start_needs_fewer_iterations_than_cold() {
     let mut rng = Rng::new(11);
