@@ -1,6 +1,7 @@
 //! Linear algebra of the face systems `(H_FF + E) y = r`: the free-set
 //! ordering, the factorisations in Gram mode (Cholesky of `G_FF + D_F + E_F`)
-//! and Woodbury mode (`M = I + B Bᵀ` and the Schur complement `S₀`), the
+//! and Woodbury mode (`M = I + B Bᵀ`, kept up to date by
+//! [`capacitance`](super::capacitance), and the Schur complement `S₀`), the
 //! semidefinite Cholesky with its singularity check, and the solve (see
 //! "Linear algebra" in the [module documentation](super)).
 
@@ -13,6 +14,7 @@ use faer::linalg::triangular_solve::{
 };
 use faer::{Accum, MatMut, MatRef, Par};
 
+use super::capacitance::Plus;
 use super::workspace::{resize, Mode, Work, FREE};
 
 /// Singularity threshold of the semidefinite Cholesky factorisations,
@@ -164,26 +166,24 @@ impl Work {
                         *dst = v * s;
                     }
                 }
-                resize(&mut self.lfac, m * m);
-                for i in 0..m {
-                    self.lfac[i + i * m] = 1.0;
+                let plus = Plus {
+                    a: &self.a,
+                    dfac: &self.dfac,
+                    m,
+                    plus: &self.free[..kp],
+                    bmat: &self.bmat,
+                };
+                let keep = !self.in_ipm;
+                let updated = self.capacitance.form(&plus, keep, &mut self.lfac);
+                if cholesky(&mut self.lfac, &mut self.backup, m, false, stack).is_err() {
+                    if !updated {
+                        return Err(());
+                    }
+                    // an updated M that rounding made indefinite: afresh
+                    self.capacitance.invalidate();
+                    self.capacitance.form(&plus, keep, &mut self.lfac);
+                    cholesky(&mut self.lfac, &mut self.backup, m, false, stack)?;
                 }
-                {
-                    let bm = MatRef::from_column_major_slice(&self.bmat[..m * kp], m, kp);
-                    let mm = MatMut::from_column_major_slice_mut(&mut self.lfac[..m * m], m, m);
-                    tri_matmul::matmul(
-                        mm,
-                        BlockStructure::TriangularLower,
-                        Accum::Add,
-                        bm,
-                        BlockStructure::Rectangular,
-                        bm.transpose(),
-                        BlockStructure::Rectangular,
-                        1.0,
-                        Par::Seq,
-                    );
-                }
-                cholesky(&mut self.lfac, &mut self.backup, m, false, stack)?;
                 let mut singular = false;
                 if k0 > 0 {
                     resize(&mut self.cmat, m * k0);

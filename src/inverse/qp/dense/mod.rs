@@ -96,7 +96,11 @@
 //!   formed. The free set is split into `F₊` (`dᵢ + Eᵢ > 10⁻⁸ ‖aᵢ‖²`) and `F₀`
 //!   (tiny or zero diagonal). With `D₊` the diagonal on `F₊` and
 //!   `B = A₊ D₊^{-1/2}`, the `m × m` matrix `M = I + B Bᵀ = L Lᵀ` is factored
-//!   (`m²|F₊|/2` flops); if `F₀` is non-empty, so is the Schur complement
+//!   (`m²|F₊|/2` flops to form it at a solve's first face; at the next
+//!   faces it is updated by the `k` variables that joined or left `F₊`,
+//!   `m²k/2` flops, module `capacitance`: on the tongue's 1574 fibres the
+//!   face factorisations 0.27 → 0.18 ms per step); if `F₀` is non-empty,
+//!   so is the Schur complement
 //!   `S₀ = A₀ᵀ M⁻¹ A₀ + D₀ = CᵀC + D₀`, `C = L⁻¹A₀` (`m |F₀|²/2 + |F₀|³/3`).
 //!   The solve uses `w = A y = M⁻¹(A₊D₊⁻¹r₊ + A₀y₀)`,
 //!   `y₊ = D₊⁻¹(r₊ − A₊ᵀw)` and `S₀ y₀ = r₀ − A₀ᵀM⁻¹A₊D₊⁻¹r₊`: plain Woodbury
@@ -124,8 +128,10 @@
 
 // The stages of the algorithm: 2–3 in `active_set`, 4 in `interior`, 5 in
 // `crossover`; their shared state and its evaluations (gradient, objective,
-// KKT error) in `workspace`; the face factorisations in `linalg`.
+// KKT error) in `workspace`; the face factorisations in `linalg`, with the
+// capacitance matrix of Woodbury mode kept between faces in `capacitance`.
 mod active_set;
+mod capacitance;
 mod crossover;
 mod interior;
 mod linalg;

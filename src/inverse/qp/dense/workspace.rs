@@ -7,6 +7,7 @@ use faer::dyn_stack::MemBuffer;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 
+use super::capacitance::Capacitance;
 use super::interior::Ipm;
 use crate::inverse::qp::problem::{
     inf_norm, max_abs, max_width, projected_gradient, sanitize_into_box, scaled_violation,
@@ -86,6 +87,8 @@ pub(super) struct Work {
     /// Trial step of the crossover and a scratch vector (length `n`).
     pub(super) step: Vec<f64>,
     pub(super) dir: Vec<f64>,
+    /// `M` of Woodbury mode, kept between face solves.
+    pub(super) capacitance: Capacitance,
     /// Interior-point variables and directions.
     pub(super) ipm: Ipm,
     /// Set while the interior-point method runs.
@@ -142,6 +145,7 @@ impl Work {
         self.n = n;
         let mode = if n <= m { Mode::Gram } else { Mode::Woodbury };
         self.mode = Some(mode);
+        self.capacitance.invalidate();
 
         resize(&mut self.a, m * n);
         for j in 0..n {
