@@ -135,15 +135,31 @@ mod tests {
     use super::*;
     use crate::inverse::qp::test_support::Rng;
 
-    /// `B` over `plus` (columns `aᵢ / √dfacᵢ`).
-    fn b_over(a: &[f64], dfac: &[f64], m: usize, plus: &[usize]) -> Vec<f64> {
-        plus.iter()
+    /// [`Capacitance::form`] for `plus`, with `B` over it (columns
+    /// `aᵢ / √dfacᵢ`).
+    fn form(
+        c: &mut Capacitance,
+        (a, dfac, m): (&[f64], &[f64], usize),
+        plus: &[usize],
+        keep: bool,
+        out: &mut Vec<f64>,
+    ) -> bool {
+        let bmat: Vec<f64> = plus
+            .iter()
             .flat_map(|&i| {
                 a[i * m..(i + 1) * m]
                     .iter()
                     .map(move |v| v / dfac[i].sqrt())
             })
-            .collect()
+            .collect();
+        let p = Plus {
+            a,
+            dfac,
+            m,
+            plus,
+            bmat: &bmat,
+        };
+        c.form(&p, keep, out)
     }
 
     #[test]
@@ -168,17 +184,10 @@ mod tests {
             if step % 3 == 0 {
                 plus.retain(|&i| i != (step * 5 + 1) % n);
             }
-            let bmat = b_over(&a, &dfac, m, &plus);
-            let p = Plus {
-                a: &a,
-                dfac: &dfac,
-                m,
-                plus: &plus,
-                bmat: &bmat,
-            };
-            updates += usize::from(kept.form(&p, true, &mut out));
+            let problem = (&a[..], &dfac[..], m);
+            updates += usize::from(form(&mut kept, problem, &plus, true, &mut out));
             fresh.invalidate();
-            assert!(!fresh.form(&p, true, &mut want));
+            assert!(!form(&mut fresh, problem, &plus, true, &mut want));
             for c in 0..m {
                 for r in 0..m {
                     let (got, exp) = (out[r + c * m], want[r + c * m]);
@@ -199,28 +208,24 @@ mod tests {
     #[test]
     fn an_unkept_or_invalidated_matrix_is_formed_afresh() {
         let (m, n) = (2, 3);
-        let a = vec![1.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+        let a = [1.0, 0.0, 0.0, 1.0, 1.0, 1.0];
         let dfac = vec![1.0; n];
         let mut c = Capacitance::default();
         let mut out = Vec::new();
         let plus = [0, 1, 2];
-        let bmat = b_over(&a, &dfac, m, &plus);
-        let p = Plus {
-            a: &a,
-            dfac: &dfac,
-            m,
-            plus: &plus,
-            bmat: &bmat,
-        };
-        assert!(!c.form(&p, false, &mut out));
-        assert!(!c.form(&p, true, &mut out), "not kept by the unkept form");
+        let problem = (&a[..], &dfac[..], m);
+        assert!(!form(&mut c, problem, &plus, false, &mut out));
+        assert!(
+            !form(&mut c, problem, &plus, true, &mut out),
+            "not kept by the unkept form"
+        );
         // M = I + e₁e₁ᵀ + e₂e₂ᵀ + (1,1)(1,1)ᵀ, lower triangle
         assert_eq!(out, vec![3.0, 1.0, 0.0, 3.0]);
         assert!(
-            c.form(&p, true, &mut out),
+            form(&mut c, problem, &plus, true, &mut out),
             "nothing changed: an (empty) update"
         );
         c.invalidate();
-        assert!(!c.form(&p, true, &mut out));
+        assert!(!form(&mut c, problem, &plus, true, &mut out));
     }
 }
