@@ -13,16 +13,22 @@
 //! triangular matrix product over the changed columns signed.
 //!
 //! `M ≥ I`, so the subtraction cannot make it indefinite in exact
-//! arithmetic; in floating point it leaves an error of about
-//! `ε Σ |bᵢ|²` over the removed columns, and the split of `F₊` bounds
-//! `|bᵢ|²` by ≈ 10⁸ (see the parent module), so the error stays far below
-//! the `I` it is added to; the face solve's refinement steps absorb it.
+//! arithmetic; in floating point each update leaves an error of about
+//! `ε Σ |bᵢ|²` over the changed columns, and the split of `F₊` bounds
+//! `|bᵢ|²` by ≈ 10⁸ (see the parent module). After [`MAX_UPDATES`] updates
+//! `M` is formed afresh, so the error stays below ~10⁻⁶, far below the `I`
+//! it is added to, and the face solve's refinement steps absorb it.
 //! Should the factorisation of an updated `M` fail all the same, the caller
 //! forms it afresh. `M` is only kept while `dfac` is fixed (PDAS and the
 //! crossover, not the interior-point method) and never across solves.
 
 use faer::linalg::matmul::triangular::{self as tri_matmul, BlockStructure};
 use faer::{Accum, MatMut, MatRef, Par};
+
+/// Updates of a kept `M` before it is formed afresh: 16. PDAS needs 1–3
+/// faces a solve, so this only bounds the rounding the updates accumulate
+/// in the crossover's long runs of one-variable changes (module doc).
+const MAX_UPDATES: usize = 16;
 
 /// `M` for the variables in `member`, and the scratch of its updates.
 #[derive(Default)]
@@ -34,6 +40,8 @@ pub(super) struct Capacitance {
     member: Vec<bool>,
     /// Whether `mat` and `member` describe the current problem and `dfac`.
     valid: bool,
+    /// Updates since `mat` was formed.
+    updates: usize,
     /// Membership of the requested `F₊` (scratch, swapped into `member`).
     next: Vec<bool>,
     /// The changed columns `± bᵢ` (sign: + joined, − left) and `bᵢ`.
@@ -59,13 +67,21 @@ impl Capacitance {
 
     /// Writes `M` for `p.plus` into `out` (`m × m`, column-major, strict
     /// upper triangle zero): updated from the kept `M` when that changes
-    /// fewer columns than forming it, else formed from `p.bmat`. With
+    /// fewer columns than forming it and fewer than [`MAX_UPDATES`] updates
+    /// were made since it was formed, else formed from `p.bmat`. With
     /// `keep` false (the interior-point method, whose `dfac` changes every
     /// iteration) it is formed and not kept. Returns whether it was updated.
     pub(super) fn form(&mut self, p: &Plus<'_>, keep: bool, out: &mut Vec<f64>) -> bool {
         let (m, n) = (p.m, p.dfac.len());
-        let updated = keep && self.valid && self.member.len() == n && self.update(p);
-        if !updated {
+        let updated = keep
+            && self.valid
+            && self.updates < MAX_UPDATES
+            && self.member.len() == n
+            && self.update(p);
+        if updated {
+            self.updates += 1;
+        } else {
+            self.updates = 0;
             self.mat.clear();
             self.mat.resize(m * m, 0.0);
             for i in 0..m {
@@ -203,6 +219,23 @@ mod tests {
             }
         }
         assert_eq!(updates, 11, "every step after the first is an update");
+    }
+
+    #[test]
+    fn a_long_run_of_updates_is_cut_by_a_fresh_form() {
+        let (m, n) = (2, 3);
+        let a = [1.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+        let dfac = vec![1.0; n];
+        let mut c = Capacitance::default();
+        let mut out = Vec::new();
+        let problem = (&a[..], &dfac[..], m);
+        let mut kinds = Vec::new();
+        for step in 0..=2 * (MAX_UPDATES + 1) {
+            let plus: &[usize] = if step % 2 == 0 { &[0, 1, 2] } else { &[0, 1] };
+            kinds.push(form(&mut c, problem, plus, true, &mut out));
+        }
+        let fresh: Vec<usize> = (0..kinds.len()).filter(|&i| !kinds[i]).collect();
+        assert_eq!(fresh, vec![0, MAX_UPDATES + 1, 2 * (MAX_UPDATES + 1)]);
     }
 
     #[test]
