@@ -13,22 +13,20 @@
 //! triangular matrix product over the changed columns signed.
 //!
 //! `M ≥ I`, so the subtraction cannot make it indefinite in exact
-//! arithmetic; in floating point each update leaves an error of about
-//! `ε Σ |bᵢ|²` over the changed columns, and the split of `F₊` bounds
-//! `|bᵢ|²` by ≈ 10⁸ (see the parent module). After [`MAX_UPDATES`] updates
-//! `M` is formed afresh, so the error stays below ~10⁻⁶, far below the `I`
-//! it is added to, and the face solve's refinement steps absorb it.
-//! Should the factorisation of an updated `M` fail all the same, the caller
-//! forms it afresh. `M` is only kept while `dfac` is fixed (PDAS and the
-//! crossover, not the interior-point method) and never across solves.
+//! arithmetic; in floating point each changed column leaves an error of
+//! about `ε |bᵢ|²`, and the split of `F₊` bounds `|bᵢ|²` by ≈ 10⁸ (see the
+//! parent module). `M` is formed afresh once the columns changed since it
+//! was formed would reach `|F₊|`: the updates' accumulated error then
+//! stays below the rounding of a freshly formed `M` (`ε |F₊|` such
+//! terms), and their accumulated cost below one forming. The face solve's
+//! refinement steps absorb both. Should the factorisation of an updated
+//! `M` fail all the same, the caller forms it afresh. `M` is only kept
+//! while `dfac` is fixed (PDAS and the crossover; the interior-point
+//! method forms it unkept and invalidates it when it ends) and never
+//! across solves.
 
 use faer::linalg::matmul::triangular::{self as tri_matmul, BlockStructure};
 use faer::{Accum, MatMut, MatRef, Par};
-
-/// Updates of a kept `M` before it is formed afresh: 16. PDAS needs 1–3
-/// faces a solve, so this only bounds the rounding the updates accumulate
-/// in the crossover's long runs of one-variable changes (module doc).
-const MAX_UPDATES: usize = 16;
 
 /// `M` for the variables in `member`, and the scratch of its updates.
 #[derive(Default)]
@@ -40,8 +38,8 @@ pub(super) struct Capacitance {
     member: Vec<bool>,
     /// Whether `mat` and `member` describe the current problem and `dfac`.
     valid: bool,
-    /// Updates since `mat` was formed.
-    updates: usize,
+    /// Columns changed by the updates since `mat` was formed.
+    changed: usize,
     /// Membership of the requested `F₊` (scratch, swapped into `member`).
     next: Vec<bool>,
     /// The changed columns `± bᵢ` (sign: + joined, − left) and `bᵢ`.
@@ -66,22 +64,15 @@ impl Capacitance {
     }
 
     /// Writes `M` for `p.plus` into `out` (`m × m`, column-major, strict
-    /// upper triangle zero): updated from the kept `M` when that changes
-    /// fewer columns than forming it and fewer than [`MAX_UPDATES`] updates
-    /// were made since it was formed, else formed from `p.bmat`. With
-    /// `keep` false (the interior-point method, whose `dfac` changes every
-    /// iteration) it is formed and not kept. Returns whether it was updated.
+    /// upper triangle zero): updated from the kept `M` while the columns
+    /// changed since it was formed stay below `|F₊|` (module doc), else
+    /// formed from `p.bmat`. With `keep` false (the interior-point method,
+    /// whose `dfac` changes every iteration) it is formed and not kept.
+    /// Returns whether it was updated.
     pub(super) fn form(&mut self, p: &Plus<'_>, keep: bool, out: &mut Vec<f64>) -> bool {
         let (m, n) = (p.m, p.dfac.len());
-        let updated = keep
-            && self.valid
-            && self.updates < MAX_UPDATES
-            && self.member.len() == n
-            && self.update(p);
-        if updated {
-            self.updates += 1;
-        } else {
-            self.updates = 0;
+        let updated = keep && self.valid && self.member.len() == n && self.update(p);
+        if !updated {
             self.mat.clear();
             self.mat.resize(m * m, 0.0);
             for i in 0..m {
@@ -95,14 +86,15 @@ impl Capacitance {
                 self.member[i] = true;
             }
             self.valid = keep;
+            self.changed = 0;
         }
         out.clear();
         out.extend_from_slice(&self.mat);
         updated
     }
 
-    /// Updates `mat` to `p.plus` if fewer columns change than `p.plus`
-    /// has; whether it did.
+    /// Updates `mat` to `p.plus` unless that would bring the columns
+    /// changed since it was formed to `|F₊|`; whether it did.
     fn update(&mut self, p: &Plus<'_>) -> bool {
         let (m, n) = (p.m, p.dfac.len());
         self.next.clear();
@@ -111,9 +103,10 @@ impl Capacitance {
             self.next[i] = true;
         }
         let changed = (0..n).filter(|&i| self.member[i] != self.next[i]).count();
-        if changed >= p.plus.len() {
+        if self.changed + changed >= p.plus.len() {
             return false;
         }
+        self.changed += changed;
         self.signed.clear();
         self.plain.clear();
         for i in (0..n).filter(|&i| self.member[i] != self.next[i]) {
@@ -222,20 +215,30 @@ mod tests {
     }
 
     #[test]
-    fn a_long_run_of_updates_is_cut_by_a_fresh_form() {
-        let (m, n) = (2, 3);
-        let a = [1.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+    fn updates_stop_before_their_changed_columns_reach_the_free_set() {
+        let mut rng = Rng::new(4);
+        let (m, n) = (3, 50);
+        let a: Vec<f64> = (0..m * n).map(|_| rng.normal()).collect();
         let dfac = vec![1.0; n];
+        let problem = (&a[..], &dfac[..], m);
         let mut c = Capacitance::default();
         let mut out = Vec::new();
-        let problem = (&a[..], &dfac[..], m);
-        let mut kinds = Vec::new();
-        for step in 0..=2 * (MAX_UPDATES + 1) {
-            let plus: &[usize] = if step % 2 == 0 { &[0, 1, 2] } else { &[0, 1] };
-            kinds.push(form(&mut c, problem, plus, true, &mut out));
+        // 20 variables in F₊, one swapped for an outsider per step: two
+        // changed columns an update, so every tenth form is fresh; the
+        // repeated set in between changes nothing and costs no budget
+        let mut plus: Vec<usize> = (0..20).collect();
+        let mut fresh = Vec::new();
+        for step in 0..30 {
+            plus[step % 20] = 20 + step;
+            if !form(&mut c, problem, &plus, true, &mut out) {
+                fresh.push(step);
+            }
+            assert!(
+                form(&mut c, problem, &plus, true, &mut out),
+                "unchanged set"
+            );
         }
-        let fresh: Vec<usize> = (0..kinds.len()).filter(|&i| !kinds[i]).collect();
-        assert_eq!(fresh, vec![0, MAX_UPDATES + 1, 2 * (MAX_UPDATES + 1)]);
+        assert_eq!(fresh, vec![0, 10, 20]);
     }
 
     #[test]
@@ -247,7 +250,7 @@ mod tests {
         let mut out = Vec::new();
         let plus = [0, 1, 2];
         let problem = (&a[..], &dfac[..], m);
-        assert!(!form(&mut c, problem, &plus, false, &mut out));
+        form(&mut c, problem, &plus, false, &mut out);
         assert!(
             !form(&mut c, problem, &plus, true, &mut out),
             "not kept by the unkept form"

@@ -71,12 +71,13 @@ impl Work {
     /// The interior-point fallback from `self.x`: returns whether it
     /// converged to [`IPM_TOL`], and the iteration count. Leaves the
     /// multipliers in `self.ipm` for the crossover and the factorisation
-    /// diagonal reset to `d`.
+    /// diagonal reset to `d` (with no capacitance matrix kept for it).
     pub(super) fn interior_point(&mut self, max_iter: usize) -> (bool, usize) {
         self.in_ipm = true;
         let result = self.ipm_iterations(max_iter);
         self.in_ipm = false;
         self.dfac.clone_from(&self.d);
+        self.capacitance.invalidate();
         result
     }
 

@@ -97,9 +97,11 @@
 //!   (tiny or zero diagonal). With `D₊` the diagonal on `F₊` and
 //!   `B = A₊ D₊^{-1/2}`, the `m × m` matrix `M = I + B Bᵀ = L Lᵀ` is factored
 //!   (`m²|F₊|/2` flops to form it at a solve's first face; at the next
-//!   faces it is updated by the `k` variables that joined or left `F₊`,
-//!   `m²k/2` flops, module `capacitance`: on the tongue's 1574 fibres the
-//!   face factorisations 0.27 → 0.18 ms per step); if `F₀` is non-empty,
+//!   faces of PDAS and the crossover, not in the interior-point method, it
+//!   is updated by the `k` variables that joined or left `F₊`, `m²k/2`
+//!   flops, until the columns changed since it was formed would reach
+//!   `|F₊|`, module `capacitance`: on the tongue's 1574 fibres the face
+//!   factorisations 0.27 → 0.18 ms per step); if `F₀` is non-empty,
 //!   so is the Schur complement
 //!   `S₀ = A₀ᵀ M⁻¹ A₀ + D₀ = CᵀC + D₀`, `C = L⁻¹A₀` (`m |F₀|²/2 + |F₀|³/3`).
 //!   The solve uses `w = A y = M⁻¹(A₊D₊⁻¹r₊ + A₀y₀)`,

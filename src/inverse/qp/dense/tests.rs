@@ -66,7 +66,8 @@ fn diagonal_problem_matches_analytic_solution() {
 /// needed several exchanges per controller step (4.7 per solve for the
 /// tentacle's 276 fibres). Starting on the bounds the warm start lies on
 /// keeps a slowly drifting problem with correlated columns (fibres of 21
-/// muscles) at 1.5 iterations per step; the prediction needed 3.6.
+/// muscles) at 1.5 iterations per step; the prediction needed 3.6
+/// (measured with it before it was removed).
 #[test]
 fn drifting_correlated_problem_stays_at_few_iterations_from_the_warm_bounds() {
     let mut rng = Rng::new(5);
