@@ -30,9 +30,11 @@
 //! assembled (the [`ProjectionBasis`] of the state, so that a restored
 //! state reassembles the same S and replays bit-identically). S changes
 //! by about twice G's relative change over those steps, so each
-//! iteration gains fewer orders: measured on the tongue /r/, 1.98
-//! iterations per projection with a fresh S every step, about 3 with S
-//! reused, and the projection 1.12–1.19 → 0.56–0.86 ms per step. A
+//! iteration gains fewer orders (measured on the tongue /r/, median
+//! largest error per iteration: 6e-4 → 4e-8 with a fresh S, 6e-4 → 9e-6
+//! → 2e-7 → 9e-9 with a reused one); with the earlier tolerance of 1e-8,
+//! 1.98 iterations per projection with a fresh S every step, about 3
+//! with S reused, and the projection 1.12–1.19 → 0.56–0.86 ms per step. A
 //! projection that does not reach the tolerance with a reused S goes on
 //! with a fresh one (on the /r/, in its fastest motion: S then serves one
 //! to three projections instead of four).
@@ -47,11 +49,17 @@ use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
 use faer::MatMut;
 use nalgebra::Vector3;
 
-/// Relative element volume error below which no projection is done: 1e-8,
-/// four orders below the 1e-4 conservation target.
-pub const TOLERANCE: f64 = 1e-8;
-/// Largest number of projection iterations per step (per S); with a
-/// fresh S two suffice at h = 10 ms, with a reused one three, the rest is
+/// Relative element volume error below which no projection is done (and
+/// at which it stops): 1e-6, two orders below the 1e-4 conservation
+/// target. Every projection measures g against the rest volumes, so the
+/// errors left do not add up over steps. Measured on the tongue /r/ (100
+/// steps) against the earlier 1e-8: 218 instead of 348 volume passes with
+/// the reused S, 180 instead of 312 with a fresh step matrix, the
+/// projection about 0.3 ms per step cheaper (0.93–1.02 → 0.65–0.67 ms
+/// with `matrix_reuse` = 4, on a slow spell).
+pub const TOLERANCE: f64 = 1e-6;
+/// Largest number of projection iterations per step (per S); at h = 10
+/// ms a fresh S needs one or two, a reused one two or three, the rest is
 /// a safeguard.
 pub const MAX_ITERATIONS: usize = 4;
 /// Projections one assembled and factorised S serves: 4 (measured on the

@@ -224,11 +224,15 @@ fn two_assembly_threads_replay_bit_identically_on_the_tongue() {
         (sim.state.q.clone(), sim.state.activation.clone())
     };
     let mut sim = new_sim();
-    run(&mut sim, 14);
+    // saved past the first steps, with S serving its second projection
+    // or later
+    let age = |sim: &Simulation| sim.state.projection.as_ref().map_or(0, |b| b.age);
+    run(&mut sim, 10);
+    while age(&sim) < 2 && sim.state.steps < 40 {
+        run(&mut sim, 1);
+    }
     let saved = sim.snapshot();
-    // saved with S serving its second projection (measured: ages 1 2 3 4
-    // from step 12 on)
-    assert!(saved.state.projection.as_ref().is_some_and(|b| b.age > 1));
+    assert!(age(&sim) > 1, "S never reused in 40 steps");
     let first = run(&mut sim, 3);
     sim.restore(&saved).unwrap();
     assert_eq!(
