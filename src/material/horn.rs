@@ -27,6 +27,16 @@
 //! (alone, in a loop); within the corotated hex element with stiffness
 //! (its 8 Gauss points one batch) the element goes from 2.43 to 2.20 µs
 //! (best of 8 interleaved runs), and the tentacle's assembly by 8–10 %.
+//!
+//! Each stage (Horn's matrix, the Newton steps, the eigenvector) is one
+//! loop over the lanes, with the lanes' data in arrays, branch-free
+//! within a Newton step (a settled lane keeps its root), and compiled for
+//! the widest instruction set the processor has (`pulp` dispatch); the
+//! eigenvector takes its column from the four diagonal and six
+//! off-diagonal cofactors of the symmetric `adj(B − λ I)`, so no lane
+//! branches on which minors to evaluate. Measured (callgrind, the
+//! tentacle's forward step): about 700 → 510 instructions a rotation, the
+//! corotated hex element with stiffness 17.7k → 16.2k instructions.
 
 use super::Mat3;
 use std::array;
@@ -57,170 +67,216 @@ pub fn nearest_rotation(f: &Mat3) -> Option<Mat3> {
     r
 }
 
-/// [`nearest_rotation`] of `L` matrices, the same bits, with their Newton
-/// iterations interleaved (module docs).
+/// [`nearest_rotation`] of `L` matrices, the same bits, each stage done
+/// for all lanes at once (module docs).
 pub fn nearest_rotations<const L: usize>(f: [&Mat3; L]) -> [Option<Mat3>; L] {
-    let horn = f.map(Horn::new);
-    let roots = largest_roots(&horn);
-    array::from_fn(|l| roots[l].and_then(|lambda| horn[l].rotation(lambda)))
+    pulp::Arch::new().dispatch(Batch(f))
 }
 
-/// Horn's matrix `B` of one `F` and the coefficients of its characteristic
-/// polynomial.
-struct Horn {
-    /// the diagonal `b_ii`, quaternion order (w, x, y, z)
-    diagonal: [f64; 4],
+/// The matrices of one [`nearest_rotations`] call, for `pulp` dispatch.
+struct Batch<'a, const L: usize>([&'a Mat3; L]);
+
+impl<const L: usize> pulp::WithSimd for Batch<'_, L> {
+    type Output = [Option<Mat3>; L];
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
+        let horn = Horn::new(self.0);
+        let roots = horn.largest_roots();
+        horn.rotations(&roots)
+    }
+}
+
+/// Horn's matrices `B` of `L` matrices `F` and the coefficients of their
+/// characteristic polynomials, one array entry per lane (so that each
+/// stage is one loop over the lanes, which the compiler vectorises).
+struct Horn<const L: usize> {
+    /// the diagonals `b_ii`, quaternion order (w, x, y, z)
+    diagonal: [[f64; L]; 4],
     /// `b01, b02, b03, b12, b13, b23`
-    off: [f64; 6],
+    off: [[f64; L]; 6],
     /// `‖F‖²` and `‖F‖`
-    n2: f64,
-    norm: f64,
+    n2: [f64; L],
+    norm: [f64; L],
     /// `p(λ) = λ⁴ + k2 λ² + k1 λ + k0`
-    k: [f64; 3],
-    /// whether `‖F‖²` is finite and positive
-    valid: bool,
+    k: [[f64; L]; 3],
 }
 
-impl Horn {
-    fn new(f: &Mat3) -> Horn {
-        let m = |i: usize, j: usize| f[(i, j)];
+impl<const L: usize> Horn<L> {
+    #[inline(always)]
+    fn new(f: [&Mat3; L]) -> Self {
+        // m[3j + i][l] = F_l[(i, j)]
+        let m: [[f64; L]; 9] = array::from_fn(|e| array::from_fn(|l| f[l][(e % 3, e / 3)]));
+        let at = |i: usize, j: usize| &m[3 * j + i];
+        let lanes = |g: &dyn Fn(usize) -> f64| -> [f64; L] { array::from_fn(g) };
+        let (f00, f11, f22) = (at(0, 0), at(1, 1), at(2, 2));
         let diagonal = [
-            m(0, 0) + m(1, 1) + m(2, 2),
-            m(0, 0) - m(1, 1) - m(2, 2),
-            m(1, 1) - m(0, 0) - m(2, 2),
-            m(2, 2) - m(0, 0) - m(1, 1),
+            lanes(&|l| f00[l] + f11[l] + f22[l]),
+            lanes(&|l| f00[l] - f11[l] - f22[l]),
+            lanes(&|l| f11[l] - f00[l] - f22[l]),
+            lanes(&|l| f22[l] - f00[l] - f11[l]),
         ];
+        let diff =
+            |a: (usize, usize), b: (usize, usize)| lanes(&|l| at(a.0, a.1)[l] - at(b.0, b.1)[l]);
+        let sum =
+            |a: (usize, usize), b: (usize, usize)| lanes(&|l| at(a.0, a.1)[l] + at(b.0, b.1)[l]);
         let off = [
-            m(2, 1) - m(1, 2),
-            m(0, 2) - m(2, 0),
-            m(1, 0) - m(0, 1),
-            m(0, 1) + m(1, 0),
-            m(0, 2) + m(2, 0),
-            m(1, 2) + m(2, 1),
+            diff((2, 1), (1, 2)),
+            diff((0, 2), (2, 0)),
+            diff((1, 0), (0, 1)),
+            sum((0, 1), (1, 0)),
+            sum((0, 2), (2, 0)),
+            sum((1, 2), (2, 1)),
         ];
-        let n2 = f.norm_squared();
-        let (c0, c1, c2) = (f.column(0), f.column(1), f.column(2));
-        let cof2 = c1.cross(&c2).norm_squared()
-            + c2.cross(&c0).norm_squared()
-            + c0.cross(&c1).norm_squared();
+        // per lane: ‖F‖², ‖cof F‖² (the columns' cross products) and det F
+        let mut n2 = [0.0; L];
+        let mut cof2 = [0.0; L];
+        let mut det = [0.0; L];
+        for l in 0..L {
+            let c = |j: usize| [m[3 * j][l], m[3 * j + 1][l], m[3 * j + 2][l]];
+            let (c0, c1, c2) = (c(0), c(1), c(2));
+            n2[l] = dot(c0, c0) + dot(c1, c1) + dot(c2, c2);
+            let (x12, x20, x01) = (cross(c1, c2), cross(c2, c0), cross(c0, c1));
+            cof2[l] = dot(x12, x12) + dot(x20, x20) + dot(x01, x01);
+            det[l] = dot(c0, x12);
+        }
         Horn {
             diagonal,
             off,
+            norm: lanes(&|l| n2[l].sqrt()),
+            k: [
+                lanes(&|l| -2.0 * n2[l]),
+                lanes(&|l| -8.0 * det[l]),
+                lanes(&|l| n2[l] * n2[l] - 4.0 * cof2[l]),
+            ],
             n2,
-            norm: n2.sqrt(),
-            k: [-2.0 * n2, -8.0 * f.determinant(), n2 * n2 - 4.0 * cof2],
-            valid: n2.is_finite() && n2 > 0.0,
         }
     }
 
-    /// `R` from the largest root `lambda` (module docs), or `None` if the
-    /// eigenvalue is (nearly) multiple or `R` comes out non-finite.
-    fn rotation(&self, lambda: f64) -> Option<Mat3> {
-        let [b00, b11, b22, b33] = self.diagonal;
-        let [b01, b02, b03, b12, b13, b23] = self.off;
-        // A = B − λ I; its diagonal cofactors are c q_i².
-        let (a00, a11, a22, a33) = (b00 - lambda, b11 - lambda, b22 - lambda, b33 - lambda);
-        let d = [
-            det3([a11, b12, b13], [b12, a22, b23], [b13, b23, a33]),
-            det3([a00, b02, b03], [b02, a22, b23], [b03, b23, a33]),
-            det3([a00, b01, b03], [b01, a11, b13], [b03, b13, a33]),
-            det3([a00, b01, b02], [b01, a11, b12], [b02, b12, a22]),
-        ];
-        let mut k = 0;
-        for i in 1..4 {
-            if d[i].abs() > d[k].abs() {
-                k = i;
+    /// The largest root of each lane's polynomial by Newton's method from
+    /// `√3 ‖F‖`, the lanes stepped together; `None` for a lane whose `‖F‖²`
+    /// is not finite and positive, a non-finite step or no convergence in
+    /// [`MAX_NEWTON`] iterations.
+    #[inline(always)]
+    fn largest_roots(&self) -> [Option<f64>; L] {
+        let mut lambda: [f64; L] = array::from_fn(|l| (3.0 * self.n2[l]).sqrt());
+        // per lane: still iterating, and whether it settled
+        let mut running: [bool; L] = array::from_fn(|l| self.n2[l].is_finite() && self.n2[l] > 0.0);
+        let mut settled = [false; L];
+        let [k2, k1, k0] = &self.k;
+        for _ in 0..MAX_NEWTON {
+            if !running.contains(&true) {
+                break;
+            }
+            for l in 0..L {
+                let x = lambda[l];
+                let l2 = x * x;
+                let p = (l2 + k2[l]) * l2 + k1[l] * x + k0[l];
+                let dp = (4.0 * l2 + 2.0 * k2[l]) * x + k1[l];
+                let ddp = 12.0 * l2 + 2.0 * k2[l];
+                let step = p / dp;
+                let finite = step.is_finite();
+                // error left after the step ≈ (p''/2p') step² (quadratic convergence)
+                let eps = f64::EPSILON * self.norm[l];
+                let done = (ddp / dp * step * step).abs() <= eps || step.abs() <= eps;
+                let go = running[l] && finite;
+                lambda[l] = if go { x - step } else { x };
+                settled[l] |= go && done;
+                running[l] = go && !done;
             }
         }
-        if d[k].is_nan() || d[k].abs() <= HORN_GAP_FLOOR * self.n2 * self.norm {
-            return None;
+        array::from_fn(|l| settled[l].then_some(lambda[l]))
+    }
+
+    /// Each lane's `R` from its largest root (module docs), or `None` where
+    /// there is no root, the eigenvalue is (nearly) multiple or `R` comes
+    /// out non-finite.
+    #[inline(always)]
+    fn rotations(&self, roots: &[Option<f64>; L]) -> [Option<Mat3>; L] {
+        let [b00, b11, b22, b33] = &self.diagonal;
+        let [b01, b02, b03, b12, b13, b23] = &self.off;
+        let mut q = [[0.0; L]; 4];
+        let mut defined = [false; L];
+        for l in 0..L {
+            let lambda = roots[l].unwrap_or(0.0);
+            let (b01, b02, b03, b12, b13, b23) = (b01[l], b02[l], b03[l], b12[l], b13[l], b23[l]);
+            // A = B − λ I; its diagonal cofactors are c q_i², its
+            // off-diagonal ones c q_i q_j (adj(A) = c q qᵀ, symmetric)
+            let (a00, a11, a22, a33) = (
+                b00[l] - lambda,
+                b11[l] - lambda,
+                b22[l] - lambda,
+                b33[l] - lambda,
+            );
+            let d = [
+                det3([a11, b12, b13], [b12, a22, b23], [b13, b23, a33]),
+                det3([a00, b02, b03], [b02, a22, b23], [b03, b23, a33]),
+                det3([a00, b01, b03], [b01, a11, b13], [b03, b13, a33]),
+                det3([a00, b01, b02], [b01, a11, b12], [b02, b12, a22]),
+            ];
+            let c10 = -det3([b01, b12, b13], [b02, a22, b23], [b03, b23, a33]);
+            let c20 = det3([b01, a11, b13], [b02, b12, b23], [b03, b13, a33]);
+            let c30 = -det3([b01, a11, b12], [b02, b12, a22], [b03, b13, b23]);
+            let c21 = -det3([a00, b01, b03], [b02, b12, b23], [b03, b13, a33]);
+            let c31 = det3([a00, b01, b02], [b02, b12, a22], [b03, b13, b23]);
+            let c32 = -det3([a00, b01, b02], [b01, a11, b12], [b03, b13, b23]);
+            // the column (= row) k of adj(A) with the largest diagonal entry
+            let mut k = 0;
+            let mut dk = d[0];
+            for (i, &di) in d.iter().enumerate().skip(1) {
+                if di.abs() > dk.abs() {
+                    (k, dk) = (i, di);
+                }
+            }
+            let pick = |t: [f64; 4]| match k {
+                0 => t[0],
+                1 => t[1],
+                2 => t[2],
+                _ => t[3],
+            };
+            q[0][l] = pick([d[0], c10, c20, c30]);
+            q[1][l] = pick([c10, d[1], c21, c31]);
+            q[2][l] = pick([c20, c21, d[2], c32]);
+            q[3][l] = pick([c30, c31, c32, d[3]]);
+            defined[l] = roots[l].is_some()
+                && !dk.is_nan()
+                && dk.abs() > HORN_GAP_FLOOR * self.n2[l] * self.norm[l];
         }
-        // Column k of adj(A): entry i is (−1)^(i+k) det(A without row k, column i).
-        let q = match k {
-            0 => [
-                d[0],
-                -det3([b01, b12, b13], [b02, a22, b23], [b03, b23, a33]),
-                det3([b01, a11, b13], [b02, b12, b23], [b03, b13, a33]),
-                -det3([b01, a11, b12], [b02, b12, a22], [b03, b13, b23]),
-            ],
-            1 => [
-                -det3([b01, b02, b03], [b12, a22, b23], [b13, b23, a33]),
-                d[1],
-                -det3([a00, b01, b03], [b02, b12, b23], [b03, b13, a33]),
-                det3([a00, b01, b02], [b02, b12, a22], [b03, b13, b23]),
-            ],
-            2 => [
-                det3([b01, b02, b03], [a11, b12, b13], [b13, b23, a33]),
-                -det3([a00, b02, b03], [b01, b12, b13], [b03, b23, a33]),
-                d[2],
-                -det3([a00, b01, b02], [b01, a11, b12], [b03, b13, b23]),
-            ],
-            _ => [
-                -det3([b01, b02, b03], [a11, b12, b13], [b12, a22, b23]),
-                det3([a00, b02, b03], [b01, b12, b13], [b02, a22, b23]),
-                -det3([a00, b01, b03], [b01, a11, b13], [b02, b12, b23]),
-                d[3],
-            ],
-        };
-        // R(q / |q|) = I + 2 w [v]× + 2 [v]×², v = (x, y, z)
-        let s = 2.0 / (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-        let [w, x, y, z] = q;
-        let (xx, yy, zz) = (s * x * x, s * y * y, s * z * z);
-        let (xy, xz, yz) = (s * x * y, s * x * z, s * y * z);
-        let (wx, wy, wz) = (s * w * x, s * w * y, s * w * z);
-        let r = Mat3::new(
-            1.0 - (yy + zz),
-            xy - wz,
-            xz + wy,
-            xy + wz,
-            1.0 - (xx + zz),
-            yz - wx,
-            xz - wy,
-            yz + wx,
-            1.0 - (xx + yy),
-        );
-        r.iter().all(|v| v.is_finite()).then_some(r)
+        array::from_fn(|l| {
+            // R(q / |q|) = I + 2 w [v]× + 2 [v]×², v = (x, y, z)
+            let [w, x, y, z] = [q[0][l], q[1][l], q[2][l], q[3][l]];
+            let s = 2.0 / (w * w + x * x + y * y + z * z);
+            let (xx, yy, zz) = (s * x * x, s * y * y, s * z * z);
+            let (xy, xz, yz) = (s * x * y, s * x * z, s * y * z);
+            let (wx, wy, wz) = (s * w * x, s * w * y, s * w * z);
+            let r = Mat3::new(
+                1.0 - (yy + zz),
+                xy - wz,
+                xz + wy,
+                xy + wz,
+                1.0 - (xx + zz),
+                yz - wx,
+                xz - wy,
+                yz + wx,
+                1.0 - (xx + yy),
+            );
+            (defined[l] && r.iter().all(|v| v.is_finite())).then_some(r)
+        })
     }
 }
 
-/// The largest root of each lane's polynomial by Newton's method from
-/// `√3 ‖F‖`, the lanes stepped together; `None` for an invalid lane, a
-/// non-finite step or no convergence in [`MAX_NEWTON`] iterations.
-fn largest_roots<const L: usize>(horn: &[Horn; L]) -> [Option<f64>; L] {
-    let mut lambda: [f64; L] = array::from_fn(|l| (3.0 * horn[l].n2).sqrt());
-    // per lane: still iterating, and whether it settled
-    let mut running: [bool; L] = array::from_fn(|l| horn[l].valid);
-    let mut settled = [false; L];
-    for _ in 0..MAX_NEWTON {
-        if !running.contains(&true) {
-            break;
-        }
-        for l in 0..L {
-            if !running[l] {
-                continue;
-            }
-            let ([k2, k1, k0], norm) = (horn[l].k, horn[l].norm);
-            let x = lambda[l];
-            let l2 = x * x;
-            let p = (l2 + k2) * l2 + k1 * x + k0;
-            let dp = (4.0 * l2 + 2.0 * k2) * x + k1;
-            let ddp = 12.0 * l2 + 2.0 * k2;
-            let step = p / dp;
-            if !step.is_finite() {
-                running[l] = false;
-                continue;
-            }
-            lambda[l] = x - step;
-            // error left after the step ≈ (p''/2p') step² (quadratic convergence)
-            if (ddp / dp * step * step).abs() <= f64::EPSILON * norm
-                || step.abs() <= f64::EPSILON * norm
-            {
-                running[l] = false;
-                settled[l] = true;
-            }
-        }
-    }
-    array::from_fn(|l| settled[l].then_some(lambda[l]))
+#[inline(always)]
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline(always)]
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 /// Determinant of the 3×3 matrix with rows `r0`, `r1`, `r2`.
