@@ -34,9 +34,10 @@
 //! the widest instruction set the processor has (`pulp` dispatch); the
 //! eigenvector takes its column from the four diagonal and six
 //! off-diagonal cofactors of the symmetric `adj(B − λ I)`, so no lane
-//! branches on which minors to evaluate. Measured (callgrind, the
-//! tentacle's forward step): about 700 → 510 instructions a rotation, the
-//! corotated hex element with stiffness 17.7k → 16.2k instructions.
+//! branches on which minors to evaluate; the lanes' flags are integers
+//! (bool arrays do not vectorise). Measured (callgrind, the tentacle's
+//! forward step): about 700 → 360 instructions a rotation, the corotated
+//! hex element with stiffness 17.7k → 14.9k instructions.
 
 use super::Mat3;
 use std::array;
@@ -108,18 +109,17 @@ impl<const L: usize> Horn<L> {
         // m[3j + i][l] = F_l[(i, j)]
         let m: [[f64; L]; 9] = array::from_fn(|e| array::from_fn(|l| f[l][(e % 3, e / 3)]));
         let at = |i: usize, j: usize| &m[3 * j + i];
-        let lanes = |g: &dyn Fn(usize) -> f64| -> [f64; L] { array::from_fn(g) };
         let (f00, f11, f22) = (at(0, 0), at(1, 1), at(2, 2));
         let diagonal = [
-            lanes(&|l| f00[l] + f11[l] + f22[l]),
-            lanes(&|l| f00[l] - f11[l] - f22[l]),
-            lanes(&|l| f11[l] - f00[l] - f22[l]),
-            lanes(&|l| f22[l] - f00[l] - f11[l]),
+            lanes(|l| f00[l] + f11[l] + f22[l]),
+            lanes(|l| f00[l] - f11[l] - f22[l]),
+            lanes(|l| f11[l] - f00[l] - f22[l]),
+            lanes(|l| f22[l] - f00[l] - f11[l]),
         ];
         let diff =
-            |a: (usize, usize), b: (usize, usize)| lanes(&|l| at(a.0, a.1)[l] - at(b.0, b.1)[l]);
+            |a: (usize, usize), b: (usize, usize)| lanes(|l| at(a.0, a.1)[l] - at(b.0, b.1)[l]);
         let sum =
-            |a: (usize, usize), b: (usize, usize)| lanes(&|l| at(a.0, a.1)[l] + at(b.0, b.1)[l]);
+            |a: (usize, usize), b: (usize, usize)| lanes(|l| at(a.0, a.1)[l] + at(b.0, b.1)[l]);
         let off = [
             diff((2, 1), (1, 2)),
             diff((0, 2), (2, 0)),
@@ -143,11 +143,11 @@ impl<const L: usize> Horn<L> {
         Horn {
             diagonal,
             off,
-            norm: lanes(&|l| n2[l].sqrt()),
+            norm: lanes(|l| n2[l].sqrt()),
             k: [
-                lanes(&|l| -2.0 * n2[l]),
-                lanes(&|l| -8.0 * det[l]),
-                lanes(&|l| n2[l] * n2[l] - 4.0 * cof2[l]),
+                lanes(|l| -2.0 * n2[l]),
+                lanes(|l| -8.0 * det[l]),
+                lanes(|l| n2[l] * n2[l] - 4.0 * cof2[l]),
             ],
             n2,
         }
@@ -159,13 +159,15 @@ impl<const L: usize> Horn<L> {
     /// [`MAX_NEWTON`] iterations.
     #[inline(always)]
     fn largest_roots(&self) -> [Option<f64>; L] {
-        let mut lambda: [f64; L] = array::from_fn(|l| (3.0 * self.n2[l]).sqrt());
-        // per lane: still iterating, and whether it settled
-        let mut running: [bool; L] = array::from_fn(|l| self.n2[l].is_finite() && self.n2[l] > 0.0);
-        let mut settled = [false; L];
+        let mut lambda: [f64; L] = lanes(|l| (3.0 * self.n2[l]).sqrt());
+        // per lane: still iterating, and whether it settled (as 0 or 1:
+        // integer lanes vectorise where bool arrays do not)
+        let mut running: [u64; L] =
+            array::from_fn(|l| u64::from(self.n2[l].is_finite() && self.n2[l] > 0.0));
+        let mut settled = [0u64; L];
         let [k2, k1, k0] = &self.k;
         for _ in 0..MAX_NEWTON {
-            if !running.contains(&true) {
+            if running.iter().fold(0, |a, &r| a | r) == 0 {
                 break;
             }
             for l in 0..L {
@@ -179,77 +181,77 @@ impl<const L: usize> Horn<L> {
                 // error left after the step ≈ (p''/2p') step² (quadratic convergence)
                 let eps = f64::EPSILON * self.norm[l];
                 let done = (ddp / dp * step * step).abs() <= eps || step.abs() <= eps;
-                let go = running[l] && finite;
-                lambda[l] = if go { x - step } else { x };
-                settled[l] |= go && done;
-                running[l] = go && !done;
+                let go = running[l] & u64::from(finite);
+                lambda[l] = if go != 0 { x - step } else { x };
+                settled[l] |= go & u64::from(done);
+                running[l] = go & u64::from(!done);
             }
         }
-        array::from_fn(|l| settled[l].then_some(lambda[l]))
+        array::from_fn(|l| (settled[l] != 0).then_some(lambda[l]))
     }
 
     /// Each lane's `R` from its largest root (module docs), or `None` where
     /// there is no root, the eigenvalue is (nearly) multiple or `R` comes
-    /// out non-finite.
+    /// out non-finite. Each stage is a loop of plain arithmetic and
+    /// selects over the lanes.
     #[inline(always)]
     fn rotations(&self, roots: &[Option<f64>; L]) -> [Option<Mat3>; L] {
         let [b00, b11, b22, b33] = &self.diagonal;
         let [b01, b02, b03, b12, b13, b23] = &self.off;
-        let mut q = [[0.0; L]; 4];
-        let mut defined = [false; L];
+        let lambda: [f64; L] = lanes(|l| roots[l].unwrap_or(0.0));
+        // A = B − λ I; adj(A) = c q qᵀ (symmetric): its diagonal cofactors
+        // d_i = c q_i², the off-diagonal ones c_ij = c q_i q_j
+        let mut d = [[0.0; L]; 4];
+        let mut c = [[0.0; L]; 6];
         for l in 0..L {
-            let lambda = roots[l].unwrap_or(0.0);
             let (b01, b02, b03, b12, b13, b23) = (b01[l], b02[l], b03[l], b12[l], b13[l], b23[l]);
-            // A = B − λ I; its diagonal cofactors are c q_i², its
-            // off-diagonal ones c q_i q_j (adj(A) = c q qᵀ, symmetric)
             let (a00, a11, a22, a33) = (
-                b00[l] - lambda,
-                b11[l] - lambda,
-                b22[l] - lambda,
-                b33[l] - lambda,
+                b00[l] - lambda[l],
+                b11[l] - lambda[l],
+                b22[l] - lambda[l],
+                b33[l] - lambda[l],
             );
-            let d = [
-                det3([a11, b12, b13], [b12, a22, b23], [b13, b23, a33]),
-                det3([a00, b02, b03], [b02, a22, b23], [b03, b23, a33]),
-                det3([a00, b01, b03], [b01, a11, b13], [b03, b13, a33]),
-                det3([a00, b01, b02], [b01, a11, b12], [b02, b12, a22]),
-            ];
-            let c10 = -det3([b01, b12, b13], [b02, a22, b23], [b03, b23, a33]);
-            let c20 = det3([b01, a11, b13], [b02, b12, b23], [b03, b13, a33]);
-            let c30 = -det3([b01, a11, b12], [b02, b12, a22], [b03, b13, b23]);
-            let c21 = -det3([a00, b01, b03], [b02, b12, b23], [b03, b13, a33]);
-            let c31 = det3([a00, b01, b02], [b02, b12, a22], [b03, b13, b23]);
-            let c32 = -det3([a00, b01, b02], [b01, a11, b12], [b03, b13, b23]);
-            // the column (= row) k of adj(A) with the largest diagonal entry
-            let mut k = 0;
-            let mut dk = d[0];
-            for (i, &di) in d.iter().enumerate().skip(1) {
-                if di.abs() > dk.abs() {
-                    (k, dk) = (i, di);
+            d[0][l] = det3([a11, b12, b13], [b12, a22, b23], [b13, b23, a33]);
+            d[1][l] = det3([a00, b02, b03], [b02, a22, b23], [b03, b23, a33]);
+            d[2][l] = det3([a00, b01, b03], [b01, a11, b13], [b03, b13, a33]);
+            d[3][l] = det3([a00, b01, b02], [b01, a11, b12], [b02, b12, a22]);
+            // c10, c20, c30, c21, c31, c32
+            c[0][l] = -det3([b01, b12, b13], [b02, a22, b23], [b03, b23, a33]);
+            c[1][l] = det3([b01, a11, b13], [b02, b12, b23], [b03, b13, a33]);
+            c[2][l] = -det3([b01, a11, b12], [b02, b12, a22], [b03, b13, b23]);
+            c[3][l] = -det3([a00, b01, b03], [b02, b12, b23], [b03, b13, a33]);
+            c[4][l] = det3([a00, b01, b02], [b02, b12, a22], [b03, b13, b23]);
+            c[5][l] = -det3([a00, b01, b02], [b01, a11, b12], [b03, b13, b23]);
+        }
+        // q: the column (= row) k of adj(A) with the largest diagonal
+        // entry d_k (the first on ties)
+        let [c10, c20, c30, c21, c31, c32] = &c;
+        let columns = [
+            [&d[0], c10, c20, c30],
+            [c10, &d[1], c21, c31],
+            [c20, c21, &d[2], c32],
+            [c30, c31, c32, &d[3]],
+        ];
+        let mut q = columns[0].map(|e| *e);
+        let mut dk = d[0];
+        for (column, dc) in columns.iter().zip(&d).skip(1) {
+            for l in 0..L {
+                let better = dc[l].abs() > dk[l].abs();
+                dk[l] = if better { dc[l] } else { dk[l] };
+                for (qi, ci) in q.iter_mut().zip(column) {
+                    qi[l] = if better { ci[l] } else { qi[l] };
                 }
             }
-            let pick = |t: [f64; 4]| match k {
-                0 => t[0],
-                1 => t[1],
-                2 => t[2],
-                _ => t[3],
-            };
-            q[0][l] = pick([d[0], c10, c20, c30]);
-            q[1][l] = pick([c10, d[1], c21, c31]);
-            q[2][l] = pick([c20, c21, d[2], c32]);
-            q[3][l] = pick([c30, c31, c32, d[3]]);
-            defined[l] = roots[l].is_some()
-                && !dk.is_nan()
-                && dk.abs() > HORN_GAP_FLOOR * self.n2[l] * self.norm[l];
         }
-        array::from_fn(|l| {
-            // R(q / |q|) = I + 2 w [v]× + 2 [v]×², v = (x, y, z)
+        // R(q / |q|) = I + 2 w [v]× + 2 [v]×², v = (x, y, z), row-major
+        let mut r = [[0.0; L]; 9];
+        for l in 0..L {
             let [w, x, y, z] = [q[0][l], q[1][l], q[2][l], q[3][l]];
             let s = 2.0 / (w * w + x * x + y * y + z * z);
             let (xx, yy, zz) = (s * x * x, s * y * y, s * z * z);
             let (xy, xz, yz) = (s * x * y, s * x * z, s * y * z);
             let (wx, wy, wz) = (s * w * x, s * w * y, s * w * z);
-            let r = Mat3::new(
+            let entries = [
                 1.0 - (yy + zz),
                 xy - wz,
                 xz + wy,
@@ -259,10 +261,25 @@ impl<const L: usize> Horn<L> {
                 xz - wy,
                 yz + wx,
                 1.0 - (xx + yy),
-            );
-            (defined[l] && r.iter().all(|v| v.is_finite())).then_some(r)
+            ];
+            for (re, e) in r.iter_mut().zip(entries) {
+                re[l] = e;
+            }
+        }
+        array::from_fn(|l| {
+            let defined = roots[l].is_some()
+                && !dk[l].is_nan()
+                && dk[l].abs() > HORN_GAP_FLOOR * self.n2[l] * self.norm[l];
+            let rl = Mat3::from_fn(|i, j| r[3 * i + j][l]);
+            (defined && rl.iter().all(|v| v.is_finite())).then_some(rl)
         })
     }
+}
+
+/// One value per lane.
+#[inline(always)]
+fn lanes<const L: usize>(value: impl Fn(usize) -> f64) -> [f64; L] {
+    array::from_fn(value)
 }
 
 #[inline(always)]
