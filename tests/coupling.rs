@@ -7,6 +7,7 @@ use hydrostat_fmu::assembly::StepParams;
 use hydrostat_fmu::frame::{Pose, Wrench};
 use hydrostat_fmu::model::tongue::{models_dir, JAW_ORIGIN};
 use hydrostat_fmu::model::{ExciterMode, Incompressibility, Model};
+use hydrostat_fmu::projection;
 use hydrostat_fmu::sim::{Mode, Simulation};
 use nalgebra::Vector3;
 use std::sync::Arc;
@@ -96,7 +97,9 @@ fn attached_nodes_follow_any_prescribed_pose_sequence() {
     }
     println!("attachment: max |x - (p + R(X - o))| = {worst:.2e} m over 40 steps");
     assert!(worst <= 1e-12, "{worst}");
-    assert!(sim.state.max_volume_error(&model) <= 1e-6);
+    // the last projection converged (with room for the rounding between its
+    // (V − V₀)/V₀ and the state's V/V₀ − 1)
+    assert!(sim.state.max_volume_error(&model) <= projection::TOLERANCE * (1.0 + 1e-6));
 }
 
 /// Settles under gravity with the frames fixed; returns the simulation.
@@ -280,7 +283,9 @@ fn an_opening_jaw_drags_the_passive_tongue_along() {
         "the tip does not follow the jaw"
     );
     assert!(d.z < 0.0);
-    assert!(sim.state.max_volume_error(&model) <= 1e-6);
+    // the last projection converged (with room for the rounding between its
+    // (V − V₀)/V₀ and the state's V/V₀ − 1)
+    assert!(sim.state.max_volume_error(&model) <= projection::TOLERANCE * (1.0 + 1e-6));
 }
 
 #[test]

@@ -25,6 +25,7 @@
 
 use hydrostat_fmu::model::tongue::{models_dir, Tongue};
 use hydrostat_fmu::model::{tentacle, ExciterMode, Model};
+use hydrostat_fmu::projection;
 use hydrostat_fmu::scenario::{run_inverse, Record, Targets, Trajectory};
 use hydrostat_fmu::sim::{Simulation, Snapshot};
 use std::sync::Arc;
@@ -179,7 +180,9 @@ fn reused_step_matrices_track_like_fresh_ones_on_the_tongue() {
         (0.05, 1e-4),
     );
     assert_tracks_as_well(&fast, &reference, 0.02);
-    assert!(fast.max_volume_error() <= 1e-6);
+    // every step's projection converged (with room for the rounding between
+    // its (V − V₀)/V₀ and the state's V/V₀ − 1)
+    assert!(fast.max_volume_error() <= projection::TOLERANCE * (1.0 + 1e-6));
 }
 
 /// The element loop on two threads against one.

@@ -62,7 +62,7 @@ const MAX_NEWTON: usize = 100;
 /// docs). Returns `None` when `F` is not finite or zero, when Newton does
 /// not settle, or when `λ` is (nearly) a multiple eigenvalue (two signed
 /// singular values summing to ~0, [`HORN_GAP_FLOOR`]), where `R` is not
-/// well defined. About 200 flops.
+/// well defined. About 300 flops.
 pub fn nearest_rotation(f: &Mat3) -> Option<Mat3> {
     let [r] = nearest_rotations([f]);
     r
@@ -267,9 +267,9 @@ impl<const L: usize> Horn<L> {
             }
         }
         array::from_fn(|l| {
-            let defined = roots[l].is_some()
-                && !dk[l].is_nan()
-                && dk[l].abs() > HORN_GAP_FLOOR * self.n2[l] * self.norm[l];
+            // (false for a NaN d_k too)
+            let defined =
+                roots[l].is_some() && dk[l].abs() > HORN_GAP_FLOOR * self.n2[l] * self.norm[l];
             let rl = Mat3::from_fn(|i, j| r[3 * i + j][l]);
             (defined && rl.iter().all(|v| v.is_finite())).then_some(rl)
         })
