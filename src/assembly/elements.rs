@@ -39,15 +39,26 @@ pub const MIN_ELEMENTS_PER_SHARE: usize = 128;
 
 /// The fixed per-element maps into the stored values.
 pub(super) struct ElementMaps {
-    /// per element: (index into the column-major local stiffness, stored
-    /// entry) for every stored entry, sorted by stored entry
-    pub stiffness: Vec<Vec<(u32, u32)>>,
+    /// per element: the stored position of each entry of its local upper
+    /// triangle in [`element::upper_entries`] order ([`SKIP`]: not stored)
+    pub stiffness: Vec<Vec<u32>>,
     /// per element, the stored positions of its 8 (or 4) × 3 G entries
     /// (empty without volume constraints)
     pub constraint: Vec<Vec<u32>>,
     /// row scale s_e of each volume constraint (kg/m², see the module doc
     /// of [`super`]; empty without volume constraints)
     pub constraint_scale: Vec<f64>,
+}
+
+impl ElementMaps {
+    /// Element `e`'s stiffness, times `scale`, into `values`.
+    fn scatter<'a>(&'a self, e: usize, values: &'a mut [f64], scale: f64) -> element::Scatter<'a> {
+        element::Scatter {
+            values,
+            positions: &self.stiffness[e],
+            scale,
+        }
+    }
 }
 
 /// What one step's element loop reads.
@@ -229,6 +240,10 @@ fn add_elements(
             k_local = DMatrix::zeros(nd, nd);
         }
         let stiffness = input.matrix.then_some(&mut k_local);
+        // a boundary element's matrix is kept: scattered once written
+        let boundary = attachment
+            .as_deref()
+            .is_some_and(|a| a.is_boundary_element(e));
         let law = &model.materials[el.material].law;
         let scaled;
         let material: &MaterialSpec = if input.stiffening[e] != 1.0 {
@@ -246,6 +261,7 @@ fn add_elements(
             &Definite(material),
             f_local,
             stiffness,
+            (input.matrix && !boundary).then(|| maps.scatter(e, sums.values, input.k_scale)),
             constrained.then_some(&mut *g),
         );
         energy += w;
@@ -258,9 +274,9 @@ fn add_elements(
         if !input.matrix {
             continue;
         }
-        let kl = k_local.as_slice();
-        for &(i, pos) in &maps.stiffness[e] {
-            sums.values[pos as usize] += input.k_scale * kl[i as usize];
+        if boundary {
+            maps.scatter(e, sums.values, input.k_scale)
+                .add_matrix(k_local.as_slice(), nd);
         }
         if constrained {
             let scale = maps.constraint_scale[e];
@@ -274,12 +290,10 @@ fn add_elements(
                 }
             }
         }
-        if let Some(attachment) = attachment.as_deref_mut() {
-            if attachment.is_boundary_element(e) {
-                k_local *= input.k_scale;
-                let gradient = constrained.then_some(&g[..]);
-                attachment.keep_element(e, &k_local, gradient);
-            }
+        if let Some(attachment) = attachment.as_deref_mut().filter(|_| boundary) {
+            k_local *= input.k_scale;
+            let gradient = constrained.then_some(&g[..]);
+            attachment.keep_element(e, &k_local, gradient);
         }
     }
     energy

@@ -33,12 +33,14 @@
 //! from the blocks kept with the matrix.
 //!
 //! Each element's and fibre's local matrix is added through a scatter map
-//! computed once (local dof pair → stored entry of the upper triangle, as
-//! a list of the stored pairs only: for elements in stored order, for
-//! fibres in local order with each entry's sign in the fibre's
-//! [B −B; −B B]), so a step never sorts, searches or branches on skipped
-//! entries. A fibre's direction at q_k is computed once, for its tangent
-//! and for its exciter's column of Λ.
+//! computed once (local dof pair → stored entry of the upper triangle: for
+//! elements, the stored position of each entry of the local upper
+//! triangle, in the order the element pass emits them, which it adds
+//! straight into the stored values ([`element::Scatter`]); for fibres, a
+//! list of the stored pairs only, in local order with each entry's sign
+//! in the fibre's [B −B; −B B]), so a step never sorts or searches. A
+//! fibre's direction at q_k is computed once, for its tangent and for its
+//! exciter's column of Λ.
 
 #![forbid(unsafe_code)]
 
@@ -185,15 +187,16 @@ impl Assembly {
         let stiffness = element_dofs
             .iter()
             .map(|d| {
-                let m = d.len();
-                let map = map_block(d);
-                let mut list: Vec<(u32, u32)> = (0..m * m)
-                    .filter(|&k| map[k] != SKIP)
-                    // map is row-major (a, b); the local matrix column-major
-                    .map(|k| (((k % m) * m + k / m) as u32, map[k]))
-                    .collect();
-                list.sort_unstable_by_key(|&(_, pos)| pos);
-                list
+                element::upper_entries(d.len() / 3)
+                    .into_iter()
+                    .map(|(c, r)| match (d[r], d[c]) {
+                        (Some(r), Some(c)) => {
+                            let (lo, hi) = (r.min(c), r.max(c));
+                            kkt.position(lo, hi).expect("entry in pattern") as u32
+                        }
+                        _ => SKIP,
+                    })
+                    .collect()
             })
             .collect();
         let fibre_maps = fibre_dofs

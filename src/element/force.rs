@@ -68,6 +68,87 @@ struct Stiffness<'a> {
     /// `k` is to be overwritten and nothing has been written yet: its
     /// content is stale and is not to be read ([`element_matrices`])
     blank: bool,
+    /// where a single separable batch may put its contraction directly,
+    /// instead of into `k` (taken when it does)
+    scatter: Option<Scatter<'a>>,
+}
+
+/// An element stiffness's destination in assembly: its upper triangle
+/// (local dofs `r ≤ c`) in [`upper_entries`] order, each entry times
+/// `scale` added to `values[positions[t]]` (a position past the end of
+/// `values`: an entry that is not stored, e.g. an attached dof's).
+/// [`element_matrices`] hands the separable contraction of a single batch
+/// (a hex or tet element with a separable material) straight to it, so
+/// the stiffness is never written out and read back (measured in two
+/// interleaved runs: the tentacle's assembly 0.144–0.150 → 0.125–0.126
+/// ms, the tongue's 0.34–0.36 → 0.33–0.34 of its factorisation);
+/// otherwise it fills the matrix and adds that ([`Scatter::add_matrix`]).
+/// Either way each stored value gets the same additions in the same
+/// order as from a scatter of the matrix, so the same bits.
+pub(crate) struct Scatter<'a> {
+    pub values: &'a mut [f64],
+    /// stored position of each upper entry, in [`upper_entries`] order
+    pub positions: &'a [u32],
+    /// the stiffness's factor in the stored values (s²: hβ + h²)
+    pub scale: f64,
+}
+
+impl Scatter<'_> {
+    /// Adds the upper triangle of the `nd × nd` column-major `k`.
+    pub(crate) fn add_matrix(mut self, k: &[f64], nd: usize) {
+        debug_assert_eq!(self.positions.len(), upper_count(nd / 3));
+        let mut positions = self.positions.iter();
+        for_each_upper(nd / 3, |c, r| {
+            if let Some(&pos) = positions.next() {
+                self.add(pos, k[c * nd + r]);
+            }
+        });
+    }
+
+    /// `values[pos] += scale · v` where `pos` is stored.
+    #[inline(always)]
+    fn add(&mut self, pos: u32, v: f64) {
+        if let Some(d) = self.values.get_mut(pos as usize) {
+            *d += self.scale * v;
+        }
+    }
+}
+
+/// The upper triangle `(column, row)`, `row ≤ column`, of an `n`-node
+/// element stiffness in the order a [`Scatter`] takes it: per node `b`,
+/// the blocks `K_ab`, `a < b` (rows `(a, i)`, columns `(b, k)`, `i` then
+/// `k`), then the upper triangle of `K_bb` (`k`, then `i ≤ k`). The
+/// separable contraction's `combine` emits the entries in this order (a
+/// test checks it).
+pub(crate) fn upper_entries(n: usize) -> Vec<(usize, usize)> {
+    let mut entries = Vec::with_capacity(upper_count(n));
+    for_each_upper(n, |c, r| entries.push((c, r)));
+    entries
+}
+
+/// `f(column, row)` for the [`upper_entries`], in their order.
+#[inline(always)]
+fn for_each_upper(n: usize, mut f: impl FnMut(usize, usize)) {
+    for b in 0..n {
+        for a in 0..b {
+            for i in 0..3 {
+                for k in 0..3 {
+                    f(3 * b + k, 3 * a + i);
+                }
+            }
+        }
+        for k in 0..3 {
+            for i in 0..=k {
+                f(3 * b + k, 3 * b + i);
+            }
+        }
+    }
+}
+
+/// The number of [`upper_entries`] of an `n`-node element.
+pub(crate) fn upper_count(n: usize) -> usize {
+    let nd = 3 * n;
+    nd * (nd + 1) / 2
 }
 
 impl Stiffness<'_> {
@@ -138,7 +219,7 @@ pub fn internal_force<M: Material + ?Sized>(
     force: &mut [Vector3<f64>],
     stiffness: Option<&mut DMatrix<f64>>,
 ) -> f64 {
-    element_pass(qps, x, material, force, stiffness, false, None).0
+    element_pass(qps, x, material, force, stiffness, None, false, None).0
 }
 
 /// [`internal_force`] and, from the same deformation gradients, the
@@ -159,7 +240,16 @@ pub fn internal_force_and_volume<M: Material + ?Sized>(
     volume_gradient: &mut [Vector3<f64>],
 ) -> (f64, f64) {
     let volume_gradient = Some(volume_gradient);
-    element_pass(qps, x, material, force, stiffness, false, volume_gradient)
+    element_pass(
+        qps,
+        x,
+        material,
+        force,
+        stiffness,
+        None,
+        false,
+        volume_gradient,
+    )
 }
 
 /// What assembly needs of an element: [`internal_force_and_volume`] (or
@@ -168,29 +258,43 @@ pub fn internal_force_and_volume<M: Material + ?Sized>(
 /// not clear it, and the separable contraction of a single batch (the hex
 /// element's 2×2×2 rule) writes it directly instead of adding a scratch
 /// copy (measured: the tentacle's assembly 0.164 → 0.155 ms, the element
-/// alone 1.77 → 1.75 µs). Returns `(W_e, V)` (`V = 0` without
-/// `volume_gradient`).
+/// alone 1.77 → 1.75 µs). With `scatter` (which needs `stiffness`, then
+/// scratch space whose content afterwards is unspecified) the stiffness
+/// goes to the stored values instead ([`Scatter`]). Returns `(W_e, V)`
+/// (`V = 0` without `volume_gradient`).
 pub(crate) fn element_matrices<M: Material + ?Sized>(
     qps: &[QuadPoint],
     x: &[Vector3<f64>],
     material: &M,
     force: &mut [Vector3<f64>],
     stiffness: Option<&mut DMatrix<f64>>,
+    scatter: Option<Scatter>,
     volume_gradient: Option<&mut [Vector3<f64>]>,
 ) -> (f64, f64) {
-    element_pass(qps, x, material, force, stiffness, true, volume_gradient)
+    element_pass(
+        qps,
+        x,
+        material,
+        force,
+        stiffness,
+        scatter,
+        true,
+        volume_gradient,
+    )
 }
 
 /// The element loop ([`Pass::run`]) compiled for the widest instruction
 /// set the processor has (module doc): `(W_e, V)`, `V = 0` without
 /// `volume_gradient`; with `overwrite` the stiffness is written, else
-/// added to.
+/// added to; with `scatter` it goes there ([`element_matrices`]).
+#[allow(clippy::too_many_arguments)]
 fn element_pass<M: Material + ?Sized>(
     qps: &[QuadPoint],
     x: &[Vector3<f64>],
     material: &M,
     force: &mut [Vector3<f64>],
     stiffness: Option<&mut DMatrix<f64>>,
+    scatter: Option<Scatter>,
     overwrite: bool,
     volume_gradient: Option<&mut [Vector3<f64>]>,
 ) -> (f64, f64) {
@@ -200,6 +304,7 @@ fn element_pass<M: Material + ?Sized>(
         material,
         force,
         stiffness,
+        scatter,
         overwrite,
         volume_gradient,
     })
@@ -212,8 +317,9 @@ struct Pass<'a, M: ?Sized> {
     material: &'a M,
     /// added to
     force: &'a mut [Vector3<f64>],
-    /// added to, or with `overwrite` written
+    /// added to, or with `overwrite` written; with `scatter` scratch
     stiffness: Option<&'a mut DMatrix<f64>>,
+    scatter: Option<Scatter<'a>>,
     overwrite: bool,
     /// written
     volume_gradient: Option<&'a mut [Vector3<f64>]>,
@@ -238,6 +344,7 @@ impl<M: Material + ?Sized> Pass<'_, M> {
             material,
             force,
             stiffness,
+            scatter,
             overwrite,
             mut volume_gradient,
         } = self;
@@ -246,6 +353,17 @@ impl<M: Material + ?Sized> Pass<'_, M> {
         assert_eq!(force.len(), n, "internal_force: force length");
         if let Some(k) = stiffness.as_deref() {
             assert_eq!(k.shape(), (3 * n, 3 * n), "internal_force: stiffness shape");
+        }
+        if let Some(s) = &scatter {
+            assert!(
+                stiffness.is_some(),
+                "element_matrices: scatter without scratch"
+            );
+            assert_eq!(
+                s.positions.len(),
+                upper_count(n),
+                "element_matrices: positions"
+            );
         }
         for qp in qps {
             assert_eq!(
@@ -286,10 +404,18 @@ impl<M: Material + ?Sized> Pass<'_, M> {
             }
             return (energy, volume);
         };
+        // a single batch may contract straight into the scatter; else
+        // the matrix is scattered once complete
+        let (direct, afterwards) = if qps.len() <= BATCH {
+            (scatter, None)
+        } else {
+            (None, scatter)
+        };
         let mut blocks = Stiffness {
             nd: 3 * n,
             k: k.as_mut_slice(),
             blank: overwrite,
+            scatter: direct,
         };
         for batch in qps.chunks(BATCH) {
             let nb = batch.len();
@@ -317,6 +443,9 @@ impl<M: Material + ?Sized> Pass<'_, M> {
             }
         }
         blocks.clear_if_blank();
+        if let Some(s) = blocks.scatter.or(afterwards) {
+            s.add_matrix(blocks.k, 3 * n);
+        }
         (energy, volume)
     }
 }

@@ -25,10 +25,11 @@
 //! horizontal sums); the products are then combined block by block into
 //! the batch's `K`, each entry with its mirror (so `K` is exactly
 //! symmetric), which is added to the element's in one contiguous pass, or,
-//! when the element's matrix is still blank and of the full `3 MAX_NODES`
-//! size (the hex element's one batch, written by
-//! [`element_matrices`](super::element_matrices)), combined straight
-//! into it.
+//! when the element's matrix is still blank (an element's one batch,
+//! written by [`element_matrices`](super::element_matrices)), combined
+//! straight into assembly's stored values ([`Scatter`](super::Scatter),
+//! upper triangle only) or, without one, into the matrix if it has the
+//! full `3 MAX_NODES` size (a hex element's).
 //! When every point has rank 1 with the swap on its basis matrix and the
 //! same ratio `τ / c₀₀` (the warped corotated tangent
 //! `μ 𝕀 + λ R ⊗ R + μ 𝒮(R)`: `μ / λ`), `X = (τ / c₀₀) P` is not formed;
@@ -260,18 +261,37 @@ impl WithSimd for Contraction<'_, '_, '_> {
                 (&sc.x, 1.0)
             }
         };
-        // the first writer of a matrix of the full size (a hex element's
-        // single batch): K straight into it, no scratch copy to add
+        // the first writer: K straight into assembly's stored values (an
+        // element's single batch) or into a matrix of the full size (a hex
+        // element's), no scratch copy to add
+        if blocks.blank {
+            if let Some(mut scatter) = blocks.scatter.take() {
+                let mut positions = scatter.positions.iter();
+                combine(n, &sc.p, x, x_scale, &sc.l, |_, _, v| {
+                    if let Some(&pos) = positions.next() {
+                        scatter.add(pos, v);
+                    }
+                });
+                blocks.blank = false;
+                return;
+            }
+        }
         let full: Option<&mut [[f64; ND]; ND]> = match blocks.k.as_chunks_mut::<ND>() {
             (columns, []) if blocks.blank => columns.try_into().ok(),
             _ => None,
         };
         if let Some(k) = full {
-            combine(n, &sc.p, x, x_scale, &sc.l, |c, r, v| k[c][r] = v);
+            combine(n, &sc.p, x, x_scale, &sc.l, |c, r, v| {
+                k[c][r] = v;
+                k[r][c] = v;
+            });
             blocks.blank = false;
         } else {
             let kk = &mut sc.k;
-            combine(n, &sc.p, x, x_scale, &sc.l, |c, r, v| kk[c][r] = v);
+            combine(n, &sc.p, x, x_scale, &sc.l, |c, r, v| {
+                kk[c][r] = v;
+                kk[r][c] = v;
+            });
             blocks.clear_if_blank();
             for (col, kc) in blocks.k.chunks_exact_mut(nd).zip(kk.iter()) {
                 for (v, &add) in col.iter_mut().zip(kc) {
@@ -283,8 +303,9 @@ impl WithSimd for Contraction<'_, '_, '_> {
 }
 
 /// `K[(a,i),(b,k)] = P[(a,i),(b,k)] + s X[(a,k),(b,i)] + δ_ik L_ab`, `a ≤ b`,
-/// from the upper triangles (`out[column][row]`, row ≤ column), and its
-/// mirror: each entry given to `put(column, row, value)`.
+/// from the upper triangles (`out[column][row]`, row ≤ column): each entry
+/// of K's upper triangle given to `put(column, row, value)`, in
+/// [`upper_entries`](super::upper_entries) order.
 #[inline(always)]
 fn combine(
     n: usize,
@@ -306,7 +327,6 @@ fn combine(
                         v += l[b][a];
                     }
                     put(3 * b + k, 3 * a + i, v);
-                    put(3 * a + i, 3 * b + k, v);
                 }
             }
         }
@@ -319,7 +339,6 @@ fn combine(
                     v += l[b][b];
                 }
                 put(c, r, v);
-                put(r, c, v);
             }
         }
     }
@@ -346,4 +365,24 @@ fn uniform_ratios(points: &[Option<(&QuadPoint, SeparableTangent)>]) -> Option<(
         };
     }
     ratios
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `combine` emits K's upper triangle in `upper_entries` order, which
+    /// the scatter's positions follow.
+    #[test]
+    fn combine_emits_the_upper_entries_in_order() {
+        let p = [[0.0; ND]; ND];
+        let l = [[0.0; MAX_NODES]; MAX_NODES];
+        for n in [1, 4, MAX_NODES] {
+            let mut emitted = Vec::new();
+            combine(n, &p, &p, 1.0, &l, |c, r, _| emitted.push((c, r)));
+            let expected = super::super::upper_entries(n);
+            assert_eq!(emitted, expected, "{n} nodes");
+            assert_eq!(emitted.len(), super::super::upper_count(n));
+        }
+    }
 }

@@ -607,6 +607,64 @@ fn fused_volume_is_bit_identical_to_the_separate_passes() {
     }
 }
 
+/// With a scatter, `element_matrices` adds to the stored values exactly
+/// what scattering its matrix adds (the same bits, skipped entries
+/// skipped), whether the contraction goes there directly (one separable
+/// batch) or through the matrix (the 9×9 path, two batches).
+#[test]
+fn element_matrices_scatter_the_bits_of_their_matrix() {
+    let mut rng = Rng::new(71);
+    let check = |qps: &[QuadPoint], x: &[Vector3<f64>], m: &dyn Material, what: &str| {
+        let n = x.len();
+        let count = upper_count(n);
+        // every entry its own position but every seventh, which is skipped
+        let positions: Vec<u32> = (0..count as u32)
+            .map(|t| if t % 7 == 3 { u32::MAX } else { t })
+            .collect();
+        let scale = 0.37;
+        let mut k = DMatrix::zeros(3 * n, 3 * n);
+        let mut f = vec![Vector3::zeros(); n];
+        let (w, _) = element_matrices(qps, x, m, &mut f, Some(&mut k), None, None);
+        let mut expected = vec![0.25; count];
+        for (&(c, r), &pos) in upper_entries(n).iter().zip(&positions) {
+            if let Some(v) = expected.get_mut(pos as usize) {
+                *v += scale * k[(r, c)];
+            }
+        }
+        let mut values = vec![0.25; count];
+        let mut scratch = DMatrix::from_element(3 * n, 3 * n, f64::NAN);
+        let mut f2 = vec![Vector3::zeros(); n];
+        let scatter = Scatter {
+            values: &mut values,
+            positions: &positions,
+            scale,
+        };
+        let (w2, _) = element_matrices(qps, x, m, &mut f2, Some(&mut scratch), Some(scatter), None);
+        assert_eq!((w2, &f2), (w, &f), "{what}: energy and forces");
+        assert_eq!(values, expected, "{what}: scattered stiffness");
+    };
+    for m in materials() {
+        for (kind, rest) in [
+            (ElementKind::Hex8, distorted_hex(&mut rng, 0.2)),
+            (ElementKind::Tet4, distorted_tet(&mut rng, 0.2)),
+        ] {
+            let qps = rest_quadrature(kind, &rest).unwrap();
+            let x = deformed(&mut rng, &rest, 0.1);
+            check(&qps, &x, m.as_ref(), &format!("{kind:?}"));
+            check(&qps, &x, &NineByNine(m.as_ref()), &format!("{kind:?}, 9×9"));
+        }
+        let qps: Vec<QuadPoint> = (0..11)
+            .map(|_| QuadPoint {
+                weight: rng.range(0.01, 0.2),
+                shape: vec![0.125; 8],
+                grad: (0..8).map(|_| rng.vector(1.5)).collect(),
+            })
+            .collect();
+        let x: Vec<_> = (0..8).map(|_| rng.vector(0.3)).collect();
+        check(&qps, &x, m.as_ref(), "11 points");
+    }
+}
+
 /// The assembly entry point overwrites a stale stiffness (NaNs here, which
 /// any read would spread): the same energy, forces and matrix as the adding
 /// `internal_force` into zeros, for the separable contraction in one batch
@@ -627,6 +685,7 @@ fn element_matrices_overwrite_a_stale_stiffness() {
                 m,
                 &mut f2,
                 Some(&mut k2),
+                None,
                 with_volume.then_some(&mut g[..]),
             );
             assert_eq!((w2, &f2), (w, &f), "{what}: energy and forces");
