@@ -56,8 +56,8 @@ use elements::{ElementLoop, ElementMaps};
 use nalgebra::{Matrix3, Vector3};
 
 /// Marks a local entry that is not stored (an attached dof, or the lower
-/// triangle twin of a stored entry).
-const SKIP: u32 = u32::MAX;
+/// triangle twin of a stored entry); the element scatter's own mark.
+const SKIP: u32 = element::NOT_STORED;
 
 /// The parameters of one step that assembly needs.
 #[derive(Clone, Debug, PartialEq)]

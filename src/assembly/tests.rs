@@ -120,3 +120,71 @@ fn a_small_model_assembles_on_one_thread_whatever_the_setting() {
     assert_eq!(shares, 1);
     assert!(a1 == a2 && b1 == b2);
 }
+
+/// With idle fibres (no activation, no dashpots: the tentacle's) and soft
+/// incompressibility, the assembled step matrix is
+/// A = (1 + hα) M + (hβ + h²) Σ_e K_e, each K_e from the element's own
+/// dense stiffness (`element::internal_force`) scattered by global dof:
+/// every stored entry, the boundary elements' and the inner ones' alike,
+/// to round-off, and nothing outside the pattern.
+#[test]
+fn the_step_matrix_is_the_mass_plus_the_element_stiffnesses() {
+    use crate::material::Definite;
+    use nalgebra::DMatrix;
+    let model = Model::build(&crate::model::tentacle::tentacle(), ExciterMode::File).unwrap();
+    assert!(model.fibres.iter().all(|f| f.damping == 0.0));
+    let mut state = State::rest(&model);
+    for (n, x) in state.q.iter_mut().enumerate() {
+        let s = (n as f64 * 0.37).sin();
+        *x += Vector3::new(2e-3 * s, -1e-3 * s * s, 5e-4 * s);
+    }
+    let p = StepParams {
+        incompressibility: Incompressibility::Soft,
+        ..StepParams::from_model(&model)
+    };
+    let mut assembly = Assembly::new(&model, p.incompressibility).unwrap();
+    assembly.assemble(&model, &state, &p, true);
+    let n_u = model.n_dofs;
+    let mut reference = DMatrix::<f64>::zeros(n_u, n_u);
+    for (n, &m) in model.mass.iter().enumerate() {
+        if let Some(b) = model.dof_base[n] {
+            for c in 0..3 {
+                reference[(b + c, b + c)] += (1.0 + p.h * p.rayleigh_mass) * m;
+            }
+        }
+    }
+    let k_scale = p.h * p.rayleigh_stiffness + p.h * p.h;
+    for el in &model.elements {
+        let x: Vec<_> = el.nodes.iter().map(|&n| state.q[n]).collect();
+        let nd = 3 * x.len();
+        let mut f = vec![Vector3::zeros(); x.len()];
+        let mut k = DMatrix::zeros(nd, nd);
+        let law = &model.materials[el.material].law;
+        element::internal_force(&el.quadrature, &x, &Definite(law), &mut f, Some(&mut k));
+        let dofs = local_dofs(&model, &el.nodes);
+        for (r, dr) in dofs.iter().enumerate() {
+            for (c, dc) in dofs.iter().enumerate() {
+                if let (Some(i), Some(j)) = (dr, dc) {
+                    reference[(*i, *j)] += k_scale * k[(r, c)];
+                }
+            }
+        }
+    }
+    let scale = reference.amax();
+    let values = assembly.kkt.values_mut().to_vec();
+    let mut stored = 0;
+    for j in 0..n_u {
+        for i in 0..=j {
+            let want = reference[(i, j)];
+            match assembly.kkt.position(i, j) {
+                Some(pos) => {
+                    stored += 1;
+                    let d = (values[pos] - want).abs() / scale;
+                    assert!(d <= 1e-14, "A[{i}, {j}] = {} against {want}", values[pos]);
+                }
+                None => assert_eq!(want, 0.0, "A[{i}, {j}] outside the pattern"),
+            }
+        }
+    }
+    assert_eq!(stored, values.len(), "every stored entry compared");
+}

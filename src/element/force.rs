@@ -75,13 +75,13 @@ struct Stiffness<'a> {
 
 /// An element stiffness's destination in assembly: its upper triangle
 /// (local dofs `r ≤ c`) in [`upper_entries`] order, each entry times
-/// `scale` added to `values[positions[t]]` (a position past the end of
-/// `values`: an entry that is not stored, e.g. an attached dof's).
+/// `scale` added to `values[positions[t]]` (position [`NOT_STORED`]: an
+/// entry that is not stored, e.g. an attached dof's).
 /// [`element_matrices`] hands the separable contraction of a single batch
 /// (a hex or tet element with a separable material) straight to it, so
 /// the stiffness is never written out and read back (measured in two
 /// interleaved runs: the tentacle's assembly 0.144–0.150 → 0.125–0.126
-/// ms, the tongue's 0.34–0.36 → 0.33–0.34 of its factorisation);
+/// ms, the tongue's assembly / factorisation time 0.34–0.36 → 0.33–0.34);
 /// otherwise it fills the matrix and adds that ([`Scatter::add_matrix`]).
 /// Either way each stored value gets the same additions in the same
 /// order as from a scatter of the matrix, so the same bits.
@@ -96,7 +96,11 @@ pub(crate) struct Scatter<'a> {
 impl Scatter<'_> {
     /// Adds the upper triangle of the `nd × nd` column-major `k`.
     pub(crate) fn add_matrix(mut self, k: &[f64], nd: usize) {
-        debug_assert_eq!(self.positions.len(), upper_count(nd / 3));
+        assert_eq!(
+            self.positions.len(),
+            upper_count(nd / 3),
+            "scatter positions"
+        );
         let mut positions = self.positions.iter();
         for_each_upper(nd / 3, |c, r| {
             if let Some(&pos) = positions.next() {
@@ -110,9 +114,14 @@ impl Scatter<'_> {
     fn add(&mut self, pos: u32, v: f64) {
         if let Some(d) = self.values.get_mut(pos as usize) {
             *d += self.scale * v;
+        } else {
+            debug_assert_eq!(pos, NOT_STORED, "stored position out of range");
         }
     }
 }
+
+/// The [`Scatter`] position of an entry that is not stored.
+pub(crate) const NOT_STORED: u32 = u32::MAX;
 
 /// The upper triangle `(column, row)`, `row ≤ column`, of an `n`-node
 /// element stiffness in the order a [`Scatter`] takes it: per node `b`,
@@ -443,6 +452,7 @@ impl<M: Material + ?Sized> Pass<'_, M> {
             }
         }
         blocks.clear_if_blank();
+        // a scatter still in `blocks`: its batch did not go there directly
         if let Some(s) = blocks.scatter.or(afterwards) {
             s.add_matrix(blocks.k, 3 * n);
         }

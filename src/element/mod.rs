@@ -31,7 +31,7 @@ pub mod tet4;
 mod volume;
 
 pub use embedding::natural_coordinates;
-pub(crate) use force::{element_matrices, upper_entries, Scatter};
+pub(crate) use force::{element_matrices, upper_entries, Scatter, NOT_STORED};
 pub use force::{internal_force, internal_force_and_volume};
 pub use quadrature::{rest_quadrature, DEGENERATE_RELATIVE_VOLUME};
 pub use volume::{

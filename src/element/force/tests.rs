@@ -643,15 +643,23 @@ fn element_matrices_scatter_the_bits_of_their_matrix() {
         assert_eq!((w2, &f2), (w, &f), "{what}: energy and forces");
         assert_eq!(values, expected, "{what}: scattered stiffness");
     };
-    for m in materials() {
+    // the definite laws include points without a separable tangent among
+    // separable ones (`Scramble::Mixed`): a batch the contraction must not
+    // take directly
+    let laws = materials()
+        .into_iter()
+        .map(|m| ("plain", m))
+        .chain(definite_laws());
+    for (name, m) in laws {
         for (kind, rest) in [
             (ElementKind::Hex8, distorted_hex(&mut rng, 0.2)),
             (ElementKind::Tet4, distorted_tet(&mut rng, 0.2)),
         ] {
             let qps = rest_quadrature(kind, &rest).unwrap();
             let x = deformed(&mut rng, &rest, 0.1);
-            check(&qps, &x, m.as_ref(), &format!("{kind:?}"));
-            check(&qps, &x, &NineByNine(m.as_ref()), &format!("{kind:?}, 9×9"));
+            check(&qps, &x, m.as_ref(), &format!("{name}, {kind:?}"));
+            let nine = NineByNine(m.as_ref());
+            check(&qps, &x, &nine, &format!("{name}, {kind:?}, 9×9"));
         }
         let qps: Vec<QuadPoint> = (0..11)
             .map(|_| QuadPoint {
@@ -661,7 +669,7 @@ fn element_matrices_scatter_the_bits_of_their_matrix() {
             })
             .collect();
         let x: Vec<_> = (0..8).map(|_| rng.vector(0.3)).collect();
-        check(&qps, &x, m.as_ref(), "11 points");
+        check(&qps, &x, m.as_ref(), &format!("{name}, 11 points"));
     }
 }
 
