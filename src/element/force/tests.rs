@@ -650,13 +650,24 @@ fn element_matrices_scatter_the_bits_of_their_matrix() {
         .into_iter()
         .map(|m| ("plain", m))
         .chain(definite_laws());
+    each_element_case(&mut rng, laws, check);
+}
+
+/// `check(points, x, law, what)` for each law on a distorted hex and a
+/// distorted tet (also through the 9×9 path) and on an 8-node element of
+/// 11 arbitrary points (two separable batches).
+fn each_element_case<'a>(
+    rng: &mut Rng,
+    laws: impl IntoIterator<Item = (&'a str, Box<dyn Material>)>,
+    check: impl Fn(&[QuadPoint], &[Vector3<f64>], &dyn Material, &str),
+) {
     for (name, m) in laws {
         for (kind, rest) in [
-            (ElementKind::Hex8, distorted_hex(&mut rng, 0.2)),
-            (ElementKind::Tet4, distorted_tet(&mut rng, 0.2)),
+            (ElementKind::Hex8, distorted_hex(rng, 0.2)),
+            (ElementKind::Tet4, distorted_tet(rng, 0.2)),
         ] {
             let qps = rest_quadrature(kind, &rest).unwrap();
-            let x = deformed(&mut rng, &rest, 0.1);
+            let x = deformed(rng, &rest, 0.1);
             check(&qps, &x, m.as_ref(), &format!("{name}, {kind:?}"));
             let nine = NineByNine(m.as_ref());
             check(&qps, &x, &nine, &format!("{name}, {kind:?}, 9×9"));
@@ -700,24 +711,6 @@ fn element_matrices_overwrite_a_stale_stiffness() {
             assert_eq!(k2, k, "{what}, volume {with_volume}: stiffness");
         }
     };
-    for m in materials() {
-        for (kind, rest) in [
-            (ElementKind::Hex8, distorted_hex(&mut rng, 0.2)),
-            (ElementKind::Tet4, distorted_tet(&mut rng, 0.2)),
-        ] {
-            let qps = rest_quadrature(kind, &rest).unwrap();
-            let x = deformed(&mut rng, &rest, 0.1);
-            check(&qps, &x, m.as_ref(), &format!("{kind:?}"));
-            check(&qps, &x, &NineByNine(m.as_ref()), &format!("{kind:?}, 9×9"));
-        }
-        let qps: Vec<QuadPoint> = (0..11)
-            .map(|_| QuadPoint {
-                weight: rng.range(0.01, 0.2),
-                shape: vec![0.125; 8],
-                grad: (0..8).map(|_| rng.vector(1.5)).collect(),
-            })
-            .collect();
-        let x: Vec<_> = (0..8).map(|_| rng.vector(0.3)).collect();
-        check(&qps, &x, m.as_ref(), "11 points");
-    }
+    let laws = materials().into_iter().map(|m| ("plain", m));
+    each_element_case(&mut rng, laws, check);
 }
