@@ -619,7 +619,7 @@ fn element_matrices_scatter_the_bits_of_their_matrix() {
         let count = upper_count(n);
         // every entry its own position but every seventh, which is skipped
         let positions: Vec<u32> = (0..count as u32)
-            .map(|t| if t % 7 == 3 { u32::MAX } else { t })
+            .map(|t| if t % 7 == 3 { NOT_STORED } else { t })
             .collect();
         let scale = 0.37;
         let mut k = DMatrix::zeros(3 * n, 3 * n);
