@@ -15,7 +15,7 @@ use faer::linalg::triangular_solve::{
 use faer::{Accum, MatMut, MatRef, Par};
 
 use super::capacitance::Plus;
-use super::workspace::{resize, Mode, Work, FREE};
+use super::workspace::{fit, resize, Mode, Work, FREE};
 
 /// Singularity threshold of the semidefinite Cholesky factorisations,
 /// relative to the largest diagonal entry: 10³ ε, well above the rounding
@@ -156,8 +156,8 @@ impl Work {
             _ => {
                 let kp = self.nplus;
                 let k0 = k - kp;
-                resize(&mut self.sdi, kp);
-                resize(&mut self.bmat, m * kp);
+                fit(&mut self.sdi, kp);
+                fit(&mut self.bmat, m * kp);
                 for (jj, &j) in self.free[..kp].iter().enumerate() {
                     let s = 1.0 / self.dfac[j].sqrt();
                     self.sdi[jj] = s;
@@ -186,7 +186,7 @@ impl Work {
                 }
                 let mut singular = false;
                 if k0 > 0 {
-                    resize(&mut self.cmat, m * k0);
+                    fit(&mut self.cmat, m * k0);
                     for (jj, &j) in self.free[kp..].iter().enumerate() {
                         self.cmat[jj * m..(jj + 1) * m]
                             .copy_from_slice(&self.a[j * m..(j + 1) * m]);
@@ -287,7 +287,7 @@ impl Work {
     /// `self.rhs = −ĝ_F`, the right-hand side of a Newton step on the
     /// current free set.
     pub(super) fn rhs_from_gradient(&mut self) {
-        resize(&mut self.rhs, self.free.len());
+        fit(&mut self.rhs, self.free.len());
         for (ii, &i) in self.free.iter().enumerate() {
             self.rhs[ii] = -self.g[i];
         }

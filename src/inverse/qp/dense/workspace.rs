@@ -104,6 +104,16 @@ pub(super) fn resize(v: &mut Vec<f64>, len: usize) {
     v.resize(len, 0.0);
 }
 
+/// Gives `v` the length `len` without clearing what it holds, for a
+/// buffer the caller then overwrites entirely (growth is zero-filled).
+/// Zero-filling the `m × n` copies of `A` (the problem's at every solve,
+/// the scaled `B` at every face) was 4.5 % of the 276-fibre tentacle
+/// step's instructions (callgrind, `matrix_reuse` = 4).
+pub(super) fn fit(v: &mut Vec<f64>, len: usize) {
+    v.truncate(len);
+    v.resize(len, 0.0);
+}
+
 /// Makes `v` a copy of `src`, reusing its allocation.
 fn assign(v: &mut Vec<f64>, src: &[f64]) {
     v.clear();
@@ -147,7 +157,7 @@ impl Work {
         self.mode = Some(mode);
         self.capacitance.invalidate();
 
-        resize(&mut self.a, m * n);
+        fit(&mut self.a, m * n);
         for j in 0..n {
             let col = p.a.col(j);
             for (i, v) in self.a[j * m..(j + 1) * m].iter_mut().enumerate() {
@@ -162,8 +172,8 @@ impl Work {
         assign(&mut self.lo, p.lower);
         assign(&mut self.hi, p.upper);
 
-        resize(&mut self.q, n);
-        resize(&mut self.h, n);
+        fit(&mut self.q, n);
+        fit(&mut self.h, n);
         for j in 0..n {
             let col = &self.a[j * m..(j + 1) * m];
             self.q[j] = self.ch[j] - dot(col, &self.b);
@@ -174,7 +184,7 @@ impl Work {
         self.curv_width = self.h.iter().fold(0.0_f64, |a, &v| a.max(v)) * width;
 
         if mode == Mode::Gram {
-            resize(&mut self.gram, n * n);
+            fit(&mut self.gram, n * n);
             let am = MatRef::from_column_major_slice(&self.a[..m * n], m, n);
             let gm = MatMut::from_column_major_slice_mut(&mut self.gram[..n * n], n, n);
             matmul(gm, Accum::Replace, am.transpose(), am, 1.0, Par::Seq);
