@@ -6,7 +6,11 @@
 //! elongation-plus-bending scenario; tongue: the /r/ arc on tip14), 100
 //! steps of 10 ms, of the step time and of each stage, in ms; the overhead
 //! ratio = step / (factorisation + sensitivity solves + velocity solve), the
-//! part of the step that is not the irreducible sparse work; the peak
+//! part of the step that is not the irreducible sparse work (the
+//! sensitivities stage also holds the dense products that map its
+//! solutions to H_v and v₀, J_m·H_u or Yᵀ·hΛ: measured 0.015 of 0.28 ms
+//! for the tentacle's 276 fibres and 0.16 of 3.96 ms for the tongue's
+//! 1574, so the ratio of the adjoint rows is that much low); the peak
 //! resident memory of the process so far (VmHWM); and the mean step time.
 //! The "reuse 4" rows reuse each step matrix for 4 steps
 //! (`StepParams::matrix_reuse`): their steps are unequal (one in four
