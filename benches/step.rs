@@ -10,7 +10,8 @@
 //! sensitivities stage also holds the dense products that map its
 //! solutions to H_v and v₀, J_m·H_u or Yᵀ·hΛ: measured 0.015 of 0.28 ms
 //! for the tentacle's 276 fibres and 0.16 of 3.96 ms for the tongue's
-//! 1574, so the ratio of the adjoint rows is that much low); the peak
+//! 1574, so the ratio of the adjoint rows is understated by that
+//! much); the peak
 //! resident memory of the process so far (VmHWM); and the mean step time.
 //! The "reuse 4" rows reuse each step matrix for 4 steps
 //! (`StepParams::matrix_reuse`): their steps are unequal (one in four

@@ -6,7 +6,7 @@
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 
-use super::workspace::{dot, hash_state, resize, Mode, Work, FREE, LOWER, PINNED, UPPER};
+use super::workspace::{dot, fit, hash_state, Mode, Work, FREE, LOWER, PINNED, UPPER};
 use super::{MAX_REFINE, REFINE_REL, SLACK_REL};
 use crate::inverse::qp::problem::max_abs;
 use crate::inverse::qp::QpStatus;
@@ -267,7 +267,7 @@ impl Work {
         match self.mode {
             Some(Mode::Gram) => {
                 let gm = MatRef::from_column_major_slice(&self.gram[..n * n], n, n);
-                resize(&mut self.dir, n);
+                fit(&mut self.dir, n);
                 let tv = MatMut::from_column_major_slice_mut(&mut self.dir[..n], n, 1);
                 matmul(tv, Accum::Replace, gm, sv, 1.0, Par::Seq);
                 acc += dot(&self.dir[..n], &self.step);

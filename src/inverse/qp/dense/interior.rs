@@ -2,7 +2,7 @@
 //! fallback, a Mehrotra predictor–corrector primal–dual method on the box,
 //! its buffers, and the choice of its starting point.
 
-use super::workspace::{dot, resize, Work, FREE, PINNED};
+use super::workspace::{dot, fit, resize, Work, FREE, PINNED};
 
 /// Interior-point stopping tolerance on the dual residual (relative to the
 /// gradient scale) and the duality gap (relative to `max(|f|, ‖b‖² +
@@ -217,7 +217,7 @@ impl Work {
     /// `(H + Σ) Δx = −(ĝ − z_l + z_u) + w_l/s_l − w_u/s_u`.
     fn ipm_direction(&mut self, target: f64, corrector: bool) {
         let k = self.free.len();
-        resize(&mut self.rhs, k);
+        fit(&mut self.rhs, k);
         for (ii, &i) in self.free.iter().enumerate() {
             let p = &mut self.ipm;
             let (wl, wu) = if corrector {

@@ -250,12 +250,15 @@ fn workspace_kkt_matches_public_function() {
 /// The workspace keeps its buffers between solves and does not clear
 /// those it overwrites (`workspace::fit`): a solver that has just solved
 /// larger and differently shaped problems (Gram and Woodbury mode, faces
-/// with and without unregularised variables) must give the same bits as
-/// a fresh one, which fails if any stale entry is read.
+/// with and without unregularised variables; the active-set method, and
+/// with no active-set iterations the interior-point method and the
+/// crossover) must give the same bits as a fresh one. It fails where a
+/// stale entry changes the result (checked by leaving the copy of A's
+/// last column out); a stale entry in an interior-point direction only
+/// perturbs the path, which the crossover to the exact face solution can
+/// absorb (leaving one entry of its right-hand side out was not caught).
 #[test]
 fn a_reused_workspace_gives_the_bits_of_a_fresh_one() {
-    let mut rng = Rng::new(31);
-    let mut reused = DenseSolver::new();
     let shapes = [
         (42, 300),
         (16, 48),
@@ -265,22 +268,31 @@ fn a_reused_workspace_gives_the_bits_of_a_fresh_one() {
         (8, 60),
         (3, 10),
     ];
-    for &(m, n) in &shapes {
-        for zero_d in [0.0, 0.5] {
-            let prob = random_problem(&mut rng, m, n, zero_d, BoxKind::Tight);
-            let warm: Vec<f64> = (0..n).map(|i| (i % 3) as f64 * 0.5).collect();
-            let (mut x_reused, mut x_fresh) = (warm.clone(), warm);
-            let r = reused.solve(&prob.view(), &mut x_reused);
-            let f = DenseSolver::new().solve(&prob.view(), &mut x_fresh);
-            let tag = format!("m={m} n={n} zero_d={zero_d}");
-            assert_eq!(f.status, QpStatus::Optimal, "{tag}: {f:?}");
-            assert_eq!(
-                (r.status, r.iterations, r.objective.to_bits()),
-                (f.status, f.iterations, f.objective.to_bits()),
-                "{tag}"
-            );
-            let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&x_reused), bits(&x_fresh), "{tag}");
+    let fallback = DenseOptions {
+        max_active_set_iter: 0,
+        ..DenseOptions::default()
+    };
+    for options in [DenseOptions::default(), fallback] {
+        let mut rng = Rng::new(31);
+        let mut reused = DenseSolver::with_options(options.clone());
+        for &(m, n) in &shapes {
+            for zero_d in [0.0, 0.5] {
+                let prob = random_problem(&mut rng, m, n, zero_d, BoxKind::Tight);
+                let warm: Vec<f64> = (0..n).map(|i| (i % 3) as f64 * 0.5).collect();
+                let (mut x_reused, mut x_fresh) = (warm.clone(), warm);
+                let r = reused.solve(&prob.view(), &mut x_reused);
+                let f =
+                    DenseSolver::with_options(options.clone()).solve(&prob.view(), &mut x_fresh);
+                let tag = format!("{options:?} m={m} n={n} zero_d={zero_d}");
+                assert_eq!(f.status, QpStatus::Optimal, "{tag}: {f:?}");
+                assert_eq!(
+                    (r.status, r.iterations, r.objective.to_bits()),
+                    (f.status, f.iterations, f.objective.to_bits()),
+                    "{tag}"
+                );
+                let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&x_reused), bits(&x_fresh), "{tag}");
+            }
         }
     }
 }

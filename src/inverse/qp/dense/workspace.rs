@@ -105,7 +105,8 @@ pub(super) fn resize(v: &mut Vec<f64>, len: usize) {
 }
 
 /// Gives `v` the length `len` without clearing what it holds, for a
-/// buffer the caller then overwrites entirely (growth is zero-filled).
+/// buffer the caller then overwrites entirely (growth is zero-filled);
+/// [`resize`] for one that is only partly written (such as a triangle).
 /// Zero-filling the `m × n` copies of `A` (the problem's at every solve,
 /// the scaled `B` at every face) was 4.5 % of the 276-fibre tentacle
 /// step's instructions (callgrind, `matrix_reuse` = 4).
