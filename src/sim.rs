@@ -277,7 +277,10 @@ impl Simulation {
         self.integrator.params.h = duration / n as f64;
         let t0 = self.state.time;
         let mut result = Ok(self.last);
-        let mut impulse = vec![Wrench::default(); self.model.frames.len()];
+        // the internal steps are equally long, so the mean wrench is the
+        // sum of theirs over their count (not an impulse over the span in
+        // seconds, whose reciprocal overflows for a subnormal step)
+        let mut sum = vec![Wrench::default(); self.model.frames.len()];
         let mut origins: Vec<Vector3<f64>> = self.state.frames.iter().map(|p| p.position).collect();
         let mut done = 0;
         for k in 0..n {
@@ -291,9 +294,9 @@ impl Simulation {
             // so the mean is about the origin at the end of the interval
             for (f, w) in self.integrator.wrenches.iter().enumerate() {
                 let p = self.state.frames[f].position;
-                impulse[f].moment = impulse[f].moment_about(&origins[f], &p);
+                sum[f].moment = sum[f].moment_about(&origins[f], &p);
                 origins[f] = p;
-                impulse[f] += w.scaled(duration / n as f64);
+                sum[f] += *w;
             }
             // keep time exact: t0 + k·h_sub, end exactly at t_end
             self.state.time = if k + 1 == n {
@@ -304,8 +307,7 @@ impl Simulation {
         }
         self.integrator.params.h = h;
         if done > 0 {
-            let span = done as f64 * duration / n as f64;
-            self.wrenches = impulse.iter().map(|w| w.scaled(1.0 / span)).collect();
+            self.wrenches = sum.iter().map(|w| w.scaled(1.0 / done as f64)).collect();
         }
         result
     }

@@ -390,3 +390,33 @@ fn the_mean_wrench_of_a_long_step_is_about_the_final_origin() {
     assert!((a.moment - b.moment).norm() <= 1e-12 * b.moment.norm().max(1e-12));
     assert_eq!(long.state.q, short.state.q);
 }
+
+/// Regression: a positive communication step too short for its reciprocal
+/// (5e-324 s, 1e-310 s) gave NaN mean wrenches (an impulse of 0 times 1/span
+/// = inf) while the step reported success. The mean is now the internal
+/// steps' wrenches over their count: finite, and the next step is normal.
+#[test]
+fn a_subnormal_communication_step_keeps_the_mean_wrench_finite() {
+    let model = Arc::new(
+        Model::build(
+            &hydrostat_fmu::model::tentacle::tentacle(),
+            ExciterMode::File,
+        )
+        .unwrap(),
+    );
+    for duration in [5e-324, 1e-310, 1e-300] {
+        let mut sim = Simulation::new(model.clone(), "tip").unwrap();
+        sim.mode = Mode::Forward;
+        sim.excitation = vec![0.3; model.n_exciters()];
+        sim.advance(duration).unwrap();
+        let w = sim.wrenches[0];
+        assert!(
+            w.force.iter().chain(w.moment.iter()).all(|c| c.is_finite()),
+            "{duration:e} s: mean wrench {w:?}"
+        );
+        assert_eq!(sim.state.time, duration);
+        sim.advance(0.01).unwrap();
+        let w = sim.wrenches[0];
+        assert!(w.force.iter().all(|c| c.is_finite()) && w.force.norm() > 0.0);
+    }
+}
