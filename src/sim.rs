@@ -182,6 +182,35 @@ impl Simulation {
         self.to_world(self.targets_at(t), &self.state.frames)
     }
 
+    /// In inverse mode, refuses (before anything changes) targets that are
+    /// not finite in world coordinates over an interval ending at `t_end`,
+    /// at its start, at its end, or in their velocity between the two:
+    /// finite inputs can leave the range of f64 through the target frame's
+    /// pose (a base position of 1e308 is finite, its rate over 10 ms is
+    /// not). In between, targets and poses move linearly, so the ends and
+    /// the mean velocity suffice.
+    fn check_world_targets(&self, t_end: f64) -> Result<(), StepError> {
+        if self.mode != Mode::Inverse || self.target_frame.is_none() {
+            return Ok(());
+        }
+        let t = self.state.time;
+        let start = self.world_targets_at(t);
+        let end = self.to_world(self.targets_at(t_end), &self.frame_poses_at(t_end));
+        let finite = |p: &Vector3<f64>| p.iter().all(|c| c.is_finite());
+        let show = |p: &Vector3<f64>| format!("({:e}, {:e}, {:e})", p.x, p.y, p.z);
+        for (i, (a, b)) in start.iter().zip(&end).enumerate() {
+            if !(finite(a) && finite(b) && finite(&((b - a) / (t_end - t)))) {
+                return Err(StepError::BadInput(format!(
+                    "target {} is not finite in world coordinates over t = {t} .. {t_end} s (from {} to {} m, through the target frame's pose)",
+                    i + 1,
+                    show(a),
+                    show(b)
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// RMS over target points of |x − x_t(now)| (world), m.
     pub fn tracking_error(&self) -> f64 {
         let x = self.markers();
@@ -274,6 +303,7 @@ impl Simulation {
         }
         let n = n as usize;
         let t_end = self.state.time + duration;
+        self.check_world_targets(t_end)?;
         self.integrator.params.h = duration / n as f64;
         let t0 = self.state.time;
         let mut result = Ok(self.last);

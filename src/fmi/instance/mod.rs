@@ -278,6 +278,12 @@ impl Component for Instance {
                     t + step,
                     self.sim.state.time
             ))),
+            // refused before any internal step: nothing has changed
+            Err(e @ StepError::BadInput(_)) if self.sim.state.steps == steps0 => {
+                Err(FmiError::rejected(format!(
+                    "fmi2DoStep from {t} s refused, nothing changed: {e}"
+                )))
+            }
             Err(e) => Err(FmiError::failed(format!(
                 "the step from {t} s failed at t = {} s: {e}",
                 self.sim.state.time

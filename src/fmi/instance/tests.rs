@@ -155,3 +155,47 @@ fn saved_state_bytes_round_trip() {
     assert_eq!(back.to_bytes(), bytes);
     assert_eq!(back.snapshot.state, s.snapshot.state);
 }
+
+/// Regression: finite inputs that leave the range of f64 only through the
+/// target frame's pose (a base position of 1.7e308 with targets in the
+/// base's coordinates) were accepted and then failed fmi2DoStep into the
+/// error state. They are refused with fmi2Error before anything changes,
+/// and the instance steps on once the pose is usable again.
+#[test]
+fn targets_out_of_range_through_the_target_frame_are_refused_without_change() {
+    use crate::fmi::ports::VR_FRAME_BASE;
+    let (mut inst, _) = instance();
+    let frame = inst
+        .def
+        .variables
+        .by_name("target_frame")
+        .unwrap()
+        .value_reference;
+    inst.set_integer(&[frame], &[1]).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let h = 0.01;
+    inst.do_step(0.0, h).unwrap();
+    let (q, time) = (inst.sim.state.q.clone(), inst.sim.state.time);
+    let position = [VR_FRAME_BASE, VR_FRAME_BASE + 1, VR_FRAME_BASE + 2];
+    let o = inst.def.model.frames[0].origin;
+    inst.set_real(&position, &[1.7e308; 3]).unwrap();
+    let e = inst.do_step(h, h).unwrap_err();
+    assert_eq!(e.status, Status::Error);
+    assert_eq!(e.next, None, "refused, not failed: {}", e.message);
+    assert!(
+        e.message.contains("not finite in world coordinates"),
+        "{}",
+        e.message
+    );
+    assert_eq!((&inst.sim.state.q, inst.sim.state.time), (&q, time));
+    assert_eq!(inst.state(), MachineState::StepComplete);
+    inst.set_real(&position, &[o.x, o.y, o.z]).unwrap();
+    inst.do_step(h, h).unwrap();
+    assert!(inst
+        .sim
+        .state
+        .q
+        .iter()
+        .all(|x| x.iter().all(|c| c.is_finite())));
+}
