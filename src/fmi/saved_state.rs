@@ -23,7 +23,11 @@
 //!
 //! Bytes with another magic, another format version, a wrong checksum or
 //! length (corrupted or truncated) or another model's hash are refused with
-//! a message saying which.
+//! a message saying which; so are fields no saved state can have, which
+//! only an edit with a recomputed checksum produces (the checksum guards
+//! against accidents, not against edits): a state-machine state
+//! fmi2GetFMUstate is not allowed in, a parameter out of its range, a
+//! target frame the model does not have.
 //!
 //! The framing ([`Framing`], [`write`], [`read`]) and the payload's
 //! [`Reader`] serve every kind of FMU: the hinge FMU's state
@@ -33,7 +37,7 @@
 #![forbid(unsafe_code)]
 
 use super::session::Clock;
-use super::state_machine::MachineState;
+use super::state_machine::{Function, MachineState};
 use super::variables::Settings;
 use crate::model::fnv1a;
 use crate::sim::Snapshot;
@@ -182,11 +186,22 @@ impl<'a> Reader<'a> {
         r
     }
 
-    /// The state-machine state ([`put_machine`]).
+    /// The state-machine state ([`put_machine`]): one that fmi2GetFMUstate
+    /// may be called in, since no other can have been saved (a restored
+    /// startAndEnd, stepInProgress or fatal would leave an instance that
+    /// not even fmi2Reset can bring back).
     pub fn machine(&mut self) -> Result<MachineState, String> {
         let code = u32::from_le_bytes(self.take(4)?.try_into().expect("4"));
         self.take(4)?;
-        MachineState::from_code(code).ok_or(format!("unknown state-machine code {code}"))
+        let m =
+            MachineState::from_code(code).ok_or(format!("unknown state-machine code {code}"))?;
+        Function::GetFmuState.check(m).map_err(|_| {
+            format!(
+                "state-machine state {} cannot have been saved (fmi2GetFMUstate is not allowed there)",
+                m.name()
+            )
+        })?;
+        Ok(m)
     }
 
     /// The experiment's times ([`put_times`]) and the state they go with.

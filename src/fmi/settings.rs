@@ -306,18 +306,9 @@ impl Settings {
     /// Puts the settings into a simulation (a change of incompressibility
     /// rebuilds its sparsity pattern).
     pub fn apply(&self, sim: &mut Simulation) -> Result<(), String> {
+        let target_frame = self.target_frame_index(sim.model.frames.len())?;
         sim.mode = self.mode;
-        let n_frames = sim.model.frames.len();
-        sim.target_frame = match usize::try_from(self.target_frame) {
-            Ok(0) => None,
-            Ok(f) if f <= n_frames => Some(f - 1),
-            _ => {
-                return Err(format!(
-                    "target_frame = {} but the model has {n_frames} frames",
-                    self.target_frame
-                ))
-            }
-        };
+        sim.target_frame = target_frame;
         let c = &mut sim.controller.params;
         c.w_motion = self.w_motion;
         c.w_l2 = self.w_l2;
@@ -341,6 +332,19 @@ impl Settings {
         p.matrix_reuse = u32::try_from(self.matrix_reuse).expect("checked: ≥ 1");
         p.threads = u32::try_from(self.threads).expect("checked: ≥ 1");
         sim.set_step_params(p)
+    }
+
+    /// `target_frame` as an index into a model's `n_frames` frames (`None`:
+    /// world coordinates), or why it does not fit.
+    pub fn target_frame_index(&self, n_frames: usize) -> Result<Option<usize>, String> {
+        match usize::try_from(self.target_frame) {
+            Ok(0) => Ok(None),
+            Ok(f) if f <= n_frames => Ok(Some(f - 1)),
+            _ => Err(format!(
+                "target_frame = {} but the model has {n_frames} frames",
+                self.target_frame
+            )),
+        }
     }
 
     /// 8 bytes per parameter, in [`Param::ALL`] order.

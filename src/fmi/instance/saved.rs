@@ -34,6 +34,10 @@ impl Instance {
                 "the FMU state does not fit this model (target counts differ)",
             ));
         }
+        // what can be refused is checked before anything changes
+        s.settings
+            .target_frame_index(self.def.model.frames.len())
+            .map_err(FmiError::rejected)?;
         self.sim.restore(&s.snapshot).map_err(FmiError::rejected)?;
         s.settings
             .apply(&mut self.sim)
@@ -65,6 +69,9 @@ impl Instance {
                 "the saved state's sizes do not fit this model",
             ));
         }
+        s.settings
+            .target_frame_index(model.frames.len())
+            .map_err(|e| FmiError::rejected(format!("saved parameter: {e}")))?;
         Ok(s)
     }
 }

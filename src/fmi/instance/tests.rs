@@ -4,6 +4,7 @@
 use super::*;
 use crate::fmi::config::FmuConfig;
 use crate::fmi::logger::testing::Capture;
+use crate::fmi::saved_state::SavedState;
 
 fn instance() -> (Instance, Capture) {
     let config = FmuConfig {
@@ -154,6 +155,49 @@ fn saved_state_bytes_round_trip() {
     // timings are not saved, and the NaN residual compares unequal: compare bytes
     assert_eq!(back.to_bytes(), bytes);
     assert_eq!(back.snapshot.state, s.snapshot.state);
+}
+
+/// Regression: serialised states whose checksum was recomputed after an
+/// edit were accepted with fields no saved state can have: a state-machine
+/// state fmi2GetFMUstate is not allowed in (restored, it left an instance
+/// that not even fmi2Reset could bring back), or a target frame the model
+/// does not have (restored, it failed halfway, after the snapshot was
+/// applied). Both are refused at deserialisation now, and a restore
+/// checks the target frame before it changes anything.
+#[test]
+fn serialised_states_with_impossible_fields_are_refused() {
+    let (mut inst, _) = instance();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    inst.do_step(0.0, 0.01).unwrap();
+    let good = inst.save();
+    let refused = |inst: &Instance, s: &SavedState| match inst.deserialize(&s.to_bytes()) {
+        Err(e) => e.message,
+        Ok(_) => panic!("accepted: {:?}, {:?}", s.clock, s.settings),
+    };
+    for m in [
+        MachineState::StartAndEnd,
+        MachineState::StepInProgress,
+        MachineState::Fatal,
+    ] {
+        let mut s = good.clone();
+        s.clock.machine = m;
+        let e = refused(&inst, &s);
+        assert!(e.contains("cannot have been saved"), "{e}");
+    }
+    let mut s = good.clone();
+    s.settings.target_frame = 5;
+    let e = refused(&inst, &s);
+    assert!(e.contains("target_frame = 5"), "{e}");
+    // an in-memory state with that frame: refused, nothing changed
+    inst.do_step(0.01, 0.01).unwrap();
+    let q = inst.sim.state.q.clone();
+    let e = inst.restore(&s).unwrap_err();
+    assert_eq!(e.next, None, "{}", e.message);
+    assert_eq!(inst.sim.state.q, q);
+    assert_eq!(inst.state(), MachineState::StepComplete);
+    inst.restore(&good).unwrap();
+    assert_eq!(inst.sim.state.q, good.snapshot.state.q);
 }
 
 /// Regression: finite inputs that leave the range of f64 only through the
