@@ -68,31 +68,77 @@ pub fn exciter_column<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::{tentacle, ExciterMode};
 
-    fn energy(q: &[Vector3<f64>], t: f64) -> f64 {
-        t * (q[1] - q[0]).norm()
-    }
-
+    /// The columns of Λ ([`exciter_column`], at unit activation) are the
+    /// forces −∂E_j/∂x of E_j = Σ_f F_max,f l_f over exciter j's fibres
+    /// (a fibre of constant tension T stores T·l), by central differences
+    /// on a deformed tentacle; and the fibre tangent block
+    /// ([`stiffness_block`]) is −∂f/∂x of one fibre's force T n.
     #[test]
     fn fibre_force_and_stiffness_match_finite_differences() {
+        let model = Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap();
+        // a smooth non-rigid deformation (up to a few mm)
+        let q: Vec<Vector3<f64>> = model
+            .rest
+            .iter()
+            .map(|x| x + Vector3::new(x.y * x.z, 0.05 * x.x, -0.8 * x.x * x.y))
+            .collect();
+        let directions: Vec<_> = model
+            .fibres
+            .iter()
+            .map(|f| direction(&q, f.nodes))
+            .collect();
+        let energy = |q: &[Vector3<f64>], j: usize| -> f64 {
+            model.exciters[j]
+                .fibres
+                .iter()
+                .map(|&f| model.fibres[f].max_force * direction(q, model.fibres[f].nodes).1)
+                .sum()
+        };
+        let eps = 1e-7;
+        for j in 0..model.n_exciters() {
+            let mut column = vec![Vector3::zeros(); q.len()];
+            for (node, f) in exciter_column(&model, &directions, j) {
+                column[node] += f;
+            }
+            let scale = column.iter().map(|f| f.amax()).fold(0.0, f64::max);
+            assert!(scale > 0.0, "exciter {j} has no force");
+            let mut nodes: Vec<usize> = model.exciters[j]
+                .fibres
+                .iter()
+                .flat_map(|&f| model.fibres[f].nodes)
+                .collect();
+            nodes.sort_unstable();
+            nodes.dedup();
+            for &node in &nodes {
+                for c in 0..3 {
+                    let (mut qp, mut qm) = (q.clone(), q.clone());
+                    qp[node][c] += eps;
+                    qm[node][c] -= eps;
+                    let fd = -(energy(&qp, j) - energy(&qm, j)) / (2.0 * eps);
+                    assert!(
+                        (fd - column[node][c]).abs() <= 1e-6 * scale,
+                        "exciter {j}, node {node}, component {c}: {} against {fd}",
+                        column[node][c]
+                    );
+                }
+            }
+        }
+        // the tangent block of one fibre of tension t
         let q = vec![Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.5, 0.4, -0.1)];
         let t = 0.7;
         let (n, l) = direction(&q, [0, 1]);
-        let f = [n * t, -n * t];
         let b = stiffness_block(&n, l, t);
-        let eps = 1e-6;
         for node in 0..2 {
             for c in 0..3 {
-                let mut qp = q.clone();
-                let mut qm = q.clone();
-                qp[node][c] += eps;
-                qm[node][c] -= eps;
-                let fd = -(energy(&qp, t) - energy(&qm, t)) / (2.0 * eps);
-                assert!((fd - f[node][c]).abs() < 1e-8 * t, "force {node} {c}");
-                // -∂f/∂x column: f at perturbed positions
+                let (mut qp, mut qm) = (q.clone(), q.clone());
+                qp[node][c] += 1e-6;
+                qm[node][c] -= 1e-6;
+                // −∂f_0/∂x column, f_0 = T n at the perturbed positions
                 let (np, _) = direction(&qp, [0, 1]);
                 let (nm, _) = direction(&qm, [0, 1]);
-                let dk0 = -(np * t - nm * t) / (2.0 * eps);
+                let dk0 = -(np * t - nm * t) / 2e-6;
                 let sign = if node == 0 { 1.0 } else { -1.0 };
                 for r in 0..3 {
                     let k = sign * b[(r, c)];

@@ -3,8 +3,11 @@
 //! trajectories within stated tolerances.
 //!
 //! - Sensitivity solves without iterative refinement (the default) against
-//!   refined ones. Tentacle: activations within 1e-6, markers within
-//!   1e-9 m (measured 6e-14, 1.1e-16 m). Tongue /r/ (40 steps): within 5e-4
+//!   refined ones. Tentacle: activations within 1e-11, markers within
+//!   1e-13 m (measured 6.3e-14 and 1.6e-16 m: round-off, since its soft
+//!   incompressibility has no condensed constraints, so an unrefined solve
+//!   is as accurate as a refined one up to round-off; the tolerances are
+//!   about 100× that). Tongue /r/ (40 steps): within 5e-4
 //!   and 1e-5 m (measured 7.2e-5 and 1.1e-6 m, against a tracking error of
 //!   0.5 mm): its volume constraints are condensed with a compliance of
 //!   1e-9 relative (see `hydrostat_fmu::kkt`), so the unrefined H_v is off
@@ -48,7 +51,8 @@ fn refinement(sim: &mut Simulation, fast: bool) {
 }
 
 /// Runs `steps` inverse steps both ways; checks the largest activation and
-/// marker differences against `tolerance`; returns the records (fast,
+/// marker differences against `tolerance`, and that there are some (a fast
+/// path that did not run gives the same bits); returns the records (fast,
 /// straightforward).
 fn compare(
     model: Arc<Model>,
@@ -76,6 +80,9 @@ fn compare(
     );
     assert!(da <= tolerance.0, "activations differ by {da}");
     assert!(dx <= tolerance.1, "markers differ by {dx} m");
+    // each speed-up changes the arithmetic: the very same bits both ways
+    // would mean the fast path did not run
+    assert!(da > 0.0 || dx > 0.0, "{label}: the same bits both ways");
     (fast, reference)
 }
 
@@ -88,7 +95,7 @@ fn unrefined_sensitivities_match_refined_ones_on_the_tentacle() {
         let model = Arc::new(Model::build(&tentacle::tentacle(), mode).unwrap());
         let rest = Simulation::new(model.clone(), "tip").unwrap().markers();
         let traj = Trajectory::tentacle("elongation_bend", rest).unwrap();
-        compare(model, "tip", &traj, 100, label, &refinement, (1e-6, 1e-9));
+        compare(model, "tip", &traj, 100, label, &refinement, (1e-11, 1e-13));
     }
 }
 

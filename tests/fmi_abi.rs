@@ -1212,20 +1212,43 @@ fn replay_is_bit_identical(res: &Resources, matrix_reuse: i32) {
     let (st, s3) = g.deserialize(&bytes);
     g.ok(st);
     g.ok(unsafe { (api().set_fmu_state)(g.c, s3) });
-    let d = g.run(0.1, 10, 0.01, true);
-    assert_eq!(a, d, "replay in a new instance differs");
     // serialising the restored state gives the same bytes
     let s4 = g.get_state();
-    let _ = g.serialize(s4);
+    assert!(g.serialize(s4) == bytes, "re-serialised bytes differ");
+    let d = g.run(0.1, 10, 0.01, true);
+    assert_eq!(a, d, "replay in a new instance differs");
     f.free_state(s);
     f.free_state(s2);
     g.free_state(s3);
     g.free_state(s4);
-    // GetFMUstate into an existing state overwrites it in place
+    // GetFMUstate into an existing state overwrites it in place: the same
+    // handle, now holding the later state (t = 0.22 s, not 0.2 s: a replay
+    // from 0.22 s is refused by an instance at 0.2 s)
     let mut s5 = f.get_state();
     let p = s5;
+    f.run(0.2, 2, 0.01, true);
     f.ok(unsafe { (api().get_fmu_state)(f.c, &mut s5) });
     assert_eq!(p, s5);
+    let after = f.run(0.22, 3, 0.01, true);
+    f.ok(unsafe { (api().set_fmu_state)(f.c, s5) });
+    assert_eq!(
+        f.run(0.22, 3, 0.01, true),
+        after,
+        "replay from the overwritten state"
+    );
+    // and fmi2DeSerializeFMUstate into an existing state, likewise: s5
+    // becomes the state at 0.1 s
+    let st = unsafe {
+        (api().de_serialize_fmu_state)(f.c, bytes.as_ptr() as *const c_char, bytes.len(), &mut s5)
+    };
+    f.ok(st);
+    assert_eq!(p, s5);
+    f.ok(unsafe { (api().set_fmu_state)(f.c, s5) });
+    assert_eq!(
+        f.run(0.1, 10, 0.01, true),
+        a,
+        "replay from the state deserialised in place"
+    );
     f.free_state(s5);
 }
 
@@ -1239,11 +1262,20 @@ fn serialisation_round_trip_replays_bit_identically_per_fibre() {
     replay_is_bit_identical(fibres(), 1);
 }
 
-/// Saved with the matrix one step old (steps 1, 4, 7, 10 assemble one).
+/// Saved with the matrix one step old (steps 1, 4, 7, 10 assemble one);
+/// the parameter takes effect (the lagged matrix changes the run's
+/// outputs), so this is not the fresh-matrix case again.
 #[test]
 fn serialisation_round_trip_replays_bit_identically_with_a_reused_matrix() {
-    replay_is_bit_identical(tentacle(), 3);
-    replay_is_bit_identical(fibres(), 3);
+    for res in [tentacle(), fibres()] {
+        replay_is_bit_identical(res, 3);
+        let run = |matrix_reuse: i32| {
+            let f = Fmu::initialised(res);
+            f.ok(f.set_int(&[15], &[matrix_reuse]));
+            f.run(0.0, 10, 0.01, true)
+        };
+        assert_ne!(run(1), run(3), "matrix_reuse = 3 ran as 1");
+    }
 }
 
 #[test]
