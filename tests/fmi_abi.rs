@@ -588,7 +588,7 @@ fn full_life_cycle() {
     );
     let (s, qp) = f.get_int(&[VR_QP_STATUS]);
     f.ok(s);
-    assert!((0..=2).contains(&qp[0]));
+    assert_eq!(qp[0], 0, "the last step's QP is not optimal");
     let mut t = 0.0;
     f.ok(unsafe { (api().get_real_status)(f.c, 2, &mut t) });
     assert!((t - 0.3).abs() < 1e-12, "{t}");

@@ -267,8 +267,20 @@ fn unreachable_target_finishes_with_bounded_activations() {
         r.tracking_error.last().unwrap() > &0.1,
         "the target is 3 lengths away and cannot be reached"
     );
-    // transverse at their upper bound most of the second half
-    assert!(r.mean_of(&n, is_transverse) > 0.5);
+    // the transverse exciters (which elongate it) at their upper bound
+    // most of the second half
+    let transverse: Vec<usize> = (0..n.len()).filter(|&j| is_transverse(&n[j])).collect();
+    let half = &r.activation[r.activation.len() / 2..];
+    let at_bound = half
+        .iter()
+        .flat_map(|a| transverse.iter().map(move |&j| a[j]))
+        .filter(|&a| a >= 0.99)
+        .count();
+    let share = at_bound as f64 / (half.len() * transverse.len()) as f64;
+    assert!(
+        share > 0.5,
+        "transverse at their bound {share:.2} of the second half"
+    );
 }
 
 /// With hard incompressibility, no bang-bang switching between exciters

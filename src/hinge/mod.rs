@@ -449,12 +449,14 @@ mod tests {
         let mut sim = HingeSim::new(jaw());
         sim.drive = None;
         let e0 = sim.hinge.energy(0.0, 0.0);
+        let mut widest: f64 = 0.0;
         for _ in 0..100 {
             sim.advance(0.01, 0.0).unwrap();
+            widest = widest.max(sim.state.q.abs());
         }
         let e1 = sim.hinge.energy(sim.state.q, sim.state.qd);
-        // a large swing (the jaw falls open by ~0.9 rad and back)
-        assert!(sim.state.q.abs() > 1e-3);
+        // a large swing: the jaw falls open by about 0.9 rad and back
+        assert!(widest > 0.8, "the widest swing is {widest} rad");
         let scale = sim.hinge.mass * 9.81 * sim.hinge.arm().norm();
         assert!((e1 - e0).abs() < 1e-7 * scale, "energy drift {} J", e1 - e0);
     }

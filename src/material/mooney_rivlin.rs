@@ -357,8 +357,14 @@ mod tests {
             let (p11, t) = uniaxial_nominal_stress(&m, l);
             let i1 = l * l + 2.0 / l;
             let analytic = 2.0 * (l - l.powi(-2)) * (c10 + 2.0 * c20 * (i1 - 3.0));
+            // the law is compressible (κ = 1e4 c10): it departs from the
+            // incompressible closed form by O(P/κ), measured 0.2-1.4 P/κ
             let rel = (p11 - analytic).abs() / analytic.abs();
-            assert!(rel < 1e-2, "λ = {l}: P11 {p11} vs {analytic} ({rel:.2e})");
+            let tol = 3.0 * analytic.abs() / m.bulk;
+            assert!(
+                rel < tol,
+                "λ = {l}: P11 {p11} vs {analytic} ({rel:.2e} > {tol:.2e})"
+            );
             assert!((t - l.powf(-0.5)).abs() < 1e-2 * t, "lateral stretch {t}");
         }
     }

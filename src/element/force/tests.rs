@@ -85,7 +85,9 @@ fn force_and_stiffness_match_finite_differences() {
                 let mut k2 = k.clone();
                 internal_force(&qps, &x, m.as_ref(), &mut f2, Some(&mut k2));
                 assert!((k2 - 2.0 * &k).amax() <= 1e-12 * k.amax());
-                assert!((f2[0] - 2.0 * f[0]).norm() <= 1e-12 * f_scale);
+                for (a, b) in f2.iter().zip(&f) {
+                    assert!((a - 2.0 * b).norm() <= 1e-12 * f_scale);
+                }
             }
         }
     }
@@ -284,7 +286,7 @@ fn rigid_motion_gives_zero_force() {
 fn mooney_rivlin_cube_uniaxial_face_force() {
     // Unit cube stretched by l along x with the lateral stretch that makes
     // the material's P22 vanish; the reaction on the face X = 1 equals the
-    // analytic incompressible nominal stress (area 1 m^2) within 1%.
+    // analytic incompressible nominal stress (area 1 m^2) within 3 P/κ.
     let (c10, c20) = (1.0e3, 3.0e2);
     let m = MooneyRivlin {
         c10,
@@ -314,8 +316,14 @@ fn mooney_rivlin_cube_uniaxial_face_force() {
             .sum();
         let i1 = l * l + 2.0 / l;
         let analytic = 2.0 * (l - l.powi(-2)) * (c10 + 2.0 * c20 * (i1 - 3.0));
+        // within the compressible law's O(P/κ) of the closed form (see the
+        // material's uniaxial test)
         let rel = (reaction - analytic).abs() / analytic.abs();
-        assert!(rel < 1e-2, "λ = {l}: {reaction} vs {analytic}");
+        let tol = 3.0 * analytic.abs() / m.bulk;
+        assert!(
+            rel < tol,
+            "λ = {l}: {reaction} vs {analytic} ({rel:.2e} > {tol:.2e})"
+        );
         let lateral: f64 = f
             .iter()
             .zip(&rest)

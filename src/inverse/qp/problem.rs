@@ -277,7 +277,8 @@ mod tests {
         // At x = 0 the gradient −3 points into the box: violation 3, scale
         // max(|Qx| = 0, |q| = 3, Q₀₀·width = 10) = 10.
         assert!((kkt_error(&p, &[0.0]) - 0.3).abs() < 1e-15);
-        // At x = 1 the gradient 7 points out of the box: no violation.
+        // With the upper bound 0.2, at x = 0.2 the gradient −1 (descent
+        // towards larger x) points out of the box: no violation.
         let p_upper = LsqBoxProblem { upper: &[0.2], ..p };
         assert_eq!(kkt_error(&p_upper, &[0.2]), 0.0);
         assert_eq!(kkt_error(&p, &[f64::NAN]), f64::INFINITY);
