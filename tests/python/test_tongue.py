@@ -55,5 +55,6 @@ def test_r_with_a_reused_step_matrix_tracks_like_the_default():
           f"max activation difference {da:.4f}")
     assert rms(reused) <= 1.02 * rms(fresh)
     assert da <= 0.05
+    assert da > 0, "matrix_reuse = 4 gave the default's very activations: the parameter did not take effect"
     mean = {n: float(np.mean(reused[n])) for n in acts}
     assert max(mean, key=mean.get).startswith("activation.SL")
