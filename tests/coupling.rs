@@ -12,6 +12,16 @@ use hydrostat_fmu::sim::{Mode, Simulation};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
+fn tentacle() -> Arc<Model> {
+    Arc::new(
+        Model::build(
+            &hydrostat_fmu::model::tentacle::tentacle(),
+            ExciterMode::File,
+        )
+        .unwrap(),
+    )
+}
+
 fn tongue() -> Arc<Model> {
     let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
     Arc::new(Model::from_json(&text, ExciterMode::File).unwrap())
@@ -142,13 +152,7 @@ fn imbalance(sim: &Simulation, c: &Vector3<f64>) -> (f64, f64, Vector3<f64>) {
 #[test]
 fn reactions_balance_the_weight_at_rest() {
     // the tentacle hangs from its base
-    let tentacle = Arc::new(
-        Model::build(
-            &hydrostat_fmu::model::tentacle::tentacle(),
-            ExciterMode::File,
-        )
-        .unwrap(),
-    );
+    let tentacle = tentacle();
     let sim = settled(tentacle.clone(), "tip", 400);
     let mut worst = (0.0f64, 0.0f64);
     for c in [Vector3::zeros(), Vector3::new(0.1, -0.3, 0.2)] {
@@ -221,13 +225,7 @@ fn momentum_balance_with(reuse: u32) {
     println!("momentum balance, tongue under an opening jaw, matrix reuse {reuse}: max residual {worst:.2e} N against reactions up to {scale:.3} N");
     assert!(worst <= 1e-8 * scale, "{worst:e} vs {scale:e}");
 
-    let model = Arc::new(
-        Model::build(
-            &hydrostat_fmu::model::tentacle::tentacle(),
-            ExciterMode::File,
-        )
-        .unwrap(),
-    );
+    let model = tentacle();
     let mut sim = Simulation::new(model.clone(), "tip").unwrap();
     let p = StepParams {
         incompressibility: Incompressibility::Hard,
@@ -347,13 +345,7 @@ fn inverse_control_holds_world_tip_targets_while_the_jaw_opens() {
 /// the single steps' wrenches by hand (a base translating at 1 m/s).
 #[test]
 fn the_mean_wrench_of_a_long_step_is_about_the_final_origin() {
-    let model = Arc::new(
-        Model::build(
-            &hydrostat_fmu::model::tentacle::tentacle(),
-            ExciterMode::File,
-        )
-        .unwrap(),
-    );
+    let model = tentacle();
     let moving = |sim: &mut Simulation| {
         sim.mode = Mode::Forward;
         sim.excitation = vec![0.3; model.n_exciters()];
@@ -397,13 +389,7 @@ fn the_mean_wrench_of_a_long_step_is_about_the_final_origin() {
 /// steps' wrenches over their count: finite, and the next step is normal.
 #[test]
 fn a_subnormal_communication_step_keeps_the_mean_wrench_finite() {
-    let model = Arc::new(
-        Model::build(
-            &hydrostat_fmu::model::tentacle::tentacle(),
-            ExciterMode::File,
-        )
-        .unwrap(),
-    );
+    let model = tentacle();
     for duration in [5e-324, 1e-310, 1e-300] {
         let mut sim = Simulation::new(model.clone(), "tip").unwrap();
         sim.mode = Mode::Forward;
