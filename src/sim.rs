@@ -182,33 +182,52 @@ impl Simulation {
         self.to_world(self.targets_at(t), &self.state.frames)
     }
 
-    /// In inverse mode, refuses (before anything changes) targets that are
-    /// not finite in world coordinates over an interval ending at `t_end`,
-    /// at its start, at its end, or in their velocity between the two:
-    /// finite inputs can leave the range of f64 through the target frame's
-    /// pose (a base position of 1e308 is finite, its rate over 10 ms is
-    /// not). In between, targets and poses move linearly, so the ends and
-    /// the mean velocity suffice.
-    fn check_world_targets(&self, t_end: f64) -> Result<(), StepError> {
+    /// The targets in world coordinates at the start t of an interval of
+    /// `duration` s (the frames where the state has them) and their mean
+    /// velocity over it, to its end with the frames at `end_poses`.
+    fn world_targets_over(
+        &self,
+        duration: f64,
+        end_poses: &[Pose],
+    ) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+        let t = self.state.time;
+        let start = self.world_targets_at(t);
+        let end = self.to_world(self.targets_at(t + duration), end_poses);
+        let v = start
+            .iter()
+            .zip(&end)
+            .map(|(a, b)| (b - a) / duration)
+            .collect();
+        (start, v)
+    }
+
+    /// With a target frame in inverse mode, refuses (before anything
+    /// changes) targets that are not finite in world coordinates at the
+    /// start of an interval of `duration` s or in their mean velocity over
+    /// it (what the first internal step hands the controller): finite
+    /// inputs can leave the range of f64 through the target frame's pose (a
+    /// base position of 1e308 is finite, its rate over 10 ms is not). With
+    /// a rotating frame the later internal steps' velocities (chords of an
+    /// arc) differ a little from the mean; such a step is still refused by
+    /// the controller, after the steps before it.
+    fn check_world_targets(&self, duration: f64) -> Result<(), StepError> {
         if self.mode != Mode::Inverse || self.target_frame.is_none() {
             return Ok(());
         }
-        let t = self.state.time;
-        let start = self.world_targets_at(t);
-        let end = self.to_world(self.targets_at(t_end), &self.frame_poses_at(t_end));
+        let t_end = self.state.time + duration;
+        let (start, v) = self.world_targets_over(duration, &self.frame_poses_at(t_end));
         let finite = |p: &Vector3<f64>| p.iter().all(|c| c.is_finite());
         let show = |p: &Vector3<f64>| format!("({:e}, {:e}, {:e})", p.x, p.y, p.z);
-        for (i, (a, b)) in start.iter().zip(&end).enumerate() {
-            if !(finite(a) && finite(b) && finite(&((b - a) / (t_end - t)))) {
-                return Err(StepError::BadInput(format!(
-                    "target {} is not finite in world coordinates over t = {t} .. {t_end} s (from {} to {} m, through the target frame's pose)",
-                    i + 1,
-                    show(a),
-                    show(b)
-                )));
-            }
+        match start.iter().zip(&v).position(|(a, v)| !(finite(a) && finite(v))) {
+            Some(i) => Err(StepError::BadInput(format!(
+                "target {} is not finite in world coordinates over t = {} .. {t_end} s (at {} m, moving at {} m/s, through the target frame's pose)",
+                i + 1,
+                self.state.time,
+                show(&start[i]),
+                show(&v[i])
+            ))),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     /// RMS over target points of |x − x_t(now)| (world), m.
@@ -253,15 +272,9 @@ impl Simulation {
             Mode::Inverse => {
                 let (xt, vt) = match self.target_frame {
                     None => (self.targets_at(t), self.target_velocities.clone()),
-                    Some(_) => {
-                        // world targets at both ends of the step, the
-                        // frame's motion included
-                        let start = self.world_targets_at(t);
-                        let end =
-                            self.to_world(self.targets_at(t + h), &self.integrator.frames_end);
-                        let v = start.iter().zip(&end).map(|(a, b)| (b - a) / h).collect();
-                        (start, v)
-                    }
+                    // world targets at both ends of the step, the frame's
+                    // motion included
+                    Some(_) => self.world_targets_over(h, &self.integrator.frames_end),
                 };
                 let (_, report) = self.controller.step(
                     &model,
@@ -303,7 +316,7 @@ impl Simulation {
         }
         let n = n as usize;
         let t_end = self.state.time + duration;
-        self.check_world_targets(t_end)?;
+        self.check_world_targets(duration)?;
         self.integrator.params.h = duration / n as f64;
         let t0 = self.state.time;
         let mut result = Ok(self.last);

@@ -7,7 +7,7 @@
 //!   1e-13 m (measured 6.3e-14 and 1.6e-16 m: round-off, since its soft
 //!   incompressibility has no condensed constraints, so an unrefined solve
 //!   is as accurate as a refined one up to round-off; the tolerances are
-//!   about 100× that). Tongue /r/ (40 steps): within 5e-4
+//!   about 160× and 650× that). Tongue /r/ (40 steps): within 5e-4
 //!   and 1e-5 m (measured 7.2e-5 and 1.1e-6 m, against a tracking error of
 //!   0.5 mm): its volume constraints are condensed with a compliance of
 //!   1e-9 relative (see `hydrostat_fmu::kkt`), so the unrefined H_v is off

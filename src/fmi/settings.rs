@@ -304,20 +304,11 @@ impl Settings {
     }
 
     /// Puts the settings into a simulation (a change of incompressibility
-    /// rebuilds its sparsity pattern).
+    /// rebuilds its sparsity pattern). On error nothing has changed: the
+    /// target frame is checked and the step parameters set (the one part
+    /// that can fail) before anything else.
     pub fn apply(&self, sim: &mut Simulation) -> Result<(), String> {
         let target_frame = self.target_frame_index(sim.model.frames.len())?;
-        sim.mode = self.mode;
-        sim.target_frame = target_frame;
-        let c = &mut sim.controller.params;
-        c.w_motion = self.w_motion;
-        c.w_l2 = self.w_l2;
-        c.w_damping = self.w_damping;
-        c.law = TrackingLaw::Chase {
-            time: self.chase_time,
-        };
-        c.normalise = self.normalise_motion;
-        c.backend = self.qp_backend;
         let mut p = StepParams::from_model(&sim.model);
         p.h = self.h;
         p.incompressibility = if self.hard_incompressibility {
@@ -331,7 +322,19 @@ impl Settings {
         p.activation_stiffening = self.activation_stiffening;
         p.matrix_reuse = u32::try_from(self.matrix_reuse).expect("checked: ≥ 1");
         p.threads = u32::try_from(self.threads).expect("checked: ≥ 1");
-        sim.set_step_params(p)
+        sim.set_step_params(p)?;
+        sim.mode = self.mode;
+        sim.target_frame = target_frame;
+        let c = &mut sim.controller.params;
+        c.w_motion = self.w_motion;
+        c.w_l2 = self.w_l2;
+        c.w_damping = self.w_damping;
+        c.law = TrackingLaw::Chase {
+            time: self.chase_time,
+        };
+        c.normalise = self.normalise_motion;
+        c.backend = self.qp_backend;
+        Ok(())
     }
 
     /// `target_frame` as an index into a model's `n_frames` frames (`None`:

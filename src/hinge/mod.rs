@@ -455,8 +455,8 @@ mod tests {
             widest = widest.max(sim.state.q.abs());
         }
         let e1 = sim.hinge.energy(sim.state.q, sim.state.qd);
-        // a large swing: the jaw falls open by about 0.9 rad and back
-        assert!(widest > 0.8, "the widest swing is {widest} rad");
+        // a large swing: the jaw falls open by about 1.35 rad and back
+        assert!(widest > 1.3, "the widest swing is {widest} rad");
         let scale = sim.hinge.mass * 9.81 * sim.hinge.arm().norm();
         assert!((e1 - e0).abs() < 1e-7 * scale, "energy drift {} J", e1 - e0);
     }

@@ -417,6 +417,19 @@ mod tests {
         assert!(j
             .deserialize(b"HSTATFMU and more bytes than the header has....")
             .is_err());
+        // so is a state-machine state no saved state can have, even with
+        // its checksum recomputed (restored, it left an instance that not
+        // even fmi2Reset could bring back)
+        let ComponentState::Hinge(mut edited) = saved else {
+            panic!("a hinge instance saves a hinge state")
+        };
+        edited.clock.machine = MachineState::StepInProgress;
+        let e = j.deserialize(&edited.to_bytes()).unwrap_err();
+        assert!(
+            e.message.contains("cannot have been saved"),
+            "{}",
+            e.message
+        );
     }
 
     #[test]

@@ -240,6 +240,10 @@ impl Component for Instance {
 
     fn do_step(&mut self, t: f64, step: f64) -> FmiResult<Status> {
         self.session.check_step(t, step, self.now())?;
+        // what a step refused before its first internal step puts back:
+        // taking the inputs moves their reference time, zeroes the held
+        // targets' velocities, records the poses and clears the set flags
+        let before = self.save();
         self.take_step_inputs(t, step)?;
         let steps0 = self.sim.state.steps;
         let wall = std::time::Instant::now();
@@ -278,8 +282,9 @@ impl Component for Instance {
                     t + step,
                     self.sim.state.time
             ))),
-            // refused before any internal step: nothing has changed
+            // refused before any internal step: the inputs as they were
             Err(e @ StepError::BadInput(_)) if self.sim.state.steps == steps0 => {
+                self.restore(&before)?;
                 Err(FmiError::rejected(format!(
                     "fmi2DoStep from {t} s refused, nothing changed: {e}"
                 )))

@@ -220,10 +220,16 @@ fn targets_out_of_range_through_the_target_frame_are_refused_without_change() {
     inst.exit_initialization_mode().unwrap();
     let h = 0.01;
     inst.do_step(0.0, h).unwrap();
-    let (q, time) = (inst.sim.state.q.clone(), inst.sim.state.time);
     let position = [VR_FRAME_BASE, VR_FRAME_BASE + 1, VR_FRAME_BASE + 2];
     let o = inst.def.model.frames[0].origin;
+    // a target moving at 1 m/s (value and derivative set) and the bad pose
+    let target = super::super::variables::VR_TARGET_BASE;
+    let x0 = inst.sim.targets[0].x;
+    inst.set_real(&[target], &[x0]).unwrap();
+    inst.set_real_input_derivatives(&[target], &[1], &[1.0])
+        .unwrap();
     inst.set_real(&position, &[1.7e308; 3]).unwrap();
+    let before = inst.save().to_bytes();
     let e = inst.do_step(h, h).unwrap_err();
     assert_eq!(e.status, Status::Error);
     assert_eq!(e.next, None, "refused, not failed: {}", e.message);
@@ -232,10 +238,18 @@ fn targets_out_of_range_through_the_target_frame_are_refused_without_change() {
         "{}",
         e.message
     );
-    assert_eq!((&inst.sim.state.q, inst.sim.state.time), (&q, time));
+    // nothing changed: state, inputs, their flags and pose history, clock
+    assert!(
+        inst.save().to_bytes() == before,
+        "a refused step changed the instance"
+    );
     assert_eq!(inst.state(), MachineState::StepComplete);
+    // the pose fixed, the target keeps its derivative
     inst.set_real(&position, &[o.x, o.y, o.z]).unwrap();
     inst.do_step(h, h).unwrap();
+    assert_eq!(inst.sim.target_velocities[0].x, 1.0);
+    // a step shorter than one ulp of t (t + step = t) is no bad input
+    assert!(inst.do_step(2.0 * h, 1e-19).unwrap() <= Status::Warning);
     assert!(inst
         .sim
         .state
