@@ -464,7 +464,7 @@ fn sensitivities(
 /// has (`pulp` dispatch: four lanes with AVX2 instead of SSE2's two; the
 /// same arithmetic, so the same bits). Measured with `matrix_reuse` = 4,
 /// where each step forms H_v from the kept Yᵀ (two interleaved runs;
-/// the README gives three more): the tentacle's
+/// `benches/README.md` gives three more): the tentacle's
 /// sensitivities 0.083–0.089 → 0.074–0.077 ms per step (16 exciters) and
 /// 0.084–0.085 → 0.077–0.078 ms (276 fibres).
 struct AdjointColumns<'a> {
