@@ -118,3 +118,79 @@ fn zero_matrix_reuse_is_refused() {
     let msg = error_of(|f| f.simulation.matrix_reuse = 0);
     assert_has(&msg, &["simulation", "matrix_reuse must be at least 1"]);
 }
+
+// Regression tests of an adversarial review (session 16): each of these
+// models loaded, and then produced an FMU that was not valid XML, could
+// not be instantiated, or tracked a point outside the body.
+
+#[test]
+fn exciter_names_that_no_fmi_variable_name_can_hold_are_refused() {
+    for (name, expect) in [
+        ("a\u{1}b", "'\\u{1}'"),
+        ("génio", "'é'"),
+        ("x`y", "'`'"),
+        ("a.", "cannot be empty"),
+        (".", "cannot be empty"),
+        ("a..b", "cannot be empty"),
+    ] {
+        let msg = error_of(|f| f.exciters[0].name = name.into());
+        assert_has(&msg, &[&format!("exciter {name:?}"), expect]);
+    }
+    // a bundle name becomes the prefix of its per-fibre exciters' names
+    let mut f = tentacle::tentacle();
+    let old = f.bundles[0].name.clone();
+    f.bundles[0].name = "bad\u{7}".into();
+    for x in f.fibres.iter_mut().filter(|x| x.bundle == old) {
+        x.bundle = f.bundles[0].name.clone();
+    }
+    for e in &mut f.exciters {
+        e.bundles.retain(|b| *b != old);
+    }
+    f.exciters
+        .retain(|e| !e.bundles.is_empty() || !e.fibres.is_empty());
+    let msg = Model::build(&f, ExciterMode::PerFibre)
+        .unwrap_err()
+        .to_string();
+    assert_has(&msg, &["bundle \"bad\\u{7}\"", "per-fibre exciters"]);
+}
+
+#[test]
+fn a_description_xml_cannot_hold_is_refused() {
+    let msg = error_of(|f| f.description = "tentacle\u{1}".into());
+    assert_has(&msg, &["description", "'\\u{1}'", "XML"]);
+    // tabs and line breaks are text XML can hold
+    let mut f = tentacle::tentacle();
+    f.description = "line one\n\tline two".into();
+    assert!(Model::build(&f, ExciterMode::File).is_ok());
+}
+
+#[test]
+fn a_model_with_every_node_attached_is_refused() {
+    let msg = error_of(|f| {
+        let n = f.nodes.len();
+        f.frames.truncate(1);
+        f.frames[0].nodes = (0..n).collect();
+    });
+    assert_has(&msg, &["frames", "every node is attached"]);
+}
+
+#[test]
+fn an_embedded_target_point_outside_its_element_is_refused() {
+    use hydrostat_fmu::model::TargetPointSpec;
+    for natural in [[5.0, 0.0, 0.0], [1e200; 3], [0.0, f64::NAN, 0.0]] {
+        let msg = error_of(|f| {
+            f.target_sets[0].points[0] = TargetPointSpec::Embedded {
+                element: 4,
+                natural,
+            }
+        });
+        assert_has(&msg, &["point 0", "not inside the Hex8 element 4"]);
+    }
+    // on a face, within round-off, is inside
+    let mut f = tentacle::tentacle();
+    f.target_sets[0].points[0] = TargetPointSpec::Embedded {
+        element: 4,
+        natural: [1.0 + 1e-12, -1.0, 0.3],
+    };
+    assert!(Model::build(&f, ExciterMode::File).is_ok());
+}

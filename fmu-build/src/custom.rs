@@ -44,18 +44,13 @@ use crate::{doc_file_name, library, package, parse, Options, CATALOGUE, USAGE};
 use hydrostat_fmu::element::natural_coordinates;
 use hydrostat_fmu::fmi::{Catalogue, Exciters, FmuConfig, FmuDefinition};
 use hydrostat_fmu::model::file::{ExciterSpec, TargetSetSpec};
-use hydrostat_fmu::model::{ExciterMode, Model, ModelFile, TargetPointSpec};
+use hydrostat_fmu::model::{ExciterMode, Model, ModelFile, TargetPointSpec, NATURAL_TOLERANCE};
 use serde_json::{Map, Value};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 /// The name of the one target set of a custom FMU's model file.
 pub const TARGET_SET: &str = "custom";
-
-/// How far (natural units) a position may lie outside an element and still
-/// be embedded in it: round-off only, so a point on a face or at a node is
-/// found, a point outside the mesh is not.
-pub const EMBED_TOL: f64 = 1e-9;
 
 /// The fields a config may have.
 const FIELDS: [&str; 6] = [
@@ -349,7 +344,7 @@ pub fn embed(model: &Model, p: [f64; 3]) -> Option<(usize, [f64; 3])> {
         if (0..3).any(|d| p[d] < lo[d] - margin || p[d] > hi[d] + margin) {
             return None;
         }
-        natural_coordinates(el.kind, &x, &p.into(), EMBED_TOL).map(|xi| (e, xi))
+        natural_coordinates(el.kind, &x, &p.into(), NATURAL_TOLERANCE).map(|xi| (e, xi))
     })
 }
 
@@ -656,7 +651,7 @@ mod tests {
             assert!(
                 model.elements[element]
                     .kind
-                    .contains_natural(natural, EMBED_TOL),
+                    .contains_natural(natural, NATURAL_TOLERANCE),
                 "{natural:?}"
             );
             let w = model.elements[element].kind.shape(natural);
@@ -671,7 +666,8 @@ mod tests {
                     .map(|&n| model.rest[n])
                     .collect();
                 assert!(
-                    natural_coordinates(model.elements[e].kind, &x, &p.into(), EMBED_TOL).is_none(),
+                    natural_coordinates(model.elements[e].kind, &x, &p.into(), NATURAL_TOLERANCE)
+                        .is_none(),
                     "element {e} < {element} contains {p:?}"
                 );
             }

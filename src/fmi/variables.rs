@@ -20,11 +20,13 @@
 //! The frame ports (pose in, wrench out) are documented in [`super::ports`].
 //!
 //! Exciter names become structured-name components: a name made of
-//! identifiers separated by dots stays as it is (`long_sa`); a purely
-//! numeric component becomes a 1-based array index of the component before
-//! it (the per-fibre exciter `long_rp.3` is `activation.long_rp[4]`); any
-//! other component is quoted (`'…'`). The description always gives the
-//! exciter's own name.
+//! identifiers separated by dots stays as it is (`long_sa`); a numeric
+//! component written without leading zeros becomes a 1-based array index
+//! of the component before it (the per-fibre exciter `long_rp.3` is
+//! `activation.long_rp[4]`); any other component is quoted (`'…'`, with
+//! `'`, `"` and `\` escaped). Which names a model may give its exciters:
+//! [`crate::model::names`]. The description always gives the exciter's
+//! own name.
 //!
 //! Semantics: the target inputs are the positions the target points should
 //! have at the current communication point. With input derivatives
@@ -271,12 +273,21 @@ pub fn exciter_component(name: &str) -> String {
         matches!(c.next(), Some(f) if f.is_ascii_alphabetic() || f == '_')
             && c.all(|x| x.is_ascii_alphanumeric() || x == '_')
     };
-    let quote = |s: &str| format!("'{}'", s.replace('\\', "\\\\").replace('\'', "\\'"));
+    let quote = |s: &str| {
+        let escaped = s
+            .replace('\\', "\\\\")
+            .replace('\'', "\\'")
+            .replace('"', "\\\"");
+        format!("'{escaped}'")
+    };
     let mut out = String::new();
     for part in name.split('.') {
-        let numeric = !part.is_empty() && part.chars().all(|c| c.is_ascii_digit());
-        match part.parse::<u64>() {
-            Ok(k) if numeric && !out.is_empty() => out.push_str(&format!("[{}]", k + 1)),
+        // an index only as written canonically (`3`, not `03`, which would
+        // name the same variable) and while its 1-based form fits
+        let canonical =
+            part == "0" || (!part.starts_with('0') && part.chars().all(|c| c.is_ascii_digit()));
+        match part.parse::<u64>().ok().and_then(|k| k.checked_add(1)) {
+            Some(k) if canonical && !out.is_empty() => out.push_str(&format!("[{k}]")),
             _ => {
                 if !out.is_empty() {
                     out.push('.');
@@ -561,5 +572,17 @@ mod tests {
         assert_eq!(exciter_component("2x"), "'2x'");
         assert_eq!(exciter_component("a b.0"), "'a b'[1]");
         assert_eq!(exciter_component("it's"), "'it\\'s'");
+        assert_eq!(exciter_component("say \"a\""), "'say \\\"a\\\"'");
+        // regression: the index of `a.18446744073709551615` wrapped to `a[0]`
+        assert_eq!(
+            exciter_component("a.18446744073709551615"),
+            "a.'18446744073709551615'"
+        );
+        assert_eq!(
+            exciter_component("a.18446744073709551614"),
+            "a[18446744073709551615]"
+        );
+        assert_eq!(exciter_component("a.03"), "a.'03'");
+        assert_eq!(exciter_component("a.0"), "a[1]");
     }
 }

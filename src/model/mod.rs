@@ -13,6 +13,7 @@
 #![forbid(unsafe_code)]
 
 pub mod file;
+pub mod names;
 pub mod tentacle;
 pub mod tongue;
 
@@ -158,6 +159,9 @@ impl Model {
 
     /// Validates a model file and precomputes everything the simulation needs.
     pub fn build(file: &ModelFile, mode: ExciterMode) -> Result<Model, ModelError> {
+        if let Some(m) = names::text_error(&file.description) {
+            return err("description", m);
+        }
         let n_nodes = file.nodes.len();
         if n_nodes == 0 {
             return err("nodes", "the model has no nodes");
@@ -269,6 +273,12 @@ impl Model {
             let item = || format!("bundle {:?}", b.name);
             if bundle_index.insert(b.name.clone(), bundles.len()).is_some() {
                 return err(item(), "duplicate bundle name");
+            }
+            if let Some(m) = names::exciter_name_error(&b.name) {
+                return err(
+                    item(),
+                    format!("{m} (a bundle names its per-fibre exciters)"),
+                );
             }
             if let Some(&e) = b.elements.iter().find(|&&e| e >= elements.len()) {
                 return err(
@@ -393,6 +403,12 @@ impl Model {
                 n_dofs += 3;
             }
         }
+        if n_dofs == 0 {
+            return err(
+                "frames",
+                "every node is attached to a frame: the model has nothing to simulate",
+            );
+        }
 
         let mut target_sets = Vec::new();
         let mut names = BTreeSet::new();
@@ -476,6 +492,9 @@ fn file_exciters(
         if !names.insert(ex.name.clone()) {
             return err(item(), "duplicate exciter name");
         }
+        if let Some(m) = names::exciter_name_error(&ex.name) {
+            return err(item(), m);
+        }
         if !(ex.weight.is_finite() && ex.weight > 0.0) {
             return err(
                 item(),
@@ -526,6 +545,13 @@ fn per_fibre_exciters(bundles: &[Bundle]) -> Vec<Exciter> {
     out
 }
 
+/// How far (natural units) an embedded target point may lie outside its
+/// element: 1e-9, round-off only, so that a point on a face or at a node
+/// (such as one `fmu-build custom` embeds) is accepted; a point farther out
+/// would move with the element by extrapolation, not as a point of the
+/// body.
+pub const NATURAL_TOLERANCE: f64 = 1e-9;
+
 fn target_point(
     p: &TargetPointSpec,
     elements: &[Element],
@@ -549,8 +575,11 @@ fn target_point(
                     elements.len()
                 )
             })?;
-            if !natural.iter().all(|v| v.is_finite()) {
-                return Err(format!("natural coordinates are not finite: {natural:?}"));
+            if !e.kind.contains_natural(natural, NATURAL_TOLERANCE) {
+                return Err(format!(
+                    "natural coordinates {natural:?} are not inside the {:?} element {element}",
+                    e.kind
+                ));
             }
             let w = e.kind.shape(natural);
             Ok(TargetPoint {
