@@ -31,9 +31,11 @@
 //!
 //! Only elements and fibres with an attached node take part: their scaled
 //! local blocks are kept from the assembly of the step matrix, for the
-//! coupling terms and the reaction (a reused step matrix keeps its blocks:
-//! every row of a step then comes from the same matrix, and the reactions
-//! still balance the tissue's momentum exactly).
+//! coupling terms and the reaction (a reused step matrix keeps its
+//! stiffness blocks and takes the G rows of each step's own q_k, as the
+//! system the step solves does: every row of a step then comes from the
+//! same system, and the reactions still balance the tissue's momentum
+//! exactly).
 
 #![forbid(unsafe_code)]
 
@@ -104,16 +106,19 @@ impl Attachment {
         self.element_slot[e].is_some()
     }
 
-    /// Keeps a boundary element's scaled stiffness `k` and, with volume
-    /// constraints, its scaled gradient `g` (the blocks of the step matrix
-    /// that couple it with attached dofs).
-    pub fn keep_element(&mut self, e: usize, k: &DMatrix<f64>, g: Option<&[Vector3<f64>]>) {
+    /// Keeps a boundary element's scaled stiffness `k` (the block of the
+    /// step matrix that couples it with attached dofs).
+    pub fn keep_element(&mut self, e: usize, k: &DMatrix<f64>) {
         let slot = self.element_slot[e].expect("a boundary element");
-        if let Some(g) = g {
-            self.gradients[slot].clear();
-            self.gradients[slot].extend_from_slice(g);
-        }
         self.elements[slot].1.clone_from(k);
+    }
+
+    /// Keeps a boundary element's scaled gradient `g` (its row of G, at
+    /// every step's own q_k, also with a reused step matrix).
+    pub fn keep_gradient(&mut self, e: usize, g: &[Vector3<f64>]) {
+        let slot = self.element_slot[e].expect("a boundary element");
+        self.gradients[slot].clear();
+        self.gradients[slot].extend_from_slice(g);
     }
 
     /// Keeps a boundary fibre's block `B`.

@@ -35,20 +35,32 @@
 //! columns, momentum):
 //!
 //! ```text
-//!   [ A(q_w, a_w)   G(q_w)ᵀ ] [ u_{k+1} ]   [ M u_k + h f(q_k) + h Λ(q_k) a ]
-//!   [ G(q_w)        0       ] [ μ       ] = [ −g(q_k)/h                      ]
+//!   [ A(q_w, a_w)   G(q_k)ᵀ ] [ u_{k+1} ]   [ M u_k + h f(q_k) + h Λ(q_k) a ]
+//!   [ G(q_k)        0       ] [ μ       ] = [ −g(q_k)/h                      ]
 //! ```
 //!
-//! This is the linearly implicit Euler step with a lagged Jacobian (a
-//! W-method): still first order, the equilibrium and the constraint
-//! residual it drives to zero are the exact ones, only the linearisation
-//! is older (for the tissue's stiff modes the step stays stable while the
-//! lagged stiffness is within a factor of two of the current one).
-//! Assembling the right-hand side needs no element stiffness and the
-//! reused steps factorise nothing; the inverse controller keeps its
-//! adjoint solves with the factors. The attachment's coupling blocks come
-//! from the same matrix, so the reactions still close Newton's law for the
-//! whole tissue. (q_w, a_w) and the number of steps taken with them are
+//! with G at q_k too (the factors keep G(q_w), and the solve refines
+//! against the system with G(q_k): [`crate::kkt`]). This is the linearly
+//! implicit Euler step with a lagged Jacobian (a W-method): still first
+//! order, the equilibrium and the constraint residual it drives to zero
+//! are the exact ones, only the linearisation of the forces is older. (G
+//! is not lagged: it is also the direction of the pressure's force Gᵀμ,
+//! and a lagged one put a first-order error into the residual that acted
+//! as negative damping under a sustained pressure; found by review). For
+//! the tissue's stiff modes the step stays stable while the lagged
+//! stiffness is within a factor of two of the current one. Assembling the
+//! right-hand side needs no element stiffness and the reused steps
+//! factorise nothing; the inverse controller keeps its adjoint solves with
+//! the factors (their sensitivities have the factors' G). The attachment's
+//! coupling blocks come from the same system, so the reactions close
+//! Newton's law for the whole tissue to the refinement's residual
+//! ([`LAGGED_REFINEMENT_STEPS`]).
+//!
+//! **Divergence.** A step whose new state is not finite, or that moves a
+//! free node farther than the body is large (its rest bounding box's
+//! diagonal), is refused with [`StepError::Diverged`] and changes nothing;
+//! a step with a reused matrix is then taken again with a fresh one
+//! ([`crate::sim::Simulation::step`]). (q_w, a_w) and the number of steps taken with them are
 //! part of the [`State`] ([`crate::state::Linearisation`]): a restored
 //! state reassembles the matrix there, and steps bit-identically.
 //!
@@ -69,6 +81,37 @@ use crate::state::{Linearisation, State};
 use faer::Mat;
 use nalgebra::Vector3;
 use std::time::Instant;
+
+/// Refinement steps a step with a reused matrix takes at most: 5. Its
+/// factors solve with the constraint gradients G of the step the matrix
+/// was made at, while the system has those of its own q_k (see
+/// [`crate::kkt`]); each step contracts the error by about the relative
+/// change of G since then (0.1–0.3 a step on the tongue's /r/). Measured
+/// there with `matrix_reuse` = 4: five steps end at relative residuals of
+/// 1e-12–1e-8 and cost 0.6 ms a step more than a lagged G did (three end
+/// at up to 1e-8 too, eight at 1e-15–1e-10 for 2.4 ms more); the
+/// momentum balance under a moving bone then closes to 1e-6 of the
+/// reactions (`tests/coupling.rs`).
+pub const LAGGED_REFINEMENT_STEPS: usize = 5;
+/// The relative residual above which a step with a reused matrix is
+/// refused (and taken again with a fresh one): 1e-6, where the matrix no
+/// longer fits the step.
+pub const LAGGED_RESIDUAL: f64 = 1e-6;
+
+/// The diagonal of the rest positions' bounding box, m: a free node that
+/// moves farther than this in one step has blown up (the tongue is 0.10 m,
+/// so that is 10 m/s at h = 10 ms; its /r/ moves its nodes at 0.2 m/s at
+/// most).
+fn body_size(model: &Model) -> f64 {
+    let (lo, hi) = model.rest.iter().fold(
+        (
+            Vector3::repeat(f64::INFINITY),
+            Vector3::repeat(f64::NEG_INFINITY),
+        ),
+        |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+    );
+    (hi - lo).norm()
+}
 
 /// Largest change of any activation since the reused matrix was assembled
 /// for it to be reused: 0.1. Activations change the stiffness most (the
@@ -91,7 +134,9 @@ fn activation_drift(a: &[f64], b: &[f64]) -> f64 {
 #[derive(Debug, Clone, PartialEq)]
 pub enum StepError {
     Factorisation(KktError),
-    /// The new state would not be finite (the step diverged).
+    /// The step diverged: its new state would not be finite, would move a
+    /// free node farther than the body is large, or (a reused step
+    /// matrix) its solve did not converge.
     Diverged(String),
     /// An input was unusable (NaN activation, wrong length…).
     BadInput(String),
@@ -308,8 +353,11 @@ impl Integrator {
     }
 
     /// Stage 2 (forward): [u_{k+1}; μ] for activations a, and the solve's
-    /// relative residual.
-    pub fn solve_velocities(&mut self, a: &[f64]) -> (Vec<f64>, f64) {
+    /// relative residual. A step with a reused matrix whose refinement
+    /// does not reach [`LAGGED_RESIDUAL`] in [`LAGGED_REFINEMENT_STEPS`]
+    /// steps is refused as diverged (the simulation then takes it again
+    /// with a fresh matrix).
+    pub fn solve_velocities(&mut self, a: &[f64]) -> Result<(Vec<f64>, f64), StepError> {
         self.velocities_from(a, None)
     }
 
@@ -317,29 +365,48 @@ impl Integrator {
     /// combination of unrefined sensitivity columns): refined against the
     /// right-hand side, which saves the first back-substitution of
     /// [`Integrator::solve_velocities`]; the same accuracy.
-    pub fn refine_velocities(&mut self, a: &[f64], x0: Mat<f64>) -> (Vec<f64>, f64) {
+    pub fn refine_velocities(
+        &mut self,
+        a: &[f64],
+        x0: Mat<f64>,
+    ) -> Result<(Vec<f64>, f64), StepError> {
         self.velocities_from(a, Some(x0))
     }
 
-    fn velocities_from(&mut self, a: &[f64], x0: Option<Mat<f64>>) -> (Vec<f64>, f64) {
+    fn velocities_from(
+        &mut self,
+        a: &[f64],
+        x0: Option<Mat<f64>>,
+    ) -> Result<(Vec<f64>, f64), StepError> {
         let t0 = Instant::now();
         let b = self.rhs(a);
         let kkt = &mut self.assembly.kkt;
-        let x = match x0 {
-            Some(mut x) => {
+        let mut x = match x0 {
+            Some(x) => {
                 assert_eq!(x.shape(), b.shape(), "one value per KKT row");
-                kkt.refine_in_place(x.as_mut(), b.as_ref());
                 x
             }
             None => {
                 let mut x = b.clone();
-                kkt.solve_in_place(x.as_mut());
+                kkt.back_substitute(x.as_mut());
                 x
             }
         };
-        let residual = kkt.relative_residual(x.as_ref(), b.as_ref());
+        // with its own factors a solve is at round-off after one step; a
+        // reused matrix's factors solve with the G of q_w, K has q_k's
+        let steps = if self.fresh {
+            1
+        } else {
+            LAGGED_REFINEMENT_STEPS
+        };
+        let residual = kkt.refine_until(x.as_mut(), b.as_ref(), steps);
         self.timings.solve += t0.elapsed().as_secs_f64();
-        (x.col(0).iter().copied().collect(), residual)
+        if !self.fresh && (residual.is_nan() || residual > LAGGED_RESIDUAL) {
+            return Err(StepError::Diverged(format!(
+                "the reused step matrix no longer fits the step: relative residual {residual:.1e} after {steps} refinement steps"
+            )));
+        }
+        Ok((x.col(0).iter().copied().collect(), residual))
     }
 
     /// Stage 3: q_{k+1} = q_k + h u_{k+1} (attached nodes: at their
@@ -384,6 +451,19 @@ impl Integrator {
         if !finite(&q) || !finite(&u) {
             return Err(StepError::Diverged(format!(
                 "non-finite positions or velocities at t = {:.6} s",
+                state.time + h
+            )));
+        }
+        // a free node that moves farther in one step than the body is
+        // large: the step has blown up, finite or not
+        let size = body_size(model);
+        if let Some((n, d)) = (0..q.len())
+            .filter(|&n| model.dof_base[n].is_some())
+            .map(|n| (n, (q[n] - state.q[n]).norm()))
+            .find(|&(_, d)| d.is_nan() || d > size)
+        {
+            return Err(StepError::Diverged(format!(
+                "node {n} would move {d:.3e} m in one step at t = {:.6} s, farther than the body is large ({size:.3e} m)",
                 state.time + h
             )));
         }
@@ -441,7 +521,7 @@ impl Integrator {
             )));
         }
         self.prepare(model, state)?;
-        let (x, kkt_residual) = self.solve_velocities(a);
+        let (x, kkt_residual) = self.solve_velocities(a)?;
         self.commit(model, state, &x, a)?;
         Ok(StepReport {
             kkt_residual,

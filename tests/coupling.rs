@@ -209,8 +209,14 @@ fn momentum_residual(mut sim: Simulation, pose: impl Fn(f64) -> Pose) -> (f64, f
 /// (−wrench: the wrench is the tissue's action on the bones). The tongue
 /// under an opening jaw; the tentacle (hard incompressibility, so the
 /// pressure terms take part) on a base that swings and translates. Each
-/// with a fresh step matrix per step and with one reused for 4 steps
-/// (the attached rows come from the same matrix as the free ones).
+/// with a fresh step matrix per step, where the balance closes to
+/// round-off, and with one reused for 4 steps (the attached rows come from
+/// the same system as the free ones), where it closes to the residual its
+/// refinement ends at: a reused matrix's factors keep the constraint
+/// gradients of their own step, the system has each step's, and at most
+/// `LAGGED_REFINEMENT_STEPS` refinement steps leave relative residuals up
+/// to ~1e-8 (measured: 1.0e-6 N against 1.18 N on the tongue, 8.9e-6 N
+/// against 1.91 N on the tentacle).
 #[test]
 fn the_reactions_close_the_momentum_balance_while_the_bones_move() {
     for reuse in [1, 4] {
@@ -219,11 +225,12 @@ fn the_reactions_close_the_momentum_balance_while_the_bones_move() {
 }
 
 fn momentum_balance_with(reuse: u32) {
+    let tolerance = if reuse == 1 { 1e-8 } else { 2e-5 };
     let mut sim = Simulation::new(tongue(), "tip14").unwrap();
     sim.integrator.params.matrix_reuse = reuse;
     let (worst, scale) = momentum_residual(sim, |s| jaw_open(0.1 * s * s));
     println!("momentum balance, tongue under an opening jaw, matrix reuse {reuse}: max residual {worst:.2e} N against reactions up to {scale:.3} N");
-    assert!(worst <= 1e-8 * scale, "{worst:e} vs {scale:e}");
+    assert!(worst <= tolerance * scale, "{worst:e} vs {scale:e}");
 
     let model = tentacle();
     let mut sim = Simulation::new(model.clone(), "tip").unwrap();
@@ -239,7 +246,7 @@ fn momentum_balance_with(reuse: u32) {
         rotation: Vector3::new(0.0, 0.3 * s * s, 0.1 * s),
     });
     println!("momentum balance, hard tentacle on a moving base, matrix reuse {reuse}: max residual {worst:.2e} N against reactions up to {scale:.3} N");
-    assert!(worst <= 1e-8 * scale, "{worst:e} vs {scale:e}");
+    assert!(worst <= tolerance * scale, "{worst:e} vs {scale:e}");
 }
 
 /// Opens the jaw by `angle` over `steps` steps (smoothly), then holds it

@@ -1,7 +1,9 @@
 //! The element loop of assembly: per element, the internal force f_e, the
-//! elastic energy, the volume V_e and, for a fresh step matrix, the scaled
-//! tangent (hβ + h²) K_e and the scaled constraint row s_e ∂V_e/∂x, added
-//! into the stored values through the scatter maps of [`super::Assembly`].
+//! elastic energy, with volume constraints the volume V_e and the scaled
+//! constraint row s_e ∂V_e/∂x (at every step, also with a reused step
+//! matrix: see [`crate::kkt`]), and, for a fresh step matrix, the scaled
+//! tangent (hβ + h²) K_e, added into the stored values through the
+//! scatter maps of [`super::Assembly`].
 //!
 //! **Threads** ([`super::StepParams::threads`] = T > 1): the elements are
 //! cut into S = min(T, n / [`MIN_ELEMENTS_PER_SHARE`]) shares of about
@@ -19,7 +21,6 @@
 
 #![forbid(unsafe_code)]
 
-use super::SKIP;
 use crate::attachment::Attachment;
 use crate::element;
 use crate::material::{Definite, MaterialSpec};
@@ -40,7 +41,7 @@ pub const MIN_ELEMENTS_PER_SHARE: usize = 128;
 /// The fixed per-element maps into the stored values.
 pub(super) struct ElementMaps {
     /// per element: the stored position of each entry of its local upper
-    /// triangle in [`element::upper_entries`] order ([`SKIP`]: not stored)
+    /// triangle in [`element::upper_entries`] order ([`SKIP`](super::SKIP): not stored)
     pub stiffness: Vec<Vec<u32>>,
     /// per element, the stored positions of its 8 (or 4) × 3 G entries
     /// (empty without volume constraints)
@@ -75,12 +76,15 @@ pub(super) struct Inputs<'a> {
 
 /// What a share of the elements adds.
 struct Sums<'a> {
-    /// A's and G's stored values (empty without `matrix`)
+    /// A's stored values (empty without `matrix`)
     values: &'a mut [f64],
     /// per node, N
     force: &'a mut [Vector3<f64>],
     /// per element, m³ (only this share's elements are written)
     volume: &'a mut [f64],
+    /// per element, its scaled constraint row s_e ∂V_e/∂x_a at
+    /// `MAX_NODES e + a` (only this share's elements are written)
+    gradient: &'a mut [Vector3<f64>],
 }
 
 /// A share's own buffers (every share but the first).
@@ -89,6 +93,7 @@ struct Buffers {
     values: Vec<f64>,
     force: Vec<Vector3<f64>>,
     volume: Vec<f64>,
+    gradient: Vec<Vector3<f64>>,
     energy: f64,
 }
 
@@ -111,9 +116,9 @@ impl ElementLoop {
     }
 
     /// Runs the element loop with `threads` shares (see the module doc):
-    /// adds into `values`, `force` and `volume` (per element, overwritten),
-    /// keeps the boundary elements' blocks in `attachment`; returns the
-    /// elastic energy (J).
+    /// adds into `values` and `force`, writes `volume` and `gradient` (per
+    /// element, see [`Sums`]), keeps the boundary elements' blocks in
+    /// `attachment`; returns the elastic energy (J).
     #[allow(clippy::too_many_arguments)]
     pub fn run(
         &mut self,
@@ -124,6 +129,7 @@ impl ElementLoop {
         values: &mut [f64],
         force: &mut [Vector3<f64>],
         volume: &mut [f64],
+        gradient: &mut [Vector3<f64>],
     ) -> f64 {
         let n = input.model.elements.len();
         let shares = threads.min(n / MIN_ELEMENTS_PER_SHARE).max(1);
@@ -139,11 +145,13 @@ impl ElementLoop {
                 b.force.clear();
                 b.force.resize(force.len(), Vector3::zeros());
                 b.volume.resize(volume.len(), 0.0);
+                b.gradient.resize(gradient.len(), Vector3::zeros());
                 move || {
                     let mut sums = Sums {
                         values: &mut b.values,
                         force: &mut b.force,
                         volume: &mut b.volume,
+                        gradient: &mut b.gradient,
                     };
                     b.energy = add_elements(maps, input, elements, &mut sums, None);
                 }
@@ -153,6 +161,7 @@ impl ElementLoop {
             values,
             force,
             volume,
+            gradient,
         };
         let mut energy = 0.0;
         parallel::run(jobs, || {
@@ -168,6 +177,8 @@ impl ElementLoop {
             if !own.volume.is_empty() {
                 for &e in elements {
                     own.volume[e] = b.volume[e];
+                    let rows = e * element::MAX_NODES..(e + 1) * element::MAX_NODES;
+                    own.gradient[rows.clone()].copy_from_slice(&b.gradient[rows]);
                 }
             }
             energy += b.energy;
@@ -267,6 +278,14 @@ fn add_elements(
         energy += w;
         if constrained {
             sums.volume[e] = v;
+            let scale = maps.constraint_scale[e];
+            let row = &mut sums.gradient[e * element::MAX_NODES..][..nn];
+            for (r, ga) in row.iter_mut().zip(g.iter()) {
+                *r = ga * scale;
+            }
+            if let Some(attachment) = attachment.as_deref_mut().filter(|_| boundary) {
+                attachment.keep_gradient(e, row);
+            }
         }
         for (a, &n) in el.nodes.iter().enumerate() {
             sums.force[n] += f_local[a];
@@ -274,26 +293,11 @@ fn add_elements(
         if !input.matrix {
             continue;
         }
-        if boundary {
+        if let Some(attachment) = attachment.as_deref_mut().filter(|_| boundary) {
             maps.scatter(e, sums.values, input.k_scale)
                 .add_matrix(k_local.as_slice(), nd);
-        }
-        if constrained {
-            let scale = maps.constraint_scale[e];
-            g.iter_mut().for_each(|ga| *ga *= scale);
-            for (a, ga) in g.iter().enumerate() {
-                for c in 0..3 {
-                    let pos = maps.constraint[e][3 * a + c];
-                    if pos != SKIP {
-                        sums.values[pos as usize] += ga[c];
-                    }
-                }
-            }
-        }
-        if let Some(attachment) = attachment.as_deref_mut().filter(|_| boundary) {
             k_local *= input.k_scale;
-            let gradient = constrained.then_some(&g[..]);
-            attachment.keep_element(e, &k_local, gradient);
+            attachment.keep_element(e, &k_local);
         }
     }
     energy

@@ -28,9 +28,11 @@
 //! ([`crate::attachment`]).
 //!
 //! A step that reuses the previous matrix ([`StepParams::matrix_reuse`],
-//! [`crate::integrator`]) assembles the right-hand side only: b₀, c and Λ
-//! at its own q_k, with no element stiffness, and the attachment coupling
-//! from the blocks kept with the matrix.
+//! [`crate::integrator`]) assembles the right-hand side, b₀, c and Λ at
+//! its own q_k, with no element stiffness, and the attachment coupling
+//! from the stiffness blocks kept with the matrix; G, its part in the
+//! attachment included, it assembles at q_k too (the factors keep theirs:
+//! see [`crate::kkt`]).
 //!
 //! Each element's and fibre's local matrix is added through a scatter map
 //! computed once (local dof pair → stored entry of the upper triangle: for
@@ -124,6 +126,9 @@ pub struct Assembly {
     pub elastic_energy: f64,
     /// per element, V(q_k) (m³; with volume constraints)
     volume: Vec<f64>,
+    /// per element, its scaled row of G at q_k (`MAX_NODES` per element;
+    /// with volume constraints)
+    gradient: Vec<Vector3<f64>>,
     /// the attached nodes' prescribed velocities and coupling blocks
     pub attachment: Attachment,
 }
@@ -254,13 +259,21 @@ impl Assembly {
             exciter_columns: Vec::new(),
             elastic_energy: 0.0,
             volume: vec![0.0; if n_c > 0 { model.elements.len() } else { 0 }],
+            gradient: vec![
+                Vector3::zeros();
+                if n_c > 0 {
+                    model.elements.len() * element::MAX_NODES
+                } else {
+                    0
+                }
+            ],
             attachment: Attachment::new(model),
         })
     }
 
-    /// Assembles b₀, c and Λ at the state's q_k, u_k and, with `matrix`,
-    /// A and G there too (without, the stored A and G and the attachment's
-    /// kept blocks stay: a reused step matrix). The fibre tangent and the
+    /// Assembles b₀, c, G and Λ at the state's q_k, u_k and, with
+    /// `matrix`, A there too (without, the stored A and the attachment's
+    /// kept stiffness blocks stay: a reused step matrix). The fibre tangent and the
     /// stiffening use `state.activation` (the previous step's
     /// activations). The attached nodes' velocities are
     /// `self.attachment.velocity` ([`Attachment::prescribe`]).
@@ -312,11 +325,21 @@ impl Assembly {
             values,
             &mut force,
             &mut self.volume,
+            &mut self.gradient,
         );
         if self.n_c > 0 {
+            let nnz_a = self.kkt.nnz_a();
+            let g_values = self.kkt.constraint_values_mut();
             for (e, el) in model.elements.iter().enumerate() {
                 self.rhs0[n_u + e] =
                     -self.element_maps.constraint_scale[e] * (self.volume[e] - el.rest_volume) / h;
+                let row = &self.gradient[e * element::MAX_NODES..][..el.nodes.len()];
+                let positions = &self.element_maps.constraint[e];
+                for (&pos, &v) in positions.iter().zip(row.iter().flat_map(|g| g.iter())) {
+                    if pos != SKIP {
+                        g_values[pos as usize - nnz_a] = v;
+                    }
+                }
             }
         }
         self.elastic_energy = energy;

@@ -258,9 +258,9 @@ impl Controller {
         let (x, kkt_residual) = match direct {
             Some(xs) => {
                 let weights = Mat::from_fn(n_ex + 1, 1, |j, _| if j == 0 { 1.0 } else { a[j - 1] });
-                integrator.refine_velocities(&a, &xs * &weights)
+                integrator.refine_velocities(&a, &xs * &weights)?
             }
-            None => integrator.solve_velocities(&a),
+            None => integrator.solve_velocities(&a)?,
         };
         // the predicted v = v₀ + H_v a (a matrix product: vectorised)
         let hv_a = &hv * Mat::from_fn(n_ex, 1, |j, _| a[j]);

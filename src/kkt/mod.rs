@@ -34,6 +34,15 @@
 //! non-positive pivots (`src/kkt/factor.rs`); the refinement removes the
 //! perturbation.
 //!
+//! **Updated constraint rows.** G can be rewritten after the
+//! factorisation ([`KktSolver::constraint_values_mut`]): K, the system
+//! the refinement solves, then has the new G, while P keeps the A_w and
+//! the G it was factorised with (a copy), so P⁻¹ is a preconditioner of K
+//! whose error is the change of G. [`KktSolver::refine_until`] iterates
+//! until the residual is at round-off. (A reused step matrix, see
+//! [`crate::integrator`], takes G at its own q_k this way: a lagged G
+//! would put the pressure's force Gᵀμ in the wrong direction.)
+//!
 //! The sparsity pattern is fixed per model: the symbolic analysis (AMD
 //! ordering, supernodal structure) is done once in [`KktSolver::new`]; each
 //! step refills the values through positions precomputed by the caller
@@ -73,6 +82,11 @@ const PENALTY_DELTA: f64 = 1e-9;
 /// condensation's and the regularisation's perturbation (relative residual
 /// ≈ 1e-15 on the equilibrated tentacle and tongue systems).
 const REFINEMENT_STEPS: usize = 1;
+/// The relative residual [`KktSolver::refine_until`] stops at: 1e-13,
+/// above what one refinement step of a solve with the system's own factors
+/// reaches (≈ 1e-15, see [`REFINEMENT_STEPS`]), so that such a solve
+/// stops after one step, as before.
+pub const REFINED_RESIDUAL: f64 = 1e-13;
 /// Why a factorisation failed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum KktError {
@@ -139,9 +153,11 @@ pub struct KktSolver {
     perm: Vec<usize>,
     perm_inv: Vec<usize>,
     g_rows: ConstraintRows,
-    /// The stored values: A (permuted lower triangle, in the pattern's CSC
-    /// order), then G (row by row, as `g_rows`).
+    /// The stored values of K: A (permuted lower triangle, in the
+    /// pattern's CSC order), then G (row by row, as `g_rows`).
     values: Vec<f64>,
+    /// G as it was when A_w was factorised (P's G; see the module doc)
+    g_factorised: Vec<f64>,
     /// per constraint entry pair (k ≤ l of one row): the stored entry of A
     /// that w g_k g_l is added to in A_w
     penalty_pairs: Vec<(u32, u32, u32)>,
@@ -232,6 +248,7 @@ impl KktSolver {
             n_c,
             diagonal_positions: Vec::new(),
             values: vec![0.0; pattern.row_idx().len() + g_rows.dof.len()],
+            g_factorised: vec![0.0; g_rows.dof.len()],
             condensed: if n_c > 0 {
                 vec![0.0; pattern.row_idx().len()]
             } else {
@@ -290,7 +307,8 @@ impl KktSolver {
         self.factor.nnz()
     }
 
-    fn nnz_a(&self) -> usize {
+    /// Stored entries of A: the first position of G in the stored values.
+    pub fn nnz_a(&self) -> usize {
         self.pattern.row_idx().len()
     }
 
@@ -332,6 +350,15 @@ impl KktSolver {
         &mut self.values
     }
 
+    /// G's stored values in K (position − [`Self::nnz_a`] of
+    /// [`Self::position`]). Unlike [`Self::values_mut`], writing them keeps
+    /// the factorisation, which then solves with the G it was made with
+    /// (see the module doc).
+    pub fn constraint_values_mut(&mut self) -> &mut [f64] {
+        let nnz_a = self.nnz_a();
+        &mut self.values[nnz_a..]
+    }
+
     /// Condenses the constraints into A_w and factorises it (LLᵀ).
     pub fn factorise(&mut self) -> Result<(), KktError> {
         self.factorised = false;
@@ -350,6 +377,7 @@ impl KktSolver {
             self.weight = 1.0 / (PENALTY_DELTA * scale);
             let (a, g) = self.values.split_at(nnz_a);
             self.condensed.copy_from_slice(a);
+            self.g_factorised.copy_from_slice(g);
             for &(k, l, p) in &self.penalty_pairs {
                 self.condensed[p as usize] += self.weight * g[k as usize] * g[l as usize];
             }
@@ -413,6 +441,36 @@ impl KktSolver {
         }
     }
 
+    /// Iterative refinement of `x` towards K x = b until the relative
+    /// residual ([`Self::relative_residual`]) is at most
+    /// [`REFINED_RESIDUAL`], at most `max_steps` steps (r = b − K x,
+    /// x += P⁻¹ r); returns the relative residual of the final `x`. One step
+    /// and a residual, as [`Self::refine_in_place`] and
+    /// [`Self::relative_residual`] would give, cost the same.
+    pub fn refine_until(
+        &mut self,
+        mut x: MatMut<'_, f64>,
+        b: MatRef<'_, f64>,
+        max_steps: usize,
+    ) -> f64 {
+        assert!(
+            self.factorised,
+            "KKT refinement before a successful factorisation"
+        );
+        let mut steps = 0;
+        loop {
+            let mut r = b.to_owned();
+            self.multiply_sub(x.as_ref(), r.as_mut());
+            let residual = self.relative(r.as_ref(), x.as_ref(), b);
+            if residual.is_nan() || residual <= REFINED_RESIDUAL || steps == max_steps {
+                return residual;
+            }
+            self.back_substitute(r.as_mut());
+            x += &r;
+            steps += 1;
+        }
+    }
+
     /// One solve with P (module doc), no refinement: relative error ≈ 1e-9.
     pub fn back_substitute(&mut self, rhs: MatMut<'_, f64>) {
         self.solve_condensed(rhs, None);
@@ -446,12 +504,13 @@ impl KktSolver {
         // r_u + w Gᵀ r_c, in the stored order
         let mut xp = self.permuted(rhs.as_ref());
         let rc = rhs.as_ref().subrows(n_u, n_c).to_owned();
+        let g = &self.g_factorised;
         for j in 0..ncols {
-            self.add_g_transpose(w, rc.col_as_slice(j), xp.col_as_slice_mut(j));
+            self.add_g_transpose(g, w, rc.col_as_slice(j), xp.col_as_slice_mut(j));
         }
         self.factor.solve(xp.as_mut(), forward);
         // μ = w (G u − r_c)
-        let gu = self.multiply_g_columns(xp.as_ref());
+        let gu = self.multiply_g_columns(g, xp.as_ref());
         for j in 0..ncols {
             for e in 0..n_c {
                 rhs[(n_u + e, j)] = w * (gu[(j, e)] - rc[(e, j)]);
@@ -469,9 +528,8 @@ impl KktSolver {
     /// contiguous row of X (for the tongue's 42 adjoint columns, measured
     /// sensitivities 4.06 → 3.93 ms; for one column the transposition costs
     /// more than it saves).
-    fn multiply_g_columns(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+    fn multiply_g_columns(&self, g: &[f64], x: MatRef<'_, f64>) -> Mat<f64> {
         let mut out = Mat::<f64>::zeros(x.ncols(), self.n_c);
-        let g = &self.values[self.nnz_a()..];
         let stored = &self.g_rows.stored;
         if x.ncols() < 4 {
             for j in 0..x.ncols() {
@@ -500,10 +558,10 @@ impl KktSolver {
         out
     }
 
-    /// out += s Gᵀ y, with `out` in the stored order (nothing for y = 0, the
-    /// constraint part of every sensitivity right-hand side).
-    fn add_g_transpose(&self, s: f64, y: &[f64], out: &mut [f64]) {
-        let g = &self.values[self.nnz_a()..];
+    /// out += s Gᵀ y (G's values `g`: K's or P's), with `out` in the
+    /// stored order (nothing for y = 0, the constraint part of every
+    /// sensitivity right-hand side).
+    fn add_g_transpose(&self, g: &[f64], s: f64, y: &[f64], out: &mut [f64]) {
         for (e, &ye) in y.iter().enumerate() {
             if ye != 0.0 {
                 let se = s * ye;
@@ -545,12 +603,13 @@ impl KktSolver {
         let (n_u, n_c) = (self.n_u, self.n_c);
         let xp = self.permuted(x);
         let mut yp = Mat::<f64>::zeros(n_u, x.ncols());
-        let gu = self.multiply_g_columns(xp.as_ref());
+        let g = &self.values[self.nnz_a()..];
+        let gu = self.multiply_g_columns(g, xp.as_ref());
         for j in 0..x.ncols() {
             let y = yp.col_as_slice_mut(j);
             self.multiply_a(xp.col_as_slice(j), y);
             let mu: Vec<f64> = (0..n_c).map(|e| x[(n_u + e, j)]).collect();
-            self.add_g_transpose(1.0, &mu, y);
+            self.add_g_transpose(g, 1.0, &mu, y);
             let mut col = out.as_mut().col_mut(j);
             for (&old, yk) in self.perm.iter().zip(y.iter()) {
                 col[old] -= yk;
@@ -586,6 +645,11 @@ impl KktSolver {
     pub fn relative_residual(&self, x: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
         let mut r = b.to_owned();
         self.multiply_sub(x, r.as_mut());
+        self.relative(r.as_ref(), x, b)
+    }
+
+    /// [`Self::relative_residual`] from the residual r = b − K x.
+    fn relative(&self, r: MatRef<'_, f64>, x: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
         let kmax = if self.factorised {
             self.max_abs
         } else {
