@@ -194,3 +194,28 @@ fn an_embedded_target_point_outside_its_element_is_refused() {
     };
     assert!(Model::build(&f, ExciterMode::File).is_ok());
 }
+
+/// Regression (adversarial review, session 16): a material's unknown
+/// fields were dropped silently (its law is flattened into the material,
+/// where serde's deny_unknown_fields does not reach), unlike every other
+/// item's; a misspelt parameter must not pass unnoticed.
+#[test]
+fn unknown_material_fields_are_refused() {
+    let text = tentacle::tentacle().to_json();
+    for (field, edited) in [
+        (
+            "foo",
+            text.replacen("\"density\":", "\"foo\": 1, \"density\":", 1),
+        ),
+        (
+            "bulk",
+            text.replacen("\"density\":", "\"bulk\": 1e5, \"density\":", 1),
+        ),
+    ] {
+        assert_ne!(edited, text, "the edit applies");
+        let e = Model::from_json(&edited, ExciterMode::File)
+            .unwrap_err()
+            .to_string();
+        assert_has(&e, &["model file", &format!("unknown field `{field}`")]);
+    }
+}

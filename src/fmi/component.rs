@@ -187,7 +187,7 @@ pub fn instantiate(
 ) -> Result<Box<dyn Component>, (String, Logger)> {
     let kind = resources::resource_dir(resource_location).and_then(|dir| {
         let path = dir.join(CONFIG_FILE);
-        let text = std::fs::read_to_string(&path)
+        let text = resources::read_resource(&path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         kind_of(&text)
             .map_err(|e| format!("{} is not a valid FMU configuration: {e}", path.display()))

@@ -104,10 +104,31 @@ pub fn resource_dir(location: &str) -> Result<PathBuf, String> {
     path_from_bytes(bytes)
 }
 
+/// Largest resource file an FMU reads: 64 MiB (the tongue's model file is
+/// 0.46 MB; a model a hundred times larger would take minutes a step).
+pub const MAX_RESOURCE_BYTES: u64 = 64 << 20;
+
+/// A resource file's text: only a regular file (a device, a FIFO or a
+/// folder could block or never end) of at most [`MAX_RESOURCE_BYTES`].
+/// The error says why, without the path.
+pub fn read_resource(path: &Path) -> Result<String, String> {
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    if meta.len() > MAX_RESOURCE_BYTES {
+        return Err(format!(
+            "{} bytes, more than the {MAX_RESOURCE_BYTES} an FMU reads",
+            meta.len()
+        ));
+    }
+    std::fs::read_to_string(path).map_err(|e| e.to_string())
+}
+
 /// Reads `fmu.json` and the model it names from a resources folder.
 pub fn load(dir: &Path) -> Result<FmuDefinition, String> {
     let config_path = dir.join(CONFIG_FILE);
-    let text = std::fs::read_to_string(&config_path)
+    let text = read_resource(&config_path)
         .map_err(|e| format!("cannot read {}: {e}", config_path.display()))?;
     let config = FmuConfig::from_json(&text).map_err(|e| {
         format!(
@@ -116,7 +137,7 @@ pub fn load(dir: &Path) -> Result<FmuDefinition, String> {
         )
     })?;
     let model_path = dir.join(&config.model);
-    let model_text = std::fs::read_to_string(&model_path)
+    let model_text = read_resource(&model_path)
         .map_err(|e| format!("cannot read the model file {}: {e}", model_path.display()))?;
     FmuDefinition::from_json(config, &model_text)
         .map_err(|e| format!("model file {}: {e}", model_path.display()))
@@ -150,6 +171,28 @@ pub fn load_checked<D>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Regression (adversarial review, session 16): a model file that was a
+    /// link to /dev/zero was read until memory ran out, a FIFO blocked
+    /// fmi2Instantiate.
+    #[test]
+    fn only_regular_files_are_read() {
+        let dir = std::env::temp_dir().join(format!("hydrostat resources {}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("model.json");
+        std::fs::write(&file, "{}").unwrap();
+        assert_eq!(read_resource(&file).unwrap(), "{}");
+        assert_eq!(read_resource(&dir).unwrap_err(), "not a regular file");
+        #[cfg(unix)]
+        {
+            let link = dir.join("zero.json");
+            let _ = std::fs::remove_file(&link);
+            std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+            assert_eq!(read_resource(&link).unwrap_err(), "not a regular file");
+        }
+        assert!(read_resource(&dir.join("missing.json")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn uri_forms() {

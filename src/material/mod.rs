@@ -272,7 +272,7 @@ impl<M: Material + ?Sized> Material for Definite<'_, M> {
 /// JSON form: `{"type": "corotated_linear", "young": 1e4, "poisson": 0.45}` or
 /// `{"type": "mooney_rivlin", "c10": 1e3, "c20": 0.0, "bulk": 1e5}`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case")]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum MaterialSpec {
     /// Corotated linear elasticity: Young's modulus `young` (Pa) and
     /// Poisson's ratio `poisson` (dimensionless).

@@ -43,7 +43,7 @@ impl HingeDefinition {
     /// Reads `fmu.json` and the hinge file from a resources folder.
     pub fn load(dir: &std::path::Path) -> Result<HingeDefinition, String> {
         let path = dir.join(CONFIG_FILE);
-        let text = std::fs::read_to_string(&path)
+        let text = crate::fmi::resources::read_resource(&path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         let config = HingeConfig::from_json(&text).map_err(|e| {
             format!(
@@ -52,7 +52,7 @@ impl HingeDefinition {
             )
         })?;
         let model_path = dir.join(&config.model);
-        let model = std::fs::read_to_string(&model_path)
+        let model = crate::fmi::resources::read_resource(&model_path)
             .map_err(|e| format!("cannot read the hinge file {}: {e}", model_path.display()))?;
         HingeDefinition::from_json(config, &model)
             .map_err(|e| format!("hinge file {}: {e}", model_path.display()))
