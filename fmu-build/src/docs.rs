@@ -63,11 +63,12 @@ all frames add up to the tissue's weight). <code>target_frame = f</code> &gt; 0 
 rest coordinates (they ride on the bone); markers stay world coordinates.</li>\n\
 <li>A communication step may span several internal steps of at most <code>h</code> and may vary from call to call.</li>\n\
 <li><b>Speed</b>: <code>matrix_reuse = N</code> &gt; 1 lets one assembled and factorised step matrix serve N internal steps, each with \
-its own forces (a lagged-Jacobian step; replaced early when an activation moves by more than 0.1). Measured on the tongue /r/ with N = 4: \
+its own forces and volume-constraint gradients (a lagged-Jacobian step; replaced early when an activation moves by more than 0.1). Measured on the tongue /r/ with N = 4: \
 about half the step time (faster than real time at h = 10 ms on one core) and the same tracking; the default 1 assembles a fresh matrix \
 every step. <code>threads = T</code> &gt; 1 runs the element loop of assembly on up to T threads (one per 128 elements at \
 least: two on the tongue, none extra on the tentacle); the default 1 keeps an instance on the master's thread.</li>\n\
-<li>A step that diverges returns fmi2Discard; the outputs keep the last good state and \
+<li>A step that diverges (a state that is not finite, or a node that would move farther in one internal step than the body is large) \
+returns fmi2Discard; the outputs keep the last good state and \
 <code>fmi2GetRealStatus(fmi2LastSuccessfulTime)</code> says when it was. Restore a saved FMU state or reset.</li>\n\
 <li>FMU states can be saved, restored and serialised; serialised states carry a format version, the model hash and a checksum, \
 and bytes of another model, version or corrupted bytes are refused.</li>\n\
