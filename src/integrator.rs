@@ -99,9 +99,10 @@ pub const LAGGED_REFINEMENT_STEPS: usize = 5;
 pub const LAGGED_RESIDUAL: f64 = 1e-6;
 
 /// The diagonal of the rest positions' bounding box, m: a free node that
-/// moves farther than this in one step has blown up (the tongue is 0.10 m,
-/// so that is 10 m/s at h = 10 ms; its /r/ moves its nodes at 0.2 m/s at
-/// most).
+/// moves farther than this in one step has blown up. Measured: the
+/// tongue's is 0.143 m, 14 m/s at h = 10 ms, against 0.14 m/s, the
+/// fastest node of the inverse /r/; the tentacle's 0.115 m, 11 m/s,
+/// against 0.053 m/s in the elongation + bend.
 fn body_size(model: &Model) -> f64 {
     let (lo, hi) = model.rest.iter().fold(
         (
