@@ -34,8 +34,9 @@
 //! coupling terms and the reaction (a reused step matrix keeps its
 //! stiffness blocks and takes the G rows of each step's own q_k, as the
 //! system the step solves does: every row of a step then comes from the
-//! same system, and the reactions still balance the tissue's momentum
-//! exactly).
+//! same system, and the reactions balance the tissue's momentum to the
+//! residual the step's solve ends at: round-off with a fresh matrix, the
+//! refinement's with a reused one, see [`crate::integrator`]).
 
 #![forbid(unsafe_code)]
 

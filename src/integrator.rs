@@ -58,7 +58,7 @@
 //!
 //! **Divergence.** A step whose new state is not finite, or that moves a
 //! free node farther than the body is large (its rest bounding box's
-//! diagonal), is refused with [`StepError::Diverged`] and changes nothing;
+//! diagonal) plus the farthest any attached node moves, is refused with [`StepError::Diverged`] and changes nothing;
 //! a step with a reused matrix is then taken again with a fresh one
 //! ([`crate::sim::Simulation::step`]). (q_w, a_w) and the number of steps taken with them are
 //! part of the [`State`] ([`crate::state::Linearisation`]): a restored
@@ -86,20 +86,24 @@ use std::time::Instant;
 /// factors solve with the constraint gradients G of the step the matrix
 /// was made at, while the system has those of its own q_k (see
 /// [`crate::kkt`]); each step contracts the error by about the relative
-/// change of G since then (0.1–0.3 a step on the tongue's /r/). Measured
-/// there with `matrix_reuse` = 4: five steps end at relative residuals of
-/// 1e-12–1e-8 and cost 0.6 ms a step more than a lagged G did (three end
-/// at up to 1e-8 too, eight at 1e-15–1e-10 for 2.4 ms more); the
-/// momentum balance under a moving bone then closes to 1e-6 of the
-/// reactions (`tests/coupling.rs`).
+/// change of G since then (0.1–0.3 a step on the tongue's /r/, from
+/// 1e-7–1e-5 at the start). Measured there with `matrix_reuse` = 4 and
+/// [`LAGGED_TARGET`]: 1–5 steps, 1.3–1.4 ms a step more than a lagged G
+/// took (`cargo bench --bench step`); the momentum balance under a moving bone then closes to 1e-6 of
+/// the reactions (`tests/coupling.rs`).
 pub const LAGGED_REFINEMENT_STEPS: usize = 5;
+/// The relative residual at which a step with a reused matrix stops
+/// refining: 1e-10, what one refinement step gives a fresh step of the
+/// tongue (1e-11–1e-10; the tentacle's reach 1e-14).
+pub const LAGGED_TARGET: f64 = 1e-10;
 /// The relative residual above which a step with a reused matrix is
 /// refused (and taken again with a fresh one): 1e-6, where the matrix no
 /// longer fits the step.
 pub const LAGGED_RESIDUAL: f64 = 1e-6;
 
 /// The diagonal of the rest positions' bounding box, m: a free node that
-/// moves farther than this in one step has blown up. Measured: the
+/// moves farther than this in one step, beyond the farthest its frames'
+/// nodes move, has blown up. Measured: the
 /// tongue's is 0.143 m, 14 m/s at h = 10 ms, against 0.14 m/s, the
 /// fastest node of the inverse /r/; the tentacle's 0.115 m, 11 m/s,
 /// against 0.053 m/s in the elongation + bend.
@@ -204,6 +208,8 @@ pub struct Integrator {
     /// The next step assembles a fresh matrix whatever the linearisation
     /// (after a failed step with a reused one).
     pub force_fresh: bool,
+    /// m, [`body_size`] of the model
+    body_size: f64,
 }
 
 /// What a step matrix is a function of.
@@ -233,6 +239,7 @@ impl Integrator {
             matrix_at: None,
             fresh: true,
             force_fresh: false,
+            body_size: body_size(model),
         })
     }
 
@@ -395,12 +402,12 @@ impl Integrator {
         };
         // with its own factors a solve is at round-off after one step; a
         // reused matrix's factors solve with the G of q_w, K has q_k's
-        let steps = if self.fresh {
-            1
+        let (steps, target) = if self.fresh {
+            (1, 0.0)
         } else {
-            LAGGED_REFINEMENT_STEPS
+            (LAGGED_REFINEMENT_STEPS, LAGGED_TARGET)
         };
-        let residual = kkt.refine_until(x.as_mut(), b.as_ref(), steps);
+        let residual = kkt.refine_until(x.as_mut(), b.as_ref(), steps, target);
         self.timings.solve += t0.elapsed().as_secs_f64();
         if !self.fresh && (residual.is_nan() || residual > LAGGED_RESIDUAL) {
             return Err(StepError::Diverged(format!(
@@ -456,16 +463,23 @@ impl Integrator {
             )));
         }
         // a free node that moves farther in one step than the body is
-        // large: the step has blown up, finite or not
-        let size = body_size(model);
+        // large, beyond what the frames carry it: the step has blown up,
+        // finite or not
+        let step_of = |n: usize| (q[n] - state.q[n]).norm();
+        let carried = (0..q.len())
+            .filter(|&n| model.dof_base[n].is_none())
+            .map(step_of)
+            .fold(0.0, f64::max);
+        let limit = self.body_size + carried;
         if let Some((n, d)) = (0..q.len())
             .filter(|&n| model.dof_base[n].is_some())
-            .map(|n| (n, (q[n] - state.q[n]).norm()))
-            .find(|&(_, d)| d.is_nan() || d > size)
+            .map(|n| (n, step_of(n)))
+            .find(|&(_, d)| d.is_nan() || d > limit)
         {
             return Err(StepError::Diverged(format!(
-                "node {n} would move {d:.3e} m in one step at t = {:.6} s, farther than the body is large ({size:.3e} m)",
-                state.time + h
+                "node {n} would move {d:.3e} m in one step at t = {:.6} s, farther than the body is large ({:.3e} m) plus the {carried:.3e} m its frames move",
+                state.time + h,
+                self.body_size
             )));
         }
         self.wrenches = self.assembly.attachment.wrenches(

@@ -3,8 +3,12 @@
 //! grew from round-off to 1e52 m, and steps that blew up (finite) were
 //! reported as successful.
 
+use hydrostat_fmu::frame::Pose;
 use hydrostat_fmu::integrator::StepError;
+use hydrostat_fmu::inverse::Sensitivity;
+use hydrostat_fmu::model::tongue::{models_dir, Tongue};
 use hydrostat_fmu::model::{tentacle, ExciterMode, Incompressibility, Model};
+use hydrostat_fmu::sim::Snapshot;
 use hydrostat_fmu::sim::{Mode, Simulation};
 use nalgebra::Vector3;
 use std::sync::Arc;
@@ -91,6 +95,87 @@ fn regression_a_finite_blow_up_is_refused_and_a_reused_step_retried_fresh() {
     let (k, m) = refused.expect("the sliver model's step is refused");
     println!("sliver: step {k} refused: {m}");
     assert!(m.contains("farther than the body is large"), "{m}");
+}
+
+/// Review of the divergence check: it first compared a free node's step
+/// with the body's size alone, so a tentacle whose base a master moved at
+/// 13 m/s (0.13 m a step, more than its 0.115 m) was refused; the limit
+/// now adds what the frames' nodes move.
+#[test]
+fn regression_a_body_carried_fast_by_its_frame_is_not_refused() {
+    let model = Arc::new(Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap());
+    let mut sim = Simulation::new(model.clone(), "tip").unwrap();
+    sim.mode = Mode::Forward;
+    let h = sim.integrator.params.h;
+    for k in 1..=60 {
+        // 30 m/s along x, reached over 50 steps
+        let speed = 30.0 * (k as f64 / 50.0).min(1.0);
+        let t = sim.state.time;
+        sim.rebase_inputs(t);
+        sim.frame_poses[0] = sim.state.frames[0];
+        sim.frame_rates[0] = Pose {
+            position: Vector3::new(speed, 0.0, 0.0),
+            rotation: Vector3::zeros(),
+        };
+        sim.advance(h)
+            .unwrap_or_else(|e| panic!("step {k} at {speed} m/s: {e}"));
+    }
+    let x = sim.state.frames[0].position.x - model.frames[0].origin.x;
+    println!("base carried {x:.2} m in 0.6 s");
+    assert!(x > 10.0, "{x}");
+}
+
+/// Review: refined adjoint sensitivities were kept while the factors
+/// stayed, but they are refined against K, whose G a reused matrix's step
+/// now changes: a restored state recomputed them at another step's G and
+/// replayed 1.5e-4 m off. They are now kept only without volume
+/// constraints.
+#[test]
+fn regression_refined_adjoint_sensitivities_of_a_reused_matrix_replay_bit_identically() {
+    let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
+    let model = Arc::new(Model::from_json(&text, ExciterMode::File).unwrap());
+    let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
+    let new_sim = || {
+        let mut sim = Simulation::new(model.clone(), "tip14").unwrap();
+        sim.integrator.params.matrix_reuse = 4;
+        sim.controller.params.sensitivity = Sensitivity::Adjoint;
+        sim.controller.params.refine_sensitivities = true;
+        sim
+    };
+    let run = |sim: &mut Simulation, steps: usize| {
+        for _ in 0..steps {
+            let t = sim.state.time;
+            let (x, v) = traj.sample(t);
+            sim.targets = x;
+            sim.target_velocities = v;
+            sim.target_time = t;
+            sim.step().unwrap();
+        }
+        sim.state.q.clone()
+    };
+    let mut sim = new_sim();
+    run(&mut sim, 10);
+    // saved where the coming step reuses a matrix
+    while sim.state.linearisation.as_ref().is_none_or(|l| l.age < 2) {
+        run(&mut sim, 1);
+    }
+    let saved = sim.snapshot();
+    let first = run(&mut sim, 3);
+    sim.restore(&saved).unwrap();
+    assert_eq!(
+        run(&mut sim, 3),
+        first,
+        "replay in the same simulation differs"
+    );
+    let mut other = new_sim();
+    other
+        .restore(&Snapshot::from_bytes(&saved.to_bytes()).unwrap())
+        .unwrap();
+    assert_eq!(
+        run(&mut other, 3),
+        first,
+        "replay in a new simulation differs"
+    );
 }
 
 /// Two hex elements 1 cm × 1 cm × 10 nm, attached at one end (from the

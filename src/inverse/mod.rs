@@ -362,7 +362,8 @@ fn frobenius_norm(h: &Mat<f64>) -> f64 {
 }
 
 /// H_v (m × n) and v₀ (m), by m adjoint solves (`adjoint`: where their
-/// solutions are kept, reused while the factors are the same) or n + 1
+/// solutions are kept, reused while the factors are the same, unless they
+/// are refined against a K with volume constraints) or n + 1
 /// direct ones; the direct ones also return their solutions,
 /// [K⁻¹ b₀, K⁻¹ hΛ] (dim × (n + 1)).
 fn sensitivities(
@@ -396,8 +397,15 @@ fn sensitivities(
     }
     if let Some(kept) = adjoint {
         let factorisation = integrator.assembly.kkt.factorisation_id();
+        // refined solutions are against K, whose G changes at every step
+        // of reused factors (see `crate::kkt`): kept only without volume
+        // constraints, so that a restored state replays them bit for bit
+        let constrained = integrator.assembly.n_c > 0;
         let valid = |a: &&mut Adjoint| {
-            a.factorisation == factorisation && a.set == set && a.refined == refine
+            a.factorisation == factorisation
+                && a.set == set
+                && a.refined == refine
+                && !(refine && constrained)
         };
         if kept.as_mut().filter(valid).is_none() {
             let mut y = Mat::zeros(dim, m);

@@ -39,7 +39,7 @@
 //! the refinement solves, then has the new G, while P keeps the A_w and
 //! the G it was factorised with (a copy), so P⁻¹ is a preconditioner of K
 //! whose error is the change of G. [`KktSolver::refine_until`] iterates
-//! until the residual is at round-off. (A reused step matrix, see
+//! until the residual is small enough. (A reused step matrix, see
 //! [`crate::integrator`], takes G at its own q_k this way: a lagged G
 //! would put the pressure's force Gᵀμ in the wrong direction.)
 //!
@@ -82,11 +82,7 @@ const PENALTY_DELTA: f64 = 1e-9;
 /// condensation's and the regularisation's perturbation (relative residual
 /// ≈ 1e-15 on the equilibrated tentacle and tongue systems).
 const REFINEMENT_STEPS: usize = 1;
-/// The relative residual [`KktSolver::refine_until`] stops at: 1e-13,
-/// above what one refinement step of a solve with the system's own factors
-/// reaches (≈ 1e-15, see [`REFINEMENT_STEPS`]), so that such a solve
-/// stops after one step, as before.
-pub const REFINED_RESIDUAL: f64 = 1e-13;
+
 /// Why a factorisation failed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum KktError {
@@ -442,16 +438,17 @@ impl KktSolver {
     }
 
     /// Iterative refinement of `x` towards K x = b until the relative
-    /// residual ([`Self::relative_residual`]) is at most
-    /// [`REFINED_RESIDUAL`], at most `max_steps` steps (r = b − K x,
-    /// x += P⁻¹ r); returns the relative residual of the final `x`. One step
-    /// and a residual, as [`Self::refine_in_place`] and
-    /// [`Self::relative_residual`] would give, cost the same.
+    /// residual ([`Self::relative_residual`]) is at most `tolerance`, at
+    /// most `max_steps` steps (r = b − K x, x += P⁻¹ r); returns the
+    /// relative residual of the final `x`. One step and a residual, as
+    /// [`Self::refine_in_place`] and [`Self::relative_residual`] would
+    /// give, cost the same.
     pub fn refine_until(
         &mut self,
         mut x: MatMut<'_, f64>,
         b: MatRef<'_, f64>,
         max_steps: usize,
+        tolerance: f64,
     ) -> f64 {
         assert!(
             self.factorised,
@@ -462,7 +459,7 @@ impl KktSolver {
             let mut r = b.to_owned();
             self.multiply_sub(x.as_ref(), r.as_mut());
             let residual = self.relative(r.as_ref(), x.as_ref(), b);
-            if residual.is_nan() || residual <= REFINED_RESIDUAL || steps == max_steps {
+            if residual.is_nan() || residual <= tolerance || steps == max_steps {
                 return residual;
             }
             self.back_substitute(r.as_mut());
@@ -648,7 +645,10 @@ impl KktSolver {
         self.relative(r.as_ref(), x, b)
     }
 
-    /// [`Self::relative_residual`] from the residual r = b − K x.
+    /// [`Self::relative_residual`] from the residual r = b − K x. Its
+    /// scale ‖K‖ is taken at the factorisation (with the G of then, when
+    /// [`Self::constraint_values_mut`] has changed it since: a scale, and
+    /// the same for every step of the factors).
     fn relative(&self, r: MatRef<'_, f64>, x: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
         let kmax = if self.factorised {
             self.max_abs
