@@ -28,6 +28,7 @@
 //!   another order): tongue /r/ (40 steps) activations within 1e-6,
 //!   markers within 1e-9 m (measured 5.3e-12 and 4.5e-14 m).
 
+use hydrostat_fmu::inverse::Sensitivity;
 use hydrostat_fmu::model::tongue::{models_dir, Tongue};
 use hydrostat_fmu::model::{tentacle, ExciterMode, Model};
 use hydrostat_fmu::projection;
@@ -210,18 +211,19 @@ fn two_assembly_threads_track_like_one_on_the_tongue() {
     );
 }
 
-/// With two threads and the projection's reused S a restored snapshot
-/// steps as the original did, bit for bit, in the same simulation and in
-/// a new one from the snapshot's bytes (the shares and their order of
-/// addition are fixed; the state says where S was assembled).
-#[test]
-fn two_assembly_threads_replay_bit_identically_on_the_tongue() {
+/// A snapshot saved on the tongue's /r/ once `ready` holds (after 10
+/// steps, at most 40), restored in the same simulation and, from its
+/// bytes, in a new one, steps 3 steps as the original did, bit for bit.
+fn replays_bit_identically_on_the_tongue(
+    configure: &dyn Fn(&mut Simulation),
+    ready: &dyn Fn(&Simulation) -> bool,
+) {
     let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
     let model = Arc::new(Model::from_json(&text, ExciterMode::File).unwrap());
     let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
     let new_sim = || {
         let mut sim = Simulation::new(model.clone(), "tip14").unwrap();
-        threads(&mut sim, true);
+        configure(&mut sim);
         sim
     };
     let run = |sim: &mut Simulation, steps: usize| {
@@ -236,15 +238,12 @@ fn two_assembly_threads_replay_bit_identically_on_the_tongue() {
         (sim.state.q.clone(), sim.state.activation.clone())
     };
     let mut sim = new_sim();
-    // saved past the first steps, with S serving its second projection
-    // or later
-    let age = |sim: &Simulation| sim.state.projection.as_ref().map_or(0, |b| b.age);
     run(&mut sim, 10);
-    while age(&sim) < 2 && sim.state.steps < 40 {
+    while !ready(&sim) && sim.state.steps < 40 {
         run(&mut sim, 1);
     }
+    assert!(ready(&sim), "not ready to save in 40 steps");
     let saved = sim.snapshot();
-    assert!(age(&sim) > 1, "S never reused in 40 steps");
     let first = run(&mut sim, 3);
     sim.restore(&saved).unwrap();
     assert_eq!(
@@ -259,5 +258,34 @@ fn two_assembly_threads_replay_bit_identically_on_the_tongue() {
         run(&mut other, 3),
         first,
         "replay in a new simulation differs"
+    );
+}
+
+/// With two threads and the projection's reused S a restored snapshot
+/// steps as the original did (the shares and their order of addition are
+/// fixed; the state says where S was assembled): saved with S serving its
+/// second projection or later.
+#[test]
+fn two_assembly_threads_replay_bit_identically_on_the_tongue() {
+    replays_bit_identically_on_the_tongue(&|sim| threads(sim, true), &|sim| {
+        sim.state.projection.as_ref().map_or(0, |b| b.age) > 1
+    });
+}
+
+/// Regression (review, session 16): refined adjoint sensitivities were
+/// kept while the factors stayed, but they are refined against K, whose G
+/// a reused matrix's step changes: a restored state recomputed them at
+/// another step's G and replayed 1.5e-4 m off. They are now kept only
+/// without volume constraints. Saved where the coming step reuses a
+/// matrix.
+#[test]
+fn refined_adjoint_sensitivities_of_a_reused_matrix_replay_bit_identically() {
+    replays_bit_identically_on_the_tongue(
+        &|sim| {
+            reuse(sim, true);
+            sim.controller.params.sensitivity = Sensitivity::Adjoint;
+            sim.controller.params.refine_sensitivities = true;
+        },
+        &|sim| sim.state.linearisation.as_ref().is_some_and(|l| l.age >= 2),
     );
 }

@@ -5,10 +5,7 @@
 
 use hydrostat_fmu::frame::Pose;
 use hydrostat_fmu::integrator::StepError;
-use hydrostat_fmu::inverse::Sensitivity;
-use hydrostat_fmu::model::tongue::{models_dir, Tongue};
 use hydrostat_fmu::model::{tentacle, ExciterMode, Incompressibility, Model};
-use hydrostat_fmu::sim::Snapshot;
 use hydrostat_fmu::sim::{Mode, Simulation};
 use nalgebra::Vector3;
 use std::sync::Arc;
@@ -123,59 +120,6 @@ fn regression_a_body_carried_fast_by_its_frame_is_not_refused() {
     let x = sim.state.frames[0].position.x - model.frames[0].origin.x;
     println!("base carried {x:.2} m in 0.6 s");
     assert!(x > 10.0, "{x}");
-}
-
-/// Review: refined adjoint sensitivities were kept while the factors
-/// stayed, but they are refined against K, whose G a reused matrix's step
-/// now changes: a restored state recomputed them at another step's G and
-/// replayed 1.5e-4 m off. They are now kept only without volume
-/// constraints.
-#[test]
-fn regression_refined_adjoint_sensitivities_of_a_reused_matrix_replay_bit_identically() {
-    let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
-    let model = Arc::new(Model::from_json(&text, ExciterMode::File).unwrap());
-    let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
-    let new_sim = || {
-        let mut sim = Simulation::new(model.clone(), "tip14").unwrap();
-        sim.integrator.params.matrix_reuse = 4;
-        sim.controller.params.sensitivity = Sensitivity::Adjoint;
-        sim.controller.params.refine_sensitivities = true;
-        sim
-    };
-    let run = |sim: &mut Simulation, steps: usize| {
-        for _ in 0..steps {
-            let t = sim.state.time;
-            let (x, v) = traj.sample(t);
-            sim.targets = x;
-            sim.target_velocities = v;
-            sim.target_time = t;
-            sim.step().unwrap();
-        }
-        sim.state.q.clone()
-    };
-    let mut sim = new_sim();
-    run(&mut sim, 10);
-    // saved where the coming step reuses a matrix
-    while sim.state.linearisation.as_ref().is_none_or(|l| l.age < 2) {
-        run(&mut sim, 1);
-    }
-    let saved = sim.snapshot();
-    let first = run(&mut sim, 3);
-    sim.restore(&saved).unwrap();
-    assert_eq!(
-        run(&mut sim, 3),
-        first,
-        "replay in the same simulation differs"
-    );
-    let mut other = new_sim();
-    other
-        .restore(&Snapshot::from_bytes(&saved.to_bytes()).unwrap())
-        .unwrap();
-    assert_eq!(
-        run(&mut other, 3),
-        first,
-        "replay in a new simulation differs"
-    );
 }
 
 /// Two hex elements 1 cm × 1 cm × 10 nm, attached at one end (from the
