@@ -54,15 +54,17 @@
 //! the factors (their sensitivities have the factors' G). The attachment's
 //! coupling blocks come from the same system, so the reactions close
 //! Newton's law for the whole tissue to the refinement's residual
-//! ([`LAGGED_REFINEMENT_STEPS`]).
+//! ([`LAGGED_REFINEMENT_STEPS`]). (q_w, a_w) and the number of steps taken
+//! with them are part of the [`State`] ([`crate::state::Linearisation`]):
+//! a restored state reassembles the matrix there, and steps
+//! bit-identically.
 //!
 //! **Divergence.** A step whose new state is not finite, or that moves a
 //! free node farther than the body is large (its rest bounding box's
-//! diagonal) plus the farthest any attached node moves, is refused with [`StepError::Diverged`] and changes nothing;
-//! a step with a reused matrix is then taken again with a fresh one
-//! ([`crate::sim::Simulation::step`]). (q_w, a_w) and the number of steps taken with them are
-//! part of the [`State`] ([`crate::state::Linearisation`]): a restored
-//! state reassembles the matrix there, and steps bit-identically.
+//! diagonal) plus the farthest any attached node moves, is refused with
+//! [`StepError::Diverged`] and changes nothing; a step with a reused
+//! matrix is then taken again with a fresh one
+//! ([`crate::sim::Simulation::step`]).
 //!
 //! A step is a list of stages: [`Integrator::prepare`] (prescribe the
 //! attached nodes' motion, assemble, factorise),
@@ -89,8 +91,8 @@ use std::time::Instant;
 /// change of G since then (0.1–0.3 a step on the tongue's /r/, from
 /// 1e-7–1e-5 at the start). Measured there with `matrix_reuse` = 4 and
 /// [`LAGGED_TARGET`]: 1–5 steps, 1.3–1.4 ms a step more than a lagged G
-/// took (`cargo bench --bench step`); the momentum balance under a moving bone then closes to 1e-6 of
-/// the reactions (`tests/coupling.rs`).
+/// took (`cargo bench --bench step`); the momentum balance under a moving
+/// bone then closes to 1e-6 of the reactions (`tests/coupling.rs`).
 pub const LAGGED_REFINEMENT_STEPS: usize = 5;
 /// The relative residual at which a step with a reused matrix stops
 /// refining: 1e-10, what one refinement step gives a fresh step of the
@@ -103,10 +105,9 @@ pub const LAGGED_RESIDUAL: f64 = 1e-6;
 
 /// The diagonal of the rest positions' bounding box, m: a free node that
 /// moves farther than this in one step, beyond the farthest its frames'
-/// nodes move, has blown up. Measured: the
-/// tongue's is 0.143 m, 14 m/s at h = 10 ms, against 0.14 m/s, the
-/// fastest node of the inverse /r/; the tentacle's 0.115 m, 11 m/s,
-/// against 0.053 m/s in the elongation + bend.
+/// nodes move, has blown up. Measured: the tongue's is 0.143 m, 14 m/s at
+/// h = 10 ms, against 0.14 m/s, the fastest node of the inverse /r/; the
+/// tentacle's 0.115 m, 11 m/s, against 0.053 m/s in the elongation + bend.
 fn body_size(model: &Model) -> f64 {
     let (lo, hi) = model.rest.iter().fold(
         (
@@ -400,8 +401,8 @@ impl Integrator {
                 x
             }
         };
-        // with its own factors a solve is at round-off after one step; a
-        // reused matrix's factors solve with the G of q_w, K has q_k's
+        // a fresh step refines once, as it always has; a reused matrix's
+        // factors solve with the G of q_w while K has q_k's
         let (steps, target) = if self.fresh {
             (1, 0.0)
         } else {

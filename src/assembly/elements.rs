@@ -41,7 +41,8 @@ pub const MIN_ELEMENTS_PER_SHARE: usize = 128;
 /// The fixed per-element maps into the stored values.
 pub(super) struct ElementMaps {
     /// per element: the stored position of each entry of its local upper
-    /// triangle in [`element::upper_entries`] order ([`SKIP`](super::SKIP): not stored)
+    /// triangle in [`element::upper_entries`] order
+    /// ([`SKIP`](super::SKIP): not stored)
     pub stiffness: Vec<Vec<u32>>,
     /// per element, the stored positions of its 8 (or 4) × 3 G entries
     /// (empty without volume constraints)

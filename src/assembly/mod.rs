@@ -273,9 +273,9 @@ impl Assembly {
 
     /// Assembles b₀, c, G and Λ at the state's q_k, u_k and, with
     /// `matrix`, A there too (without, the stored A and the attachment's
-    /// kept stiffness blocks stay: a reused step matrix). The fibre tangent and the
-    /// stiffening use `state.activation` (the previous step's
-    /// activations). The attached nodes' velocities are
+    /// kept stiffness blocks stay: a reused step matrix). The fibre
+    /// tangent and the stiffening use `state.activation` (the previous
+    /// step's activations). The attached nodes' velocities are
     /// `self.attachment.velocity` ([`Attachment::prescribe`]).
     pub fn assemble(&mut self, model: &Model, state: &State, p: &StepParams, matrix: bool) {
         let h = p.h;
