@@ -80,10 +80,7 @@ pub fn kind_of(text: &str) -> Result<Kind, String> {
 }
 
 fn c_identifier(name: &str) -> Result<(), String> {
-    let mut chars = name.chars();
-    let ok = matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
-        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
-    if ok {
+    if crate::model::names::is_identifier(name) {
         Ok(())
     } else {
         Err(format!(

@@ -268,11 +268,6 @@ impl<B> Variable<B> {
 
 /// A structured-name component for an exciter name (see the module doc).
 pub fn exciter_component(name: &str) -> String {
-    let is_ident = |s: &str| {
-        let mut c = s.chars();
-        matches!(c.next(), Some(f) if f.is_ascii_alphabetic() || f == '_')
-            && c.all(|x| x.is_ascii_alphanumeric() || x == '_')
-    };
     let quote = |s: &str| {
         let escaped = s
             .replace('\\', "\\\\")
@@ -292,7 +287,7 @@ pub fn exciter_component(name: &str) -> String {
                 if !out.is_empty() {
                     out.push('.');
                 }
-                out.push_str(&if is_ident(part) {
+                out.push_str(&if crate::model::names::is_identifier(part) {
                     part.to_string()
                 } else {
                     quote(part)

@@ -424,7 +424,7 @@ impl KktSolver {
     /// Iterative refinement of an approximate solution `x` of K x = b, such
     /// as one back-substitution or a combination of them:
     /// `REFINEMENT_STEPS` times r = b − K x, x += P⁻¹ r.
-    pub fn refine_in_place(&mut self, mut x: MatMut<'_, f64>, b: MatRef<'_, f64>) {
+    fn refine_in_place(&mut self, mut x: MatMut<'_, f64>, b: MatRef<'_, f64>) {
         assert!(
             self.factorised,
             "KKT refinement before a successful factorisation"

@@ -357,10 +357,7 @@ impl Model {
             if !names.insert(fr.name.clone()) {
                 return err(item(), "duplicate frame name");
             }
-            let mut chars = fr.name.chars();
-            let identifier = matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
-                && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
-            if !identifier {
+            if !names::is_identifier(&fr.name) {
                 return err(
                     item(),
                     "a frame name must be an identifier (letters, digits, _)",

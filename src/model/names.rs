@@ -12,9 +12,22 @@
 //!   as escapes: of printable ASCII only the backquote `` ` `` is left
 //!   out. A part cannot be empty (`''` is not a name), so a name cannot be
 //!   empty, start or end with `.`, or hold `..`.
+//! - **Frame names** prefix the frames' port variables
+//!   (`<frame>.position.x` …) and must be identifiers ([`is_identifier`],
+//!   which also decides which structured-name parts need no quotes and
+//!   which FMU names are C identifiers).
 //! - **Descriptions** are free text in XML attributes. XML 1.0 cannot hold
 //!   the control characters U+0000–U+001F other than tab, line feed and
 //!   carriage return, nor U+FFFE and U+FFFF, not even escaped.
+
+/// Whether `s` is an identifier: an ASCII letter or `_`, then letters,
+/// digits and `_` (a C identifier, and a structured name's part that
+/// needs no quotes).
+pub fn is_identifier(s: &str) -> bool {
+    let mut chars = s.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
 
 /// Why `name` cannot name an exciter (see the module documentation).
 pub fn exciter_name_error(name: &str) -> Option<String> {
