@@ -94,6 +94,16 @@ use std::time::Instant;
 /// took (`cargo bench --bench step`); the momentum balance under a moving
 /// bone then closes to 1e-6 of the reactions (`tests/coupling.rs`).
 pub const LAGGED_REFINEMENT_STEPS: usize = 5;
+/// The relative residual below which a fresh step's solve is not refined
+/// (at most one refinement step otherwise): 1e-13, a hundred times the
+/// round-off of the measure (1e-16–1e-15). A solve with condensed volume
+/// constraints starts at their compliance's 1e-9 and is always refined
+/// (measured: to 2e-14–7e-14 on the hard tentacle, 4e-12–2e-10 on the
+/// tongue; the same bits as refining unconditionally); one without them
+/// (the soft tentacle) starts at 2e-16–8e-14, which a refinement step
+/// would only move to 1e-16–1e-15, for a back-substitution and a second
+/// product with K (0.02–0.03 ms of its 0.5 ms inverse step).
+pub const FRESH_TARGET: f64 = 1e-13;
 /// The relative residual at which a step with a reused matrix stops
 /// refining: 1e-10, what one refinement step gives a fresh step of the
 /// tongue (1e-11–1e-10; the tentacle's reach 1e-14).
@@ -401,10 +411,10 @@ impl Integrator {
                 x
             }
         };
-        // a fresh step refines once, as it always has; a reused matrix's
-        // factors solve with the G of q_w while K has q_k's
+        // a fresh step refines at most once; a reused matrix's factors
+        // solve with the G of q_w while K has q_k's
         let (steps, target) = if self.fresh {
-            (1, 0.0)
+            (1, FRESH_TARGET)
         } else {
             (LAGGED_REFINEMENT_STEPS, LAGGED_TARGET)
         };
