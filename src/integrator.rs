@@ -592,4 +592,48 @@ mod tests {
         let ramp = [0.2, 0.2, 0.2, 0.3, 0.3, 0.45, 0.45];
         assert_eq!(ages(10, &ramp), [1, 1, 2, 3, 4, 5, 1]);
     }
+
+    #[test]
+    fn a_fresh_solve_is_refined_unless_it_is_at_round_off_already() {
+        let model = Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap();
+        let a = vec![0.3; model.n_exciters()];
+        for hard in [false, true] {
+            let incompressibility = if hard {
+                Incompressibility::Hard
+            } else {
+                Incompressibility::Soft
+            };
+            let params = StepParams {
+                incompressibility,
+                ..StepParams::from_model(&model)
+            };
+            let mut integrator = Integrator::new(&model, params).unwrap();
+            let mut state = State::rest(&model);
+            for _ in 0..3 {
+                integrator.forward_step(&model, &mut state, &a).unwrap();
+            }
+            integrator.prepare(&model, &state).unwrap();
+            let (x, residual) = integrator.solve_velocities(&a).unwrap();
+            let mut once = integrator.rhs(&a);
+            integrator.assembly.kkt.back_substitute(once.as_mut());
+            let mut refined = integrator.rhs(&a);
+            integrator.assembly.kkt.solve_in_place(refined.as_mut());
+            let bits = |m: &Mat<f64>| m.col(0).iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            let x_bits: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
+            if hard {
+                // the condensed constraints' 1e-9 error is refined away
+                assert_eq!(x_bits, bits(&refined), "hard: one refinement step");
+                assert!(residual < 1e-12, "hard: residual {residual:.1e}");
+            } else {
+                assert_eq!(x_bits, bits(&once), "soft: no refinement step");
+                assert!(residual <= FRESH_TARGET, "soft: residual {residual:.1e}");
+                let scale = refined.col(0).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let gap = (0..x.len()).fold(0.0f64, |m, i| m.max((x[i] - refined[(i, 0)]).abs()));
+                assert!(
+                    gap <= 1e-13 * scale,
+                    "soft: {gap:.1e} from the refined solve"
+                );
+            }
+        }
+    }
 }
