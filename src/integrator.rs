@@ -102,11 +102,12 @@ pub const LAGGED_REFINEMENT_STEPS: usize = 5;
 /// tongue; the same bits as refining unconditionally); one without them
 /// (the soft tentacle) starts at 2e-16–8e-14, which a refinement step
 /// would only move to 1e-16–1e-15, for a back-substitution and a second
-/// product with K (0.02–0.03 ms of its 0.5 ms inverse step).
+/// product with K (the 16-exciter inverse step's solve stage 0.047 →
+/// 0.012 ms, of about 0.5 ms).
 pub const FRESH_TARGET: f64 = 1e-13;
 /// The relative residual at which a step with a reused matrix stops
 /// refining: 1e-10, what one refinement step gives a fresh step of the
-/// tongue (1e-11–1e-10; the tentacle's reach 1e-14).
+/// tongue (4e-12–2e-10; the hard tentacle's 2e-14–7e-14).
 pub const LAGGED_TARGET: f64 = 1e-10;
 /// The relative residual above which a step with a reused matrix is
 /// refused (and taken again with a fresh one): 1e-6, where the matrix no
