@@ -26,7 +26,7 @@
 //!   0.434 mm).
 //! - The element loop of assembly on two threads against one (the sums in
 //!   another order): tongue /r/ (40 steps) activations within 1e-6,
-//!   markers within 1e-9 m (measured 5.3e-12 and 4.5e-14 m).
+//!   markers within 1e-9 m (measured 2.8e-12–5.3e-12 and 4.5e-14–5.1e-14 m).
 
 use hydrostat_fmu::inverse::Sensitivity;
 use hydrostat_fmu::model::tongue::{models_dir, Tongue};
