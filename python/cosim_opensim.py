@@ -4,9 +4,12 @@ The master alternates, per communication step [t_n, t_n + H], in
 Gauss–Seidel order, tongue first:
 
 1. the mandible's pose at t_n (``jaw.position`` = the hinge point,
-   ``jaw.rotation`` = q · axis) and, as input derivatives (order 1), its
-   velocity (0, q̇ · axis) go to the tongue FMU; with the inverse scenario,
-   the /r/ tip targets at t_n and their velocities too;
+   ``jaw.rotation`` = q · axis) goes to the tongue FMU, without input
+   derivatives: the FMU extrapolates the pose over the step from the last
+   two poses set (``jaw_derivatives=True`` sends the velocity (0, q̇ · axis)
+   as the input derivative instead, see Stability); with the inverse
+   scenario, the /r/ tip targets at t_n and their velocities (as input
+   derivatives) too;
 2. the tongue steps over [t_n, t_n + H] (``fmi2DoStep``);
 3. its outputs ``jaw.force`` and ``jaw.moment`` (the force the tongue exerts
    on the bone and its moment about the frame origin, world axes, averaged
@@ -14,16 +17,23 @@ Gauss–Seidel order, tongue first:
    as an ``opensim.PrescribedForce`` (force at the hinge point + torque);
 4. OpenSim integrates the mandible from t_n to t_n + H.
 
-The tongue thus sees the jaw motion extrapolated over the step from (q_n,
-q̇_n) and the jaw sees the tongue's step-averaged reaction: a first-order
-explicit coupling. Its error is measured by halving H (convergence table).
+The tongue thus sees the jaw motion extrapolated over the step from the
+last two poses (q_{n-1}, q_n) and the jaw sees the tongue's step-averaged
+reaction: a first-order explicit coupling. Its error is measured by
+halving H (convergence table).
 
-Stability (measured): the passive tongue resists the opening with an
-effective stiffness of ~2 N·m/rad about the hinge and a large viscous part
-(Rayleigh damping, β = 0.03 s), against a mandible of only J = 8.4e-4
-kg m². At H = 10 ms the reaction alternates from step to step and grows
-(an explicit-coupling instability, c H / J ≈ 1–2); at H = 5 ms and 2.5 ms
-it is stable and converged, so the default is H = 5 ms.
+Stability (measured, the whole 12° opening): the passive tongue resists
+the opening with an effective stiffness of ~2 N·m/rad about the hinge and
+a large viscous part (Rayleigh damping, β = 0.03 s), against a mandible
+of only J = 8.4e-4 kg m². With the poses alone the coupling runs at H =
+10, 5 and 2.5 ms alike (passive: the jaw ends at 3.9112°, 3.9110°,
+3.9110°; r_jaw: 3.9506°, 3.9509°, 3.9513°). With the jaw velocity at t_n
+as the input derivative (``jaw_derivatives=True``, before session 17 the
+only scheme) the tongue's viscous reaction follows the velocity of the
+start of the step: at H = 10 ms the reaction alternates from step to
+step and grows until the tongue's step fails (fmi2Discard at 0.66 s
+passive, 0.52 s r_jaw); at 5 ms and 2.5 ms both schemes agree to 0.002°.
+The default H is 5 ms.
 
 Scenarios:
   ``alone``    the jaw without the tongue;
@@ -44,6 +54,7 @@ import argparse
 import contextlib
 import json
 import math
+import os
 import pathlib
 import re
 import shutil
@@ -56,7 +67,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from jaw_opensim import ROOT, JawOpenSim, rotation  # noqa: E402
 from tongue_scenarios import sample as r_targets  # noqa: E402
 
-DIST = ROOT / "dist"
+DIST = pathlib.Path(os.environ.get("HYDROSTAT_DIST", ROOT / "dist"))  # as tests/python/conftest.py
 TONGUE_FMU = DIST / "tongue.fmu"
 TONGUE_JSON = ROOT / "models" / "tongue" / "tongue.json"
 SHORT_DRIVE = {"start": 0.02, "duration": 0.2, "end_time": 0.25}
@@ -120,10 +131,14 @@ class TongueFMU:
         inv = int(m.group(1)) if m else 0
         return inv if inverse else 1 - inv
 
-    def set_jaw(self, position, rotation_vector, velocity, angular_rate):
+    def set_jaw(self, position, rotation_vector, velocity=None, angular_rate=None):
+        """The jaw frame's pose; with ``velocity`` and ``angular_rate`` also
+        their rates as input derivatives (else the FMU extrapolates the pose
+        from the last two set)."""
         vrs = [self.vr[n] for n in self._frame]
         self.fmu.setReal(vrs, [float(v) for v in (*position, *rotation_vector)])
-        self.fmu.setRealInputDerivatives(vrs, [1] * 6, [float(v) for v in (*velocity, *angular_rate)])
+        if velocity is not None:
+            self.fmu.setRealInputDerivatives(vrs, [1] * 6, [float(v) for v in (*velocity, *angular_rate)])
 
     def set_targets(self, pos, vel):
         vrs = [self.vr[n] for n in self._targets]
@@ -160,11 +175,13 @@ class TongueFMU:
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
-def run(scenario, H, t_end=None, fmu=TONGUE_FMU, drive=None, jaw=None, tongue_factory=None):
+def run(scenario, H, t_end=None, fmu=TONGUE_FMU, drive=None, jaw=None, tongue_factory=None, jaw_derivatives=False):
     """One co-simulation; returns a dict of arrays (time-major). Row k is the
     state at time t_k = k H; the reaction of row k is the one applied over
     [t_{k-1}, t_k] (row 0: zero). ``tongue_factory(inverse, target_frame)``
-    replaces the FMU by any object with TongueFMU's methods (tests)."""
+    replaces the FMU by any object with TongueFMU's methods (tests).
+    ``jaw_derivatives``: also send the jaw's velocity as input derivatives
+    (unstable at H = 10 ms, see the module doc)."""
     osj = JawOpenSim(jaw=jaw, drive=drive if drive else True)
     t_end = float(osj.drive["end_time"]) if t_end is None else t_end
     n_steps = int(round(t_end / H))
@@ -198,8 +215,10 @@ def run(scenario, H, t_end=None, fmu=TONGUE_FMU, drive=None, jaw=None, tongue_fa
             f, mo, err = zero, zero, float("nan")
             if tongue:
                 p, rv = osj.fmu_pose()
-                v, w = osj.fmu_velocity()
-                tongue.set_jaw(p, rv, v, w)
+                if jaw_derivatives:
+                    tongue.set_jaw(p, rv, *osj.fmu_velocity())
+                else:
+                    tongue.set_jaw(p, rv)
                 if scenario == "r_jaw":
                     pos, vel = r_targets([t0])
                     tongue.set_targets(pos[0], vel[0])
@@ -389,24 +408,30 @@ def plot(path, runs, convergence=None):
 
 def main(out_dir, short=False, fmu=TONGUE_FMU, H=0.005):
     """All scenarios at H, again at H/2 and at 2H (the latter only for the
-    table), CSV + figure + convergence table into out_dir. Returns a
-    summary dict."""
+    table: a run that fails there leaves its row empty), CSV + figure +
+    convergence table into out_dir, whose earlier ``jaw_cosim*`` files are
+    removed first. Returns a summary dict. Raises when the FMU has no jaw
+    coupling ports or a run at H or H/2 fails."""
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    if not has_ports(fmu):
+        raise RuntimeError(f"{fmu} is missing or has no jaw coupling ports (jaw.position.x …)")
+    for old in out.glob("jaw_cosim*"):  # no file of an earlier run may look current
+        old.unlink()
     drive = SHORT_DRIVE if short else None
-    scen = ["alone"] + (["passive", "r_jaw"] if has_ports(fmu) else [])
-    if len(scen) == 1:
-        print(f"cosim_opensim: {fmu} has no jaw coupling ports: only the jaw alone was run")
+    scen = ["alone", "passive", "r_jaw"]
     by_h = {}
     for h in (2 * H, H, H / 2):
         by_h[h] = {}
         for sc in scen:
             try:
                 by_h[h][sc] = run(sc, h, fmu=fmu, drive=drive)
-            except Exception as e:  # e.g. fmi2Discard of a diverging coupled run at 2H
-                print(f"cosim_opensim: {sc} at H = {h * 1e3:g} ms failed: {e}")
+            except Exception as e:
+                if h != 2 * H:
+                    raise
+                print(f"cosim_opensim: {sc} at 2H = {h * 1e3:g} ms failed, its row of the table is empty: {e}")
                 by_h[h][sc] = None
-    runs, fine = by_h[H], by_h[H / 2]
+    runs = by_h[H]
     for rr in by_h.values():
         for name, r in rr.items():
             if r is not None:
@@ -420,7 +445,6 @@ def main(out_dir, short=False, fmu=TONGUE_FMU, H=0.005):
             else:
                 conv.append({"scenario": k, "H": hc, "H_fine": hc / 2, **{x: float("nan") for x in (
                     "max_dq_deg", "max_d_hinge_moment", "max_hinge_moment", "max_d_force", "max_force")}})
-    runs = {k: v for k, v in runs.items() if v is not None}
     keys = ["scenario", "H", "H_fine", "max_dq_deg", "max_d_hinge_moment", "max_hinge_moment", "max_d_force", "max_force"]
     with open(out / "jaw_cosim_convergence.csv", "w") as f:
         f.write(",".join(keys) + "\n")

@@ -2,7 +2,9 @@
 
 For each tentacle scenario (elongation, then elongation plus bending) it
 drives ``dist/tentacle.fmu`` with the tip target trajectory (inputs
-``target[i].x|y|z`` with their derivatives), records every output, and
+``target[i].x|y|z`` sampled every 10 ms, with input derivatives: fmpy
+passes each input's backward difference, zero at t = 0), records every
+output, and
 writes into the output folder (then the same for the tongue's /r/
 tongue-tip elevation through ``dist/tongue.fmu``, files ``tongue_r*``):
 
@@ -261,8 +263,6 @@ def main():
     summary = cosim_opensim.main(out, fmu=pathlib.Path(tongue_fmu), H=H)
     for name, title in [("passive", "Passive tongue on the opening jaw"),
                         ("r_jaw", "/r/ targets riding on the opening jaw")]:
-        if name not in summary:
-            continue
         csv = out / f"jaw_cosim_{name}_H{H * 1e3:g}ms.csv"
         geometry = replay(csv, out / f"jaw_cosim_{name}_geometry.json", [1.0],
                           model=ROOT / "models" / "tongue" / "tongue.json")

@@ -4,7 +4,10 @@
 positions between knots follow a cubic Hermite curve with Catmull-Rom
 tangents (one-sided differences at the end knots, as the published
 toolkit's ``Cubic`` probes): the tip starts moving at once, peaks at 0.5 s
-and comes back. Before the first and after the last knot the targets hold.
+and comes back. Up to the first knot and from the last the targets hold:
+at t = 0 itself the sampled velocity is the hold's zero (not the curve's
+start tangent), so a controller step from t = 0 chases p_0 and the
+motion's speed enters from the next step on (as in `trajectory.rs`).
 """
 
 import pathlib

@@ -8,5 +8,7 @@ bash scripts/setup.sh
 cargo build --workspace --all-targets   # benches and examples must build too
 cargo test --workspace                 # unit, integration and doc tests (the benchmark is not a test)
 cargo run --release -p fmu-build
+# the OpenSim tests skip where opensim cannot be imported; here it must be
+.venv/bin/python -c 'import opensim, fmpy'
 # pytest exits 5 when it collected no test: that is a failure here too
 .venv/bin/python -m pytest -q tests/python

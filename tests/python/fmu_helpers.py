@@ -65,7 +65,8 @@ def outputs(path):
 @functools.lru_cache(maxsize=None)
 def inverse_run(path, scenario, derivatives=True):
     """The inverse simulation of a scenario over 1 s (cached per session),
-    with the target velocities as input derivatives, or with held inputs."""
+    with input derivatives (fmpy passes each target input's backward
+    difference over the last 10 ms, zero at t = 0), or with held inputs."""
     with input_derivatives_fix() if derivatives else contextlib.nullcontext():
         return simulate_fmu(
             str(path),

@@ -4,8 +4,8 @@ tongue FMU (python/cosim_opensim.py), issue #7.
 The OpenSim side is tested alone against analytic results (pendulum,
 piecewise-constant torque, the drive, the pose conversion) and with a
 linear spring-damper standing in for the tongue (the master loop). The
-coupled tests run dist/tongue.fmu and are skipped, with the reason, while
-the FMU lacks the jaw coupling ports (``jaw.position.x`` …).
+coupled tests run the tongue FMU of ``$HYDROSTAT_DIST`` (default dist/) and
+fail if it lacks the jaw coupling ports (``jaw.position.x`` …).
 """
 
 import math
@@ -116,22 +116,26 @@ def test_drive_alone_follows_the_profile_and_the_pose_conversion():
 class SpringTongue:
     """A stand-in for the tongue FMU: a linear rotational spring-damper on the
     jaw frame (moment −k θ − c ω about the frame origin, θ averaged over the
-    step from the extrapolated pose), same methods as cosim_opensim.TongueFMU."""
+    step from the extrapolated pose), same methods as cosim_opensim.TongueFMU;
+    like the FMU, without rates it extrapolates from the last two poses."""
 
     def __init__(self, k, c):
         self.k, self.c = k, c
+        self.previous = np.zeros(3)
         self.theta = np.zeros(3)
-        self.omega = np.zeros(3)
+        self.omega = None
         self.moment = np.zeros(3)
 
-    def set_jaw(self, position, rotation_vector, velocity, angular_rate):
-        self.theta, self.omega = np.array(rotation_vector), np.array(angular_rate)
+    def set_jaw(self, position, rotation_vector, velocity=None, angular_rate=None):
+        self.previous, self.theta = self.theta, np.array(rotation_vector)
+        self.omega = None if angular_rate is None else np.array(angular_rate)
 
     def set_targets(self, pos, vel):
         pass
 
     def step(self, t, h):
-        self.moment = -self.k * (self.theta + self.omega * h / 2) - self.c * self.omega
+        omega = (self.theta - self.previous) / h if self.omega is None else self.omega
+        self.moment = -self.k * (self.theta + omega * h / 2) - self.c * omega
 
     def reaction(self):
         return np.zeros(3), self.moment
@@ -175,8 +179,14 @@ def test_master_loop_with_a_spring_stand_in():
 
 # --- with the tongue FMU --------------------------------------------------
 
-ports = pytest.mark.skipif(not cs.has_ports(cs.TONGUE_FMU),
-                           reason=f"{cs.TONGUE_FMU} is missing or has no jaw coupling ports (jaw.position.x …) yet")
+@pytest.fixture(scope="module")
+def tongue_with_ports():
+    if not cs.has_ports(cs.TONGUE_FMU):
+        pytest.fail(f"{cs.TONGUE_FMU} is missing or has no jaw coupling ports (jaw.position.x …): "
+                    "build it with `cargo run --release -p fmu-build`")
+
+
+ports = pytest.mark.usefixtures("tongue_with_ports")
 
 
 @pytest.fixture(scope="module")
@@ -224,8 +234,8 @@ def test_the_tongue_reaction_acts_on_the_jaw(passive, alone):
 def test_halving_the_communication_step(passive):
     """H = 5 ms against 2.5 ms (the FMU then takes internal steps of H): the
     jaw angles agree to 10 % of the tongue's effect on them plus 0.01°, the
-    moments about the hinge to 20 % of their peak. (At H = 10 ms this
-    explicit coupling oscillates: see cosim_opensim's docstring.)"""
+    moments about the hinge to 20 % of their peak. (10 ms: the next
+    test.)"""
     c = cs.compare(passive[0.005], passive[0.0025])
     eff = max(abs(c["max_dq_deg"]), 1e-12)
     r = passive[0.005]
@@ -234,8 +244,43 @@ def test_halving_the_communication_step(passive):
 
 
 @ports
+def test_poses_alone_couple_stably_at_ten_ms():
+    """The whole 12° opening at H = 10 ms, the jaw pose sent without input
+    derivatives (the default): it runs, without a step-to-step oscillation
+    of the reaction (measured 0.06 of its peak), and agrees with H = 5 ms
+    (measured 0.017°, 2.3 of 129 mN·m). With the jaw velocity as the input
+    derivative the tongue's step fails at 0.66 s (cosim_opensim's doc)."""
+    runs = {H: cs.run("passive", H) for H in (0.01, 0.005)}
+    r = runs[0.01]
+    assert len(r["q"]) == 101 and np.all(np.isfinite(r["q"]))
+    hm = r["hinge_moment"][1:]
+    assert np.max(np.abs(np.diff(hm, 2))) < 0.2 * np.max(np.abs(hm))
+    c = cs.compare(runs[0.01], runs[0.005])
+    assert c["max_dq_deg"] < 0.05, c
+    assert c["max_d_hinge_moment"] < 0.1 * c["max_hinge_moment"], c
+
+
+@ports
+def test_jaw_derivatives_are_sent_and_agree_at_five_ms():
+    """``jaw_derivatives=True`` changes the run (the rates reach the FMU)
+    by little at H = 5 ms (measured 0.007° on the short drive)."""
+    a = cs.run("passive", 0.005, drive=SHORT)
+    b = cs.run("passive", 0.005, drive=SHORT, jaw_derivatives=True)
+    dq = math.degrees(np.max(np.abs(a["q"] - b["q"])))
+    assert 1e-5 < dq < 0.05, dq
+
+
+@ports
 def test_inverse_targets_relative_to_the_jaw():
+    """The /r/ targets are given in the jaw's rest coordinates
+    (``target_frame`` = 1): the markers follow them as the jaw carries them
+    (measured within 0.62 mm; with ``target_frame`` = 0, where they are
+    world points, the markers were 3.7 mm from the carried targets)."""
     r = cs.run("r_jaw", 0.005, drive=SHORT)
     assert np.all(np.isfinite(r["q"])) and np.all(np.isfinite(r["markers"]))
     err = r["tracking_error"][1:]
     assert np.all(np.isfinite(err)) and np.max(err) < 2e-3, np.max(err)
+    pos, _ = cs.r_targets(r["time"])
+    carried = np.array([r["jaw"].transform(p, q) for p, q in zip(pos, r["q"])])
+    gap = np.max(np.linalg.norm(r["markers"][1:] - carried[1:], axis=2))
+    assert gap < 1.5e-3, gap

@@ -7,7 +7,7 @@ passive jaw opening (the tongue in forward mode with zero excitations).
 Tolerances on the jaw angle q (rad), each with what it covers:
 - jaw alone (``drive_on``, no load) against OpenSim's jaw alone: 1e-4
   (OpenSim's integrator follows q_ref to ~3e-5, RK4 with h = 1 ms exactly);
-- jaw.fmu + tongue.fmu in a Gauss-Seidel loop with input derivatives, the
+- jaw.fmu + tongue.fmu in a Gauss-Seidel loop sending the jaw's poses, the
   scheme of cosim_opensim.py, against the OpenSim coupling at H = 10 ms:
   5e-4 (the same coupling with the jaw replaced: only the jaw models differ);
 - the SSP (Jacobi, no input derivatives: the jaw sees the tongue's moment one
@@ -147,8 +147,8 @@ class JawSlave:
 
 
 def test_jaw_fmu_in_the_opensim_master_loop_matches_opensim(cosim):
-    """jaw.fmu in place of the OpenSim jaw, same Gauss-Seidel scheme and
-    input derivatives as cosim_opensim.run: only the jaw models differ."""
+    """jaw.fmu in place of the OpenSim jaw, the same Gauss-Seidel scheme as
+    cosim_opensim.run (poses only): only the jaw models differ."""
     H, T = 0.01, 0.6
     ref = cosim.run("passive", H, t_end=T)
     jaw, tongue = JawSlave(), cosim.TongueFMU()
@@ -157,8 +157,7 @@ def test_jaw_fmu_in_the_opensim_master_loop_matches_opensim(cosim):
         for k in range(int(round(T / H))):
             p = jaw.get([f"jaw.position.{c}" for c in "xyz"])
             rv = jaw.get([f"jaw.rotation.{c}" for c in "xyz"])
-            w = jaw.get([f"jaw.rotation_rate.{c}" for c in "xyz"])
-            tongue.set_jaw(p, rv, [0.0, 0.0, 0.0], w)
+            tongue.set_jaw(p, rv)
             tongue.step(k * H, H)
             f, m = tongue.reaction()
             jaw.fmu.setReal([jaw.vr[f"jaw.{n}.{c}"] for n in ("force", "moment") for c in "xyz"], [*f, *m])

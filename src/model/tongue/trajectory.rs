@@ -21,8 +21,11 @@
 //! m_k = (p_{k+1} − p_{k−1})/(t_{k+1} − t_{k−1}) (Catmull-Rom); at the end
 //! knots either the one-sided difference (the default,
 //! [`Cubic::CatmullRom`], what the published toolkit's `Cubic` probes do —
-//! ArtiSynth `NumericList`) or zero ([`Cubic::RestToRest`]). Before the first
-//! knot the curve holds p_0, after the last p_N, with zero velocity.
+//! ArtiSynth `NumericList`) or zero ([`Cubic::RestToRest`]). Up to the
+//! first knot the curve holds p_0, from the last p_N, with zero velocity:
+//! [`KnotTrajectory::sample`] at t_0 itself gives the hold's zero
+//! velocity, not the start tangent, so a controller step from t_0 chases
+//! p_0 and the tangent enters from the next step on.
 //!
 //! For `upbend_final.txt` (knots 0, 0.5, 1 s; p_2 = p_0) the middle tangent
 //! is zero, so the arc peaks at 0.5 s with zero velocity; with the default
