@@ -32,8 +32,9 @@ as the input derivative (``jaw_derivatives=True``, before session 17 the
 only scheme) the tongue's viscous reaction follows the velocity of the
 start of the step: at H = 10 ms the reaction alternates from step to
 step and grows until the tongue's step fails (fmi2Discard at 0.66 s
-passive, 0.52 s r_jaw); at 5 ms and 2.5 ms both schemes agree to 0.002°.
-The default H is 5 ms.
+passive, 0.52 s r_jaw); at 5 ms and 2.5 ms the two schemes' final and
+peak angles agree to 0.001° (over the tests' short drive the angles differ
+by at most 0.007° at 5 ms). The default H is 5 ms.
 
 Scenarios:
   ``alone``    the jaw without the tongue;
