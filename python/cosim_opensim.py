@@ -109,6 +109,8 @@ class TongueFMU:
         for n, v in (parameters or {}).items():
             if self.var[n].type == "Real":
                 self.fmu.setReal([self.vr[n]], [float(v)])
+            elif self.var[n].type == "Boolean":
+                self.fmu.setBoolean([self.vr[n]], [bool(v)])
             else:
                 ints[n] = int(v)
         self.fmu.setInteger([self.vr[n] for n in ints], list(ints.values()))
