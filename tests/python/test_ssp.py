@@ -8,8 +8,9 @@ Tolerances on the jaw angle q (rad), each with what it covers:
 - jaw alone (``drive_on``, no load) against OpenSim's jaw alone: 1e-4
   (OpenSim's integrator follows q_ref to ~3e-5, RK4 with h = 1 ms exactly);
 - jaw.fmu + tongue.fmu in a Gauss-Seidel loop sending the jaw's poses, the
-  scheme of cosim_opensim.py, against the OpenSim coupling at H = 10 ms:
-  5e-4 (the same coupling with the jaw replaced: only the jaw models differ);
+  scheme of cosim_opensim.py, against the OpenSim coupling at H = 10 ms
+  over the whole opening (1 s): 5e-4, measured 1.8e-5 (the same coupling
+  with the jaw replaced: only the jaw models differ);
 - the SSP (Jacobi, no input derivatives: the jaw sees the tongue's moment one
   step later) against the OpenSim coupling: at H = 5 ms over the whole
   opening (1 s) 1.75e-3 (0.1°); at H = 10 ms to 0.6 s 1.05e-2 (0.6°): at
@@ -149,7 +150,7 @@ class JawSlave:
 def test_jaw_fmu_in_the_opensim_master_loop_matches_opensim(cosim):
     """jaw.fmu in place of the OpenSim jaw, the same Gauss-Seidel scheme as
     cosim_opensim.run (poses only): only the jaw models differ."""
-    H, T = 0.01, 0.6
+    H, T = 0.01, 1.0
     ref = cosim.run("passive", H, t_end=T)
     jaw, tongue = JawSlave(), cosim.TongueFMU()
     q = [0.0]
