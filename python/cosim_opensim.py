@@ -404,7 +404,8 @@ def plot(path, runs, convergence=None):
                         f"max Δ(hinge moment) {1e3 * c['max_d_hinge_moment']:.3g} mN·m, max |ΔF| {c['max_d_force']:.3g} N"
                         for c in convergence)
         fig.text(0.01, 0.005, txt, fontsize=8, family="monospace")
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    # room below the axes for the convergence lines (8 pt: ~0.014 of the height each)
+    fig.tight_layout(rect=(0, 0.014 * len(convergence or []) + 0.01, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
