@@ -34,7 +34,10 @@ start of the step: at H = 10 ms the reaction alternates from step to
 step and grows until the tongue's step fails (fmi2Discard at 0.66 s
 passive, 0.52 s r_jaw); at 5 ms and 2.5 ms the two schemes' final and
 peak angles agree to 0.001° (over the tests' short drive the angles differ
-by at most 0.007° at 5 ms). The default H is 5 ms.
+by at most 0.007° at 5 ms). The default H is 5 ms. The r_jaw rows of the
+convergence table (0.12° for 10 → 5 ms, 0.18° for 5 → 2.5 ms) are mostly
+not the coupling's error: below 10 ms the FMU steps with h = H, so the
+inverse controller itself changes with H (passive: 0.017° and 0.0085°).
 
 Scenarios:
   ``alone``    the jaw without the tongue;
@@ -421,7 +424,8 @@ def main(out_dir, short=False, fmu=TONGUE_FMU, H=0.005):
     if not has_ports(fmu):
         raise RuntimeError(f"{fmu} is missing or has no jaw coupling ports (jaw.position.x …)")
     for old in out.glob("jaw_cosim*"):  # no file of an earlier run may look current
-        old.unlink()
+        if old.is_file() or old.is_symlink():
+            old.unlink()
     drive = SHORT_DRIVE if short else None
     scen = ["alone", "passive", "r_jaw"]
     by_h = {}

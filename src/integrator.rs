@@ -96,10 +96,13 @@ use std::time::Instant;
 pub const LAGGED_REFINEMENT_STEPS: usize = 5;
 /// The relative residual below which a fresh step's solve is not refined
 /// (at most one refinement step otherwise): 1e-13, a hundred times the
-/// round-off of the measure (1e-16–1e-15). A solve with condensed volume
-/// constraints starts at their compliance's 1e-9 and is always refined
-/// (measured: to 2e-14–7e-14 on the hard tentacle, 4e-12–2e-10 on the
-/// tongue; the same bits as refining unconditionally); one without them
+/// round-off of the measure (1e-16–1e-15). The decision is the
+/// residual's: a solve with condensed volume constraints starts at their
+/// compliance's 1e-9 (measured in every step of the tentacle and tongue
+/// scenarios, so they refine as before, with the same bits: to
+/// 2e-14–7e-14 on the hard tentacle, 4e-12–2e-10 on the tongue; a step
+/// whose pressures are tiny against its velocities would start lower and
+/// could be returned unrefined, as accurate as its residual); one without them
 /// (the soft tentacle) starts at 2e-16–8e-14, which a refinement step
 /// would only move to 1e-16–1e-15, for a back-substitution and a second
 /// product with K (the 16-exciter inverse step's solve stage 0.047 →

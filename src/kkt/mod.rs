@@ -27,8 +27,10 @@
 //! solve with P is as accurate as one with those factors was: relative
 //! error ≈ 1e-9, which the unrefined sensitivities accept. One step of
 //! iterative refinement against K itself (r = b − K x, x += P⁻¹ r) contracts
-//! that by another ~1e-9, to round-off (residual ≈ 1e-15 relative). A and G
-//! are kept as assembled (A_w is a separate copy), so K x is exact.
+//! that by another ~1e-9: measured relative residual 2e-14–7e-14 on the hard
+//! tentacle, 4e-12–2e-10 on the tongue, whose system is worse conditioned
+//! (without constraints a solve is at round-off, 1e-16–1e-15, at once). A
+//! and G are kept as assembled (A_w is a separate copy), so K x is exact.
 //!
 //! A_w is factorised by Cholesky LLᵀ with dynamic regularisation of
 //! non-positive pivots (`src/kkt/factor.rs`); the refinement removes the
@@ -80,7 +82,7 @@ const PENALTY_DELTA: f64 = 1e-9;
 
 /// Steps of iterative refinement after each solve: one removes the
 /// condensation's and the regularisation's perturbation (relative residual
-/// ≈ 1e-15 on the equilibrated tentacle and tongue systems).
+/// 1e-14 on the hard tentacle, 1e-12–1e-10 on the tongue; module doc).
 const REFINEMENT_STEPS: usize = 1;
 
 /// Why a factorisation failed.
