@@ -432,8 +432,7 @@ impl KktSolver {
             "KKT refinement before a successful factorisation"
         );
         for _ in 0..REFINEMENT_STEPS {
-            let mut r = b.to_owned();
-            self.multiply_sub(x.as_ref(), r.as_mut());
+            let mut r = self.residual(x.as_ref(), b);
             self.back_substitute(r.as_mut());
             x += &r;
         }
@@ -458,8 +457,7 @@ impl KktSolver {
         );
         let mut steps = 0;
         loop {
-            let mut r = b.to_owned();
-            self.multiply_sub(x.as_ref(), r.as_mut());
+            let mut r = self.residual(x.as_ref(), b);
             let residual = self.relative(r.as_ref(), x.as_ref(), b);
             if residual.is_nan() || residual <= tolerance || steps == max_steps {
                 return residual;
@@ -596,6 +594,13 @@ impl KktSolver {
         out
     }
 
+    /// r = b − K x (the refinement's residual and the relative residual's).
+    fn residual(&self, x: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+        let mut r = b.to_owned();
+        self.multiply_sub(x, r.as_mut());
+        r
+    }
+
     /// out −= K x, with K = [A Gᵀ; G 0] as stored; `x` and `out` in the
     /// original order.
     pub fn multiply_sub(&self, x: MatRef<'_, f64>, mut out: MatMut<'_, f64>) {
@@ -642,8 +647,7 @@ impl KktSolver {
     /// max over columns of ‖K x − b‖∞ / (‖K‖∞-ish scale · ‖x‖∞ + ‖b‖∞): the
     /// relative residual of a solve, for tests and diagnostics.
     pub fn relative_residual(&self, x: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
-        let mut r = b.to_owned();
-        self.multiply_sub(x, r.as_mut());
+        let r = self.residual(x, b);
         self.relative(r.as_ref(), x, b)
     }
 
