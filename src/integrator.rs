@@ -345,6 +345,11 @@ impl Integrator {
         Ok(())
     }
 
+    /// The model's [`body_size`], m.
+    pub fn body_size(&self) -> f64 {
+        self.body_size
+    }
+
     /// Whether the step being taken reuses an older step matrix.
     pub fn reuses_matrix(&self) -> bool {
         !self.fresh

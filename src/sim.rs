@@ -82,6 +82,45 @@ pub struct Simulation {
     pub last: StepSummary,
 }
 
+impl Snapshot {
+    /// The first field that is not finite, by name (no run writes one:
+    /// a snapshot with one was edited, e.g. serialised bytes whose
+    /// checksum was recomputed).
+    pub fn non_finite_field(&self) -> Option<&'static str> {
+        let vectors = |v: &[Vector3<f64>]| v.iter().all(|p| p.iter().all(|c| c.is_finite()));
+        let numbers = |v: &[f64]| v.iter().all(|c| c.is_finite());
+        let poses = |v: &[Pose]| v.iter().all(|p| numbers(&p.to_array()));
+        let st = &self.state;
+        let linearisation = st
+            .linearisation
+            .as_ref()
+            .is_none_or(|l| vectors(&l.q) && numbers(&l.activation));
+        let fields = [
+            ("time", st.time.is_finite()),
+            ("positions", vectors(&st.q)),
+            ("velocities", vectors(&st.u)),
+            ("activations", numbers(&st.activation)),
+            ("frame poses", poses(&st.frames)),
+            ("step matrix linearisation", linearisation),
+            (
+                "projection basis",
+                st.projection.as_ref().is_none_or(|p| vectors(&p.q)),
+            ),
+            ("targets", vectors(&self.targets)),
+            ("target velocities", vectors(&self.target_velocities)),
+            ("target time", self.target_time.is_finite()),
+            ("excitations", numbers(&self.excitation)),
+            ("frame pose inputs", poses(&self.frame_poses)),
+            ("frame pose rates", poses(&self.frame_rates)),
+            (
+                "frame wrenches",
+                self.wrenches.iter().all(|w| numbers(&w.to_array())),
+            ),
+        ];
+        fields.iter().find(|(_, ok)| !ok).map(|(name, _)| *name)
+    }
+}
+
 impl Simulation {
     /// A simulation at rest with the targets at the rest positions.
     pub fn new(model: Arc<Model>, target_set: &str) -> Result<Simulation, String> {
@@ -230,12 +269,24 @@ impl Simulation {
         }
     }
 
-    /// RMS over target points of |x − x_t(now)| (world), m.
+    /// RMS over target points of |x − x_t(now)| (world), m; scaled by the
+    /// largest component, so that it stays finite for any finite targets
+    /// (forward mode takes targets of any size).
     pub fn tracking_error(&self) -> f64 {
         let x = self.markers();
         let t = self.world_targets_at(self.state.time);
-        let s: f64 = x.iter().zip(&t).map(|(a, b)| (a - b).norm_squared()).sum();
-        (s / x.len() as f64).sqrt()
+        let d: Vec<f64> = x
+            .iter()
+            .zip(&t)
+            .flat_map(|(a, b)| (a - b).data.0[0])
+            .collect();
+        // (NaN if any component is)
+        let scale = crate::lanes::max_abs(&d);
+        if !(scale > 0.0 && scale.is_finite()) {
+            return scale;
+        }
+        let s: f64 = d.iter().map(|c| (c / scale).powi(2)).sum();
+        scale * (s / x.len() as f64).sqrt()
     }
 
     /// One internal step of size `integrator.params.h`. On error the state

@@ -818,7 +818,7 @@
       <Unknown index="140" dependencies=""/>
       <Unknown index="141" dependencies=""/>
       <Unknown index="142" dependencies=""/>
-      <Unknown index="143" dependencies=""/>
+      <Unknown index="143" dependencies="17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58"/>
       <Unknown index="144" dependencies=""/>
       <Unknown index="151" dependencies=""/>
       <Unknown index="152" dependencies=""/>
@@ -903,7 +903,7 @@
       <Unknown index="140" dependencies=""/>
       <Unknown index="141" dependencies=""/>
       <Unknown index="142" dependencies=""/>
-      <Unknown index="143" dependencies="17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58"/>
+      <Unknown index="143" dependencies="14 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58"/>
       <Unknown index="144" dependencies=""/>
       <Unknown index="151" dependencies=""/>
       <Unknown index="152" dependencies=""/>

@@ -14795,7 +14795,7 @@
       <Unknown index="3246" dependencies=""/>
       <Unknown index="3247" dependencies=""/>
       <Unknown index="3248" dependencies=""/>
-      <Unknown index="3249" dependencies=""/>
+      <Unknown index="3249" dependencies="17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58"/>
       <Unknown index="3250" dependencies=""/>
       <Unknown index="3257" dependencies=""/>
       <Unknown index="3258" dependencies=""/>
@@ -16433,7 +16433,7 @@
       <Unknown index="3246" dependencies=""/>
       <Unknown index="3247" dependencies=""/>
       <Unknown index="3248" dependencies=""/>
-      <Unknown index="3249" dependencies="17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58"/>
+      <Unknown index="3249" dependencies="14 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58"/>
       <Unknown index="3250" dependencies=""/>
       <Unknown index="3257" dependencies=""/>
       <Unknown index="3258" dependencies=""/>

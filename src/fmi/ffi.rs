@@ -254,6 +254,11 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let Some(name) = name else {
             return fail("instanceName is NULL".into());
         };
+        if name.trim().is_empty() {
+            return fail(format!(
+                "instanceName {name:?} is empty: FMI 2.0 asks for at least one character that is not white space"
+            ));
+        }
         if fmu_type != FMI2_CO_SIMULATION {
             return fail(format!(
                 "fmuType {fmu_type} is not fmi2CoSimulation ({FMI2_CO_SIMULATION}): this FMU supports co-simulation only"

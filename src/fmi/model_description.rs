@@ -11,9 +11,12 @@
 //!
 //! `<ModelStructure>`: every output is listed in `<Outputs>` and in
 //! `<InitialUnknowns>`. The tissue's outputs are results of the last step
-//! (`dependencies=""` in `<Outputs>`: no direct feedthrough); initially only
-//! `tracking_error` depends on the target inputs (before the first step it
-//! compares the markers with the current inputs).
+//! (`dependencies=""` in `<Outputs>`: no direct feedthrough), except
+//! `tracking_error`, which depends on the target inputs: before the first
+//! step it compares the markers with the current inputs, also after
+//! initialisation (after a step it is the step's, so the dependency is
+//! then conservative); initially it depends on them and, in a model with
+//! frames, on `target_frame`.
 //!
 //! The writer itself ([`write_model_description`]) takes an identity, the
 //! units, the variables and their initial dependencies: the tissue FMUs pass their
@@ -24,6 +27,7 @@
 
 use super::definition::FmuDefinition;
 use super::logger::Category;
+use super::settings::Param;
 use super::variables::{Binding, Causality, Variable, UNITS};
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, BytesText, Event};
 use quick_xml::Writer;
@@ -99,13 +103,19 @@ pub fn model_description(def: &FmuDefinition) -> String {
         table.n_points,
         def.config.target_set
     );
-    let targets: Vec<usize> = table
-        .variables
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| matches!(v.binding, Binding::Target { .. }))
-        .map(|(k, _)| k + 1)
-        .collect();
+    let index_of = |keep: &dyn Fn(&Binding) -> bool| -> Vec<usize> {
+        let vars = table.variables.iter().enumerate();
+        vars.filter(|(_, v)| keep(&v.binding))
+            .map(|(k, _)| k + 1)
+            .collect()
+    };
+    let targets = index_of(&|b| matches!(b, Binding::Target { .. }));
+    // which frame the targets are in (only with frames: without, it is 0)
+    let mut initial_targets = targets.clone();
+    if !model.frames.is_empty() {
+        initial_targets.extend(index_of(&|b| *b == Binding::Param(Param::TargetFrame)));
+        initial_targets.sort_unstable();
+    }
     write_model_description(
         &Identity {
             name: &def.config.name,
@@ -115,9 +125,12 @@ pub fn model_description(def: &FmuDefinition) -> String {
         },
         &UNITS,
         &table.variables,
-        |_| Vec::new(),
         |v| match v.binding {
             Binding::TrackingError => targets.clone(),
+            _ => Vec::new(),
+        },
+        |v| match v.binding {
+            Binding::TrackingError => initial_targets.clone(),
             _ => Vec::new(),
         },
     )

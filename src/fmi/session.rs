@@ -74,13 +74,23 @@ impl FmiError {
 
 pub type FmiResult<T> = Result<T, FmiError>;
 
-/// Relative tolerance on communication points (masters pass step sizes as
-/// differences of times).
+/// Relative tolerance on communication points, × max(1 s, |t|): 1e-9
+/// (masters pass step sizes as differences of times and count time in
+/// their own sums, which drift from the FMU's by round-off).
 pub const TIME_TOLERANCE: f64 = 1e-9;
 
-/// Two times equal within [`TIME_TOLERANCE`].
-pub fn close(a: f64, b: f64) -> bool {
-    (a - b).abs() <= TIME_TOLERANCE * 1f64.max(a.abs()).max(b.abs())
+/// The most a communication point may be off, as a fraction of the step:
+/// 1e-3. It caps [`TIME_TOLERANCE`], which alone grows with t (at t =
+/// 1e7 s it would pass a point 10 ms off, a whole step skipped in
+/// silence), and stays far above round-off where a step is resolved at
+/// all (at t = 1e7 s, 10 ms steps: 1e-5 s, 5000 units of the last place).
+pub const STEP_TOLERANCE: f64 = 1e-3;
+
+/// Two times equal within [`TIME_TOLERANCE`], at most [`STEP_TOLERANCE`]
+/// of `step` (s) apart.
+pub fn close(a: f64, b: f64, step: f64) -> bool {
+    let relative = TIME_TOLERANCE * 1f64.max(a.abs()).max(b.abs());
+    (a - b).abs() <= relative.min(STEP_TOLERANCE * step)
 }
 
 /// What of a [`Session`] an FMU state saves and restores.
@@ -250,21 +260,29 @@ impl Session {
         self.event("reset: back to the instantiated state with the start values");
     }
 
-    /// `fmi2DoStep`'s checks: finite arguments, a positive step, `t` the
-    /// model's time `now`, the step's end not beyond the stop time.
+    /// `fmi2DoStep`'s checks: finite arguments, a positive step that moves
+    /// the clock at `now`, `t` the model's time `now` ([`close`]), the
+    /// step's end not beyond the stop time.
     pub fn check_step(&self, t: f64, step: f64, now: f64) -> FmiResult<()> {
         if !(t.is_finite() && step.is_finite() && step > 0.0) {
             return Err(FmiError::rejected(format!(
                 "currentCommunicationPoint = {t} s and communicationStepSize = {step} s: both must be finite and the step positive"
             )));
         }
-        if !close(t, now) {
+        if !close(t, now, step) {
             return Err(FmiError::rejected(format!(
                 "currentCommunicationPoint {t} s is not the FMU's time {now} s (a master that wants to go back restores a saved FMU state)"
             )));
         }
+        // the clock must move (at 1e17 s a 10 ms step left it where it was
+        // while the tissue moved on)
+        if now + step == now {
+            return Err(FmiError::rejected(format!(
+                "communicationStepSize {step} s is below the resolution of the time {now} s: the clock would not advance"
+            )));
+        }
         if let Some(stop) = self.stop_time {
-            if !(t + step <= stop || close(t + step, stop)) {
+            if !(t + step <= stop || close(t + step, stop, step)) {
                 return Err(FmiError::rejected(format!(
                     "the step to {} s goes beyond the stopTime {stop} s",
                     t + step

@@ -56,6 +56,39 @@ use nalgebra::Vector3;
 use qp::{LsqBoxProblem, QpBackend, QpReport, QpSolver, QpStatus};
 use std::time::Instant;
 
+/// How far a target may be from its point, in body sizes
+/// ([`Integrator::body_size`]), and how fast it may move, in body sizes
+/// per step h: 1e6. Beyond that the input is refused as an error: it is
+/// not a motion to track (for the tongue, 1.4e5 m away or 1.4e7 m/s at h
+/// = 10 ms), and a target 1e300 m away, finite, overflowed the QP's
+/// squared residual and the tracking error to infinity while the step
+/// only warned. A target that is unreachable within the limit is tracked
+/// as well as the muscles allow.
+pub const TARGET_REACH: f64 = 1e6;
+
+/// Refuses targets `xt` (m) or target velocities `vt` (m/s) beyond
+/// [`TARGET_REACH`] of their points at `x` (m).
+fn check_reach(
+    xt: &[Vector3<f64>],
+    vt: &[Vector3<f64>],
+    x: &[Vector3<f64>],
+    integrator: &Integrator,
+) -> Result<(), StepError> {
+    let far = TARGET_REACH * integrator.body_size();
+    let fast = far / integrator.params.h;
+    for (i, ((t, v), p)) in xt.iter().zip(vt).zip(x).enumerate() {
+        let (d, s) = ((t - p).amax(), v.amax());
+        if d > far || s > fast {
+            return Err(StepError::BadInput(format!(
+                "target {} is {d:.3e} m from its point and moves at {s:.3e} m/s (largest components): the limits are {TARGET_REACH:e} body sizes, {far:.3e} m and {fast:.3e} m/s (a body size per step of {} s)",
+                i + 1,
+                integrator.params.h
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// How the desired velocity v* is formed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum TrackingLaw {
@@ -221,6 +254,12 @@ impl Controller {
                 i % points.len() + 1
             )));
         }
+        check_reach(
+            xt,
+            vt,
+            &Controller::points(model, set, &state.q),
+            integrator,
+        )?;
         if self.backend != self.params.backend {
             self.backend = self.params.backend;
             self.solver = self.backend.solver();

@@ -119,6 +119,42 @@ fn variable_communication_steps() {
     assert_eq!(f.do_step(0.14, f64::NAN), ERROR);
 }
 
+/// Regression: the tolerance on the communication point was relative to
+/// t alone, so at t = 1e7 s a point 9 ms off passed (a step skipped in
+/// silence), and at 1e17 s a step of 10 ms returned fmi2OK without the
+/// clock moving.
+#[test]
+fn a_wrong_communication_point_is_refused_at_large_times_too() {
+    let start = |t0: f64| {
+        let f = Fmu::new(tentacle());
+        f.ok(unsafe { (api().setup_experiment)(f.c, 0, 0.0, t0, 0, 0.0) });
+        f.ok(unsafe { (api().enter_initialization_mode)(f.c) });
+        f.ok(unsafe { (api().exit_initialization_mode)(f.c) });
+        f
+    };
+    let t0 = 1e7;
+    let f = start(t0);
+    assert_eq!(f.do_step(t0 + 0.009, 0.01), ERROR);
+    assert!(
+        f.last_message().contains("is not the FMU's time"),
+        "{}",
+        f.last_message()
+    );
+    // within round-off of the FMU's time: accepted
+    assert!(f.do_step(t0 + 1e-8, 0.01) <= WARNING, "{:?}", f.messages());
+    let mut t = 0.0;
+    f.ok(unsafe { (api().get_real_status)(f.c, 2, &mut t) });
+    assert!((t - (t0 + 0.01)).abs() <= 1e-7, "{t}");
+    let f = start(1e17);
+    assert_eq!(f.do_step(1e17, 0.01), ERROR);
+    assert!(
+        f.last_message()
+            .contains("below the resolution of the time"),
+        "{}",
+        f.last_message()
+    );
+}
+
 #[test]
 fn stop_time_is_enforced() {
     let f = Fmu::new(tentacle());

@@ -292,6 +292,34 @@ fn nan_and_inf_inputs_are_refused_and_the_instance_stays_usable() {
     assert!(f.do_step(0.0, 0.01) <= WARNING);
 }
 
+/// Regression: a finite target 1e300 m away was taken, and every step
+/// returned fmi2Warning with an infinite tracking error (the QP's squared
+/// residual overflowed).
+#[test]
+fn a_target_beyond_any_reach_is_refused_and_the_tracking_error_stays_finite() {
+    let f = Fmu::initialised(tentacle());
+    for far in [1e300, -1e6] {
+        f.set_targets(0.0, false);
+        f.ok(f.set_real(&[VR_TARGET_BASE], &[far]));
+        assert_eq!(f.do_step(0.0, 0.01), ERROR, "{far}");
+        assert!(
+            f.last_message().contains("target 1 is") && f.last_message().contains("body sizes"),
+            "{}",
+            f.last_message()
+        );
+    }
+    // a target far out of reach but within the limit is tracked, best effort
+    f.set_targets(0.0, false);
+    f.ok(f.set_real(&[VR_TARGET_BASE], &[f.rest[0][0] + 10.0]));
+    assert!(f.do_step(0.0, 0.01) <= WARNING, "{:?}", f.messages());
+    // forward mode takes any finite target: the error is finite, not ∞
+    f.ok(f.set_int(&[1], &[1]));
+    f.ok(f.set_real(&[VR_TARGET_BASE], &[1e300]));
+    assert!(f.do_step(0.01, 0.01) <= WARNING, "{:?}", f.messages());
+    let e = f.reals(&[VR_TRACKING_ERROR])[0];
+    assert!(e.is_finite() && e > 1e299, "{e}");
+}
+
 #[test]
 fn null_pointers_are_refused() {
     let a = api();
@@ -397,6 +425,14 @@ fn instantiate_refuses_bad_arguments_with_a_message() {
         );
         assert!((a.instantiate)(null(), 1, guid.as_ptr(), uri.as_ptr(), &cb, 0, 0).is_null());
         assert!(last().contains("instanceName is NULL"));
+        for blank in ["", " \t"] {
+            let blank = cstr(blank);
+            assert!(
+                (a.instantiate)(blank.as_ptr(), 1, guid.as_ptr(), uri.as_ptr(), &cb, 0, 0)
+                    .is_null()
+            );
+            assert!(last().contains("is empty"), "{}", last());
+        }
         assert!(
             (a.instantiate)(name.as_ptr(), 0, guid.as_ptr(), uri.as_ptr(), &cb, 0, 0).is_null()
         );

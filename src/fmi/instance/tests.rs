@@ -200,6 +200,38 @@ fn serialised_states_with_impossible_fields_are_refused() {
     assert_eq!(inst.sim.state.q, good.snapshot.state.q);
 }
 
+/// Regression: edited bytes with a recomputed checksum could bring NaN
+/// into the clock or the snapshot (a NaN time made every later step fail
+/// with "not the FMU's time NaN s"). Each such field is refused by name.
+#[test]
+fn serialised_states_with_non_finite_fields_are_refused() {
+    let (mut inst, _) = instance();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    inst.do_step(0.0, 0.01).unwrap();
+    let good = inst.save();
+    type Edit = fn(&mut SavedState);
+    let edits: [(&str, Edit); 6] = [
+        ("clock", |s| s.clock.last_successful_time = f64::NAN),
+        ("time", |s| s.snapshot.state.time = f64::NAN),
+        ("positions", |s| s.snapshot.state.q[7].y = f64::INFINITY),
+        ("activations", |s| s.snapshot.state.activation[2] = f64::NAN),
+        ("targets", |s| s.snapshot.targets[0].x = f64::NAN),
+        ("target time", |s| {
+            s.snapshot.target_time = f64::NEG_INFINITY
+        }),
+    ];
+    for (field, edit) in edits {
+        let mut s = good.clone();
+        edit(&mut s);
+        match inst.deserialize(&s.to_bytes()) {
+            Err(e) => assert!(e.message.contains(field), "{field}: {}", e.message),
+            Ok(_) => panic!("a non-finite {field} was accepted"),
+        }
+    }
+    assert!(inst.deserialize(&good.to_bytes()).is_ok());
+}
+
 /// Regression: finite inputs that leave the range of f64 only through the
 /// target frame's pose (a base position of 1.7e308 with targets in the
 /// base's coordinates) were accepted and then failed fmi2DoStep into the
@@ -248,9 +280,18 @@ fn targets_out_of_range_through_the_target_frame_are_refused_without_change() {
     inst.set_real(&position, &[o.x, o.y, o.z]).unwrap();
     inst.do_step(h, h).unwrap();
     assert_eq!(inst.sim.target_velocities[0].x, 1.0);
-    // a step shorter than one ulp of t (t + step = t) is no bad input
-    assert!(inst.do_step(2.0 * h, 1e-19).unwrap() <= Status::Warning);
-    assert!(inst
+    // a step that would not move the clock (t + step = t) is refused:
+    // the tissue would move on at a time that stays; nothing changes
+    let before = inst.save().to_bytes();
+    let e = inst.do_step(2.0 * h, 1e-19).unwrap_err();
+    assert!(e.message.contains("would not advance"), "{}", e.message);
+    assert!(inst.save().to_bytes() == before);
+    // a subnormal step at t = 0 moves it, and steps to finite positions
+    let (mut fresh, _) = instance();
+    fresh.enter_initialization_mode().unwrap();
+    fresh.exit_initialization_mode().unwrap();
+    assert!(fresh.do_step(0.0, 1e-310).unwrap() <= Status::Warning);
+    assert!(fresh
         .sim
         .state
         .q
