@@ -156,3 +156,44 @@ fn the_same_run_twice_is_bit_identical() {
     let (s2, _, _) = run(&m, Incompressibility::Hard, &a, 20);
     assert!(s1 == s2);
 }
+
+/// A free body (no frames, no gravity) has no external force: the elastic
+/// forces, the fibres, the volume constraints and the post-stabilising
+/// projection are internal, so the momentum stays zero and the centre of
+/// mass stays put to round-off. A projection without the mass metric (M⁻¹
+/// replaced by the identity) kept every volume but moved the centre of
+/// mass by 1.3e-6 m in 50 steps, and no test noticed (mutation audit).
+#[test]
+fn a_free_body_keeps_its_momentum_and_centre_of_mass_under_hard_incompressibility() {
+    let mut file = tentacle::tentacle();
+    file.frames.clear();
+    file.simulation.gravity = [0.0; 3];
+    let m = Model::build(&file, ExciterMode::File).unwrap();
+    let p = params(&m, Incompressibility::Hard);
+    assert!(p.post_stabilisation, "the projection is what this checks");
+    let mut integrator = Integrator::new(&m, p).unwrap();
+    let mut s = State::rest(&m);
+    // a bend and an elongation at once: every node moves
+    let a = activation(&m, &["vert", "long_s"], 0.3);
+    let total: f64 = m.mass.iter().sum();
+    let centre = |s: &State| {
+        s.q.iter()
+            .zip(&m.mass)
+            .map(|(q, &w)| q * w)
+            .sum::<Vector3<f64>>()
+            / total
+    };
+    let c0 = centre(&s);
+    let (mut momentum, mut moved): (f64, f64) = (0.0, 0.0);
+    for _ in 0..50 {
+        integrator.forward_step(&m, &mut s, &a).unwrap();
+        let p: Vector3<f64> = s.u.iter().zip(&m.mass).map(|(u, &w)| u * w).sum();
+        momentum = momentum.max(p.norm() / total);
+        moved = moved.max((s.q[0] - m.rest[0]).norm());
+    }
+    let drift = (centre(&s) - c0).norm();
+    println!("centre of mass drift {drift:.2e} m, momentum / mass up to {momentum:.2e} m/s, a node moved {moved:.2e} m");
+    assert!(moved > 1e-3, "the body hardly moved: {moved} m");
+    assert!(drift < 1e-12, "the centre of mass moved {drift} m");
+    assert!(momentum < 1e-12, "momentum / mass {momentum} m/s");
+}

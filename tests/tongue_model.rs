@@ -554,3 +554,62 @@ fn checked_in_models_match_the_converter() {
         Model::build(&file, ExciterMode::File).unwrap();
     }
 }
+
+/// The lumped masses m_a = ∫ ρ N_a dV of the tongue's distorted hexes,
+/// recomputed here independently (the trilinear shape functions written
+/// out, a 3×3×3 Gauss rule where the model uses 2×2×2, exact either way
+/// for N_a det J): per node to 1e-12 of the largest. A lumping of V/8 per
+/// node kept the total (and the weight tests) but moved nodal masses by
+/// up to 48 % on the tongue, and no test noticed (mutation audit; the
+/// tentacle's regular grid cannot tell the two apart).
+#[test]
+fn lumped_masses_are_the_integrals_of_the_shape_functions() {
+    use hydrostat_fmu::element::ElementKind;
+    let m = model(Variant::TONGUE, ExciterMode::File);
+    let corners: [[f64; 3]; 8] = [
+        [-1.0, -1.0, -1.0],
+        [1.0, -1.0, -1.0],
+        [1.0, 1.0, -1.0],
+        [-1.0, 1.0, -1.0],
+        [-1.0, -1.0, 1.0],
+        [1.0, -1.0, 1.0],
+        [1.0, 1.0, 1.0],
+        [-1.0, 1.0, 1.0],
+    ];
+    let r = (0.6f64).sqrt();
+    let rule = [(-r, 5.0 / 9.0), (0.0, 8.0 / 9.0), (r, 5.0 / 9.0)];
+    let mut mass = vec![0.0; m.rest.len()];
+    for el in &m.elements {
+        assert_eq!(el.kind, ElementKind::Hex8);
+        let rho = m.materials[el.material].density;
+        for &(x, wx) in &rule {
+            for &(y, wy) in &rule {
+                for &(z, wz) in &rule {
+                    let xi = [x, y, z];
+                    let f = |a: usize, d: usize| 1.0 + xi[d] * corners[a][d];
+                    let mut jac = nalgebra::Matrix3::<f64>::zeros();
+                    for (a, &n) in el.nodes.iter().enumerate() {
+                        let c = corners[a];
+                        let grad = Vector3::new(
+                            c[0] * f(a, 1) * f(a, 2),
+                            f(a, 0) * c[1] * f(a, 2),
+                            f(a, 0) * f(a, 1) * c[2],
+                        ) / 8.0;
+                        jac += m.rest[n] * grad.transpose();
+                    }
+                    let dv = jac.determinant() * wx * wy * wz;
+                    for (a, &n) in el.nodes.iter().enumerate() {
+                        mass[n] += rho * f(a, 0) * f(a, 1) * f(a, 2) / 8.0 * dv;
+                    }
+                }
+            }
+        }
+    }
+    let largest = mass.iter().fold(0.0f64, |a, &b| a.max(b));
+    let worst = mass
+        .iter()
+        .zip(&m.mass)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f64, f64::max);
+    assert!(worst <= 1e-12 * largest, "{worst} kg against {largest} kg");
+}

@@ -542,6 +542,89 @@ impl pulp::WithSimd for AdjointColumns<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::{tentacle, ExciterMode};
+
+    fn tentacle_model() -> Model {
+        Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap()
+    }
+
+    /// Without the motion term the QP separates per exciter:
+    /// min (w_a w_j a² + w_d (a − a_prev)²) / Σw gives
+    /// a_j = w_d a_prev,j / (w_a w_j + w_d). Unequal exciter weights and a
+    /// damping pull of its documented strength: a QP that dropped W, or
+    /// halved the damping's linear term, moved the activations by up to
+    /// 0.06 with no test noticing (mutation audit).
+    #[test]
+    fn the_regularisation_alone_has_the_closed_form_of_weights_and_damping() {
+        let mut model = tentacle_model();
+        for (j, e) in model.exciters.iter_mut().enumerate() {
+            e.weight = 1.0 + j as f64;
+        }
+        let n = model.n_exciters();
+        let params = InverseParams {
+            w_motion: 0.0,
+            w_l2: 0.3,
+            w_damping: 0.7,
+            ..InverseParams::default()
+        };
+        let (w_a, w_d) = (params.w_l2, params.w_damping);
+        let mut controller = Controller::new(params);
+        let m = 3 * model.target_sets[0].points.len();
+        let hv = Mat::from_fn(m, n, |i, j| ((3 * i + 5 * j) % 7) as f64 - 3.0);
+        let vstar = vec![Vector3::new(0.1, -0.2, 0.3); m / 3];
+        let a_prev: Vec<f64> = (0..n).map(|j| (j as f64 + 0.5) / n as f64).collect();
+        let (a, report) = controller.solve_qp(&model, &hv, &vec![0.0; m], &vstar, &a_prev);
+        assert_eq!(report.status, QpStatus::Optimal);
+        for (j, e) in model.exciters.iter().enumerate() {
+            let expected = w_d * a_prev[j] / (w_a * e.weight + w_d);
+            assert!(
+                (a[j] - expected).abs() <= 1e-12,
+                "exciter {j}: {} against {expected}",
+                a[j]
+            );
+        }
+    }
+
+    /// The desired velocity of both laws, against their documented
+    /// formulas, with target velocities and point velocities nonzero.
+    #[test]
+    fn desired_velocities_follow_the_chase_and_pd_laws() {
+        let model = tentacle_model();
+        let set = 0;
+        let mut state = State::rest(&model);
+        let u = Vector3::new(0.1, -0.05, 0.02);
+        state.u.iter_mut().for_each(|v| *v = u);
+        let x = Controller::points(&model, set, &state.q);
+        let xt: Vec<_> = x
+            .iter()
+            .map(|p| p + Vector3::new(0.01, 0.02, -0.03))
+            .collect();
+        let vt = vec![Vector3::new(0.3, 0.0, -0.1); x.len()];
+        let h = 0.01;
+        for law in [
+            TrackingLaw::Chase { time: 0.05 },
+            TrackingLaw::Pd { kp: 50.0, kd: 3.0 },
+        ] {
+            let controller = Controller::new(InverseParams {
+                law,
+                ..InverseParams::default()
+            });
+            let vstar = controller.desired_velocity(&model, set, &state, &xt, &vt, h);
+            for i in 0..x.len() {
+                let expected = match law {
+                    TrackingLaw::Chase { time } => vt[i] + (xt[i] - x[i]) / time,
+                    TrackingLaw::Pd { kp, kd } => {
+                        vt[i] + (xt[i] - x[i]) * (h * kp) + (vt[i] - u) * (h * kd)
+                    }
+                };
+                assert!(
+                    (vstar[i] - expected).amax() <= 1e-15,
+                    "{law:?}, point {i}: {:?} against {expected:?}",
+                    vstar[i]
+                );
+            }
+        }
+    }
 
     #[test]
     fn frobenius_norm_matches_the_scaled_norm_also_beyond_the_range_of_squares() {
