@@ -566,16 +566,8 @@ fn checked_in_models_match_the_converter() {
 fn lumped_masses_are_the_integrals_of_the_shape_functions() {
     use hydrostat_fmu::element::ElementKind;
     let m = model(Variant::TONGUE, ExciterMode::File);
-    let corners: [[f64; 3]; 8] = [
-        [-1.0, -1.0, -1.0],
-        [1.0, -1.0, -1.0],
-        [1.0, 1.0, -1.0],
-        [-1.0, 1.0, -1.0],
-        [-1.0, -1.0, 1.0],
-        [1.0, -1.0, 1.0],
-        [1.0, 1.0, 1.0],
-        [-1.0, 1.0, 1.0],
-    ];
+    // (the node order is the element's convention; the rest is this test's)
+    let corners = hydrostat_fmu::element::hex8::NODES;
     let r = (0.6f64).sqrt();
     let rule = [(-r, 5.0 / 9.0), (0.0, 8.0 / 9.0), (r, 5.0 / 9.0)];
     let mut mass = vec![0.0; m.rest.len()];

@@ -71,9 +71,11 @@ least: two on the tongue, none extra on the tentacle); the default 1 keeps an in
 returns fmi2Discard; the outputs keep the last good state and \
 <code>fmi2GetRealStatus(fmi2LastSuccessfulTime)</code> says when it was. Restore a saved FMU state or reset.</li>\n\
 <li>FMU states can be saved, restored and serialised; serialised states carry a format version, the model hash and a checksum, \
-and bytes of another model, version or corrupted bytes are refused.</li>\n\
+and bytes of another model, version or corrupted bytes (also with a recomputed checksum but a non-finite field) are refused.</li>\n\
 <li>Invalid inputs (NaN, infinite; in inverse mode also targets that the target frame's pose takes out of range at \
-fmi2DoStep), unknown value references and calls in the wrong state return fmi2Error with a log message \
+fmi2DoStep, and targets more than 10<sup>6</sup> body sizes from their points or moving faster than 10<sup>6</sup> body sizes \
+per internal step), a communication point off the FMU's time by more than 10<sup>-3</sup> of the step (or 10<sup>-9</sup> of the time), \
+a step too short to move the clock, unknown value references and calls in the wrong state return fmi2Error with a log message \
 and change nothing.</li>\n</ul>\n",
     );
     h.push_str("<h2>Log categories</h2>\n<table>\n<tr><th>category</th><th>what</th></tr>\n");

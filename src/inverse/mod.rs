@@ -80,7 +80,7 @@ fn check_reach(
         let (d, s) = ((t - p).amax(), v.amax());
         if d > far || s > fast {
             return Err(StepError::BadInput(format!(
-                "target {} is {d:.3e} m from its point and moves at {s:.3e} m/s (largest components): the limits are {TARGET_REACH:e} body sizes, {far:.3e} m and {fast:.3e} m/s (a body size per step of {} s)",
+                "target {} is {d:.3e} m from its point and moves at {s:.3e} m/s (largest components): the limits are {TARGET_REACH:e} body sizes away ({far:.3e} m) and {TARGET_REACH:e} body sizes per step of {} s ({fast:.3e} m/s)",
                 i + 1,
                 integrator.params.h
             )));
