@@ -88,7 +88,7 @@ impl Snapshot {
     /// checksum was recomputed).
     pub fn non_finite_field(&self) -> Option<&'static str> {
         let vectors = |v: &[Vector3<f64>]| v.iter().all(|p| p.iter().all(|c| c.is_finite()));
-        let numbers = |v: &[f64]| v.iter().all(|c| c.is_finite());
+        let numbers = crate::lanes::all_finite;
         let poses = |v: &[Pose]| v.iter().all(|p| numbers(&p.to_array()));
         let st = &self.state;
         let linearisation = st
