@@ -28,7 +28,7 @@ fn all_34_symbols_are_exported() {
 
 #[test]
 fn full_life_cycle() {
-    let res = tentacle();
+    let res = &tentacle();
     let f = Fmu::with_logging(res, true);
     assert!(
         f.messages()
@@ -94,7 +94,7 @@ fn full_life_cycle() {
 
 #[test]
 fn variable_communication_steps() {
-    let f = Fmu::initialised(tentacle());
+    let f = Fmu::initialised(&tentacle());
     // steps as differences of times, as masters pass them
     let times = [0.0, 0.01, 0.035, 0.04, 0.0725, 0.1, 0.13];
     for w in times.windows(2) {
@@ -126,7 +126,7 @@ fn variable_communication_steps() {
 #[test]
 fn a_wrong_communication_point_is_refused_at_large_times_too() {
     let start = |t0: f64| {
-        let f = Fmu::new(tentacle());
+        let f = Fmu::new(&tentacle());
         f.ok(unsafe { (api().setup_experiment)(f.c, 0, 0.0, t0, 0, 0.0) });
         f.ok(unsafe { (api().enter_initialization_mode)(f.c) });
         f.ok(unsafe { (api().exit_initialization_mode)(f.c) });
@@ -157,7 +157,7 @@ fn a_wrong_communication_point_is_refused_at_large_times_too() {
 
 #[test]
 fn stop_time_is_enforced() {
-    let f = Fmu::new(tentacle());
+    let f = Fmu::new(&tentacle());
     f.ok(unsafe { (api().setup_experiment)(f.c, 0, 0.0, 0.0, 1, 0.02) });
     f.ok(unsafe { (api().enter_initialization_mode)(f.c) });
     f.ok(unsafe { (api().exit_initialization_mode)(f.c) });
@@ -170,7 +170,7 @@ fn stop_time_is_enforced() {
 
 #[test]
 fn two_instances_in_two_threads_equal_serial_runs() {
-    let res = tentacle();
+    let res = &tentacle();
     let serial_a = Fmu::initialised(res).run(0.0, 40, 0.01, true);
     let serial_b = Fmu::initialised(res).run(0.0, 40, 0.02, false);
     let fa = Fmu::initialised(res);
@@ -183,7 +183,7 @@ fn two_instances_in_two_threads_equal_serial_runs() {
 
 #[test]
 fn input_derivatives_are_used_as_target_velocity() {
-    let res = tentacle();
+    let res = &tentacle();
     let rms = |derivatives: bool| {
         let f = Fmu::initialised(res);
         let n = 100;

@@ -275,14 +275,16 @@ pub fn file_uri(p: &std::path::Path) -> String {
     s
 }
 
-pub fn tentacle() -> &'static Resources {
-    static R: OnceLock<Resources> = OnceLock::new();
-    R.get_or_init(|| Resources::new(Exciters::File))
+/// The tentacle's resources, a folder of the test's own (removed when it
+/// is dropped: a shared static one was never dropped, and every run left
+/// its folders in the temporary directory).
+pub fn tentacle() -> Resources {
+    Resources::new(Exciters::File)
 }
 
-pub fn fibres() -> &'static Resources {
-    static R: OnceLock<Resources> = OnceLock::new();
-    R.get_or_init(|| Resources::new(Exciters::PerFibre))
+/// The per-fibre tentacle's resources, as [`tentacle`].
+pub fn fibres() -> Resources {
+    Resources::new(Exciters::PerFibre)
 }
 
 // ----- an instance ------------------------------------------------------

@@ -83,7 +83,7 @@ fn call(f: &Fmu, func: Function) -> Option<i32> {
 
 /// An instance in each reachable state.
 fn in_state(s: MachineState) -> Fmu {
-    let res = tentacle();
+    let res = &tentacle();
     match s {
         MachineState::Instantiated => Fmu::new(res),
         MachineState::InitializationMode => {
@@ -186,7 +186,7 @@ fn every_wrong_state_call_is_refused_and_changes_nothing() {
 
 #[test]
 fn unknown_and_mistyped_value_references() {
-    let f = Fmu::initialised(tentacle());
+    let f = Fmu::initialised(&tentacle());
     let (s, _) = f.get_real(&[999_999]);
     assert_eq!(s, ERROR);
     assert!(
@@ -240,7 +240,7 @@ fn unknown_and_mistyped_value_references() {
 
 #[test]
 fn nan_and_inf_inputs_are_refused_and_the_instance_stays_usable() {
-    let f = Fmu::initialised(tentacle());
+    let f = Fmu::initialised(&tentacle());
     let x0 = f.reals(&[VR_TARGET_BASE])[0];
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         assert_eq!(
@@ -297,7 +297,7 @@ fn nan_and_inf_inputs_are_refused_and_the_instance_stays_usable() {
 /// residual overflowed).
 #[test]
 fn a_target_beyond_any_reach_is_refused_and_the_tracking_error_stays_finite() {
-    let f = Fmu::initialised(tentacle());
+    let f = Fmu::initialised(&tentacle());
     for far in [1e300, -1e6] {
         f.set_targets(0.0, false);
         f.ok(f.set_real(&[VR_TARGET_BASE], &[far]));
@@ -323,7 +323,7 @@ fn a_target_beyond_any_reach_is_refused_and_the_tracking_error_stays_finite() {
 #[test]
 fn null_pointers_are_refused() {
     let a = api();
-    let f = Fmu::initialised(tentacle());
+    let f = Fmu::initialised(&tentacle());
     let c = f.c;
     let vr = [VR_TRACKING_ERROR];
     let mut r = [0.0];
@@ -407,7 +407,7 @@ fn null_pointers_are_refused() {
 #[test]
 fn instantiate_refuses_bad_arguments_with_a_message() {
     let a = api();
-    let res = tentacle();
+    let res = &tentacle();
     let log = Log::default();
     let cb = callbacks(&log);
     let (name, guid, uri) = (cstr("x"), cstr(&res.guid), cstr(&res.uri()));
@@ -486,7 +486,7 @@ fn instantiate_refuses_bad_arguments_with_a_message() {
 
 #[test]
 fn debug_logging_categories_are_honoured() {
-    let f = Fmu::initialised(tentacle());
+    let f = Fmu::initialised(&tentacle());
     // loggingOn = false: errors only
     f.clear_log();
     f.ok(unsafe { (api().reset)(f.c) });
@@ -533,7 +533,7 @@ fn debug_logging_categories_are_honoured() {
 
 #[test]
 fn unsupported_functions_say_so() {
-    let f = Fmu::initialised(tentacle());
+    let f = Fmu::initialised(&tentacle());
     assert_eq!(call(&f, Function::GetDirectionalDerivative), Some(ERROR));
     assert!(f.last_message().contains("providesDirectionalDerivative"));
     assert_eq!(call(&f, Function::GetRealOutputDerivatives), Some(ERROR));

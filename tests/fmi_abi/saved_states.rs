@@ -7,7 +7,7 @@ use std::ffi::c_char;
 
 #[test]
 fn discarded_step_keeps_the_last_good_state_and_a_saved_state_recovers() {
-    let f = Fmu::initialised(tentacle());
+    let f = Fmu::initialised(&tentacle());
     f.run(0.0, 5, 0.01, false);
     let good = f.reals(&f.output_vrs());
     let saved = f.get_state();
@@ -97,12 +97,12 @@ fn replay_is_bit_identical(res: &Resources, matrix_reuse: i32) {
 
 #[test]
 fn serialisation_round_trip_replays_bit_identically() {
-    replay_is_bit_identical(tentacle(), 1);
+    replay_is_bit_identical(&tentacle(), 1);
 }
 
 #[test]
 fn serialisation_round_trip_replays_bit_identically_per_fibre() {
-    replay_is_bit_identical(fibres(), 1);
+    replay_is_bit_identical(&fibres(), 1);
 }
 
 /// Saved with the matrix one step old (steps 1, 4, 7, 10 assemble one);
@@ -110,7 +110,7 @@ fn serialisation_round_trip_replays_bit_identically_per_fibre() {
 /// outputs), so this is not the fresh-matrix case again.
 #[test]
 fn serialisation_round_trip_replays_bit_identically_with_a_reused_matrix() {
-    for res in [tentacle(), fibres()] {
+    for res in &[tentacle(), fibres()] {
         replay_is_bit_identical(res, 3);
         let run = |matrix_reuse: i32| {
             let f = Fmu::initialised(res);
@@ -123,7 +123,7 @@ fn serialisation_round_trip_replays_bit_identically_with_a_reused_matrix() {
 
 #[test]
 fn corrupted_and_foreign_state_bytes_are_refused() {
-    let f = Fmu::initialised(tentacle());
+    let f = Fmu::initialised(&tentacle());
     f.run(0.0, 3, 0.01, false);
     let s = f.get_state();
     let bytes = f.serialize(s);
@@ -150,7 +150,7 @@ fn corrupted_and_foreign_state_bytes_are_refused() {
     b[8] = 99;
     refused(&b, "format version 99");
     // another model's state
-    let g = Fmu::initialised(fibres());
+    let g = Fmu::initialised(&fibres());
     let gs = g.get_state();
     let other = g.serialize(gs);
     g.free_state(gs);
