@@ -71,7 +71,9 @@ least: two on the tongue, none extra on the tentacle); the default 1 keeps an in
 returns fmi2Discard; the outputs keep the last good state and \
 <code>fmi2GetRealStatus(fmi2LastSuccessfulTime)</code> says when it was. Restore a saved FMU state or reset.</li>\n\
 <li>FMU states can be saved, restored and serialised; serialised states carry a format version, the model hash and a checksum, \
-and bytes of another model, version or corrupted bytes (also with a recomputed checksum but a non-finite field) are refused.</li>\n\
+and bytes of another model, version or corrupted bytes (also with a recomputed checksum but a non-finite field) are refused. \
+Calls with an instance or FMU state pointer already freed (or never made by this FMU) return fmi2Error (a second fmi2FreeInstance does nothing); \
+fmi2FreeInstance also frees the states of the instance that were not freed.</li>\n\
 <li>Invalid inputs (NaN, infinite; in inverse mode also targets that the target frame's pose takes out of range at \
 fmi2DoStep, and targets more than 10<sup>6</sup> body sizes from their points or moving faster than 10<sup>6</sup> body sizes \
 per internal step), a communication point off the FMU's time by more than 10<sup>-3</sup> of the step (or 10<sup>-9</sup> of the time), \

@@ -7,17 +7,20 @@
 //! - checks its pointers: a NULL `fmi2Component` returns fmi2Error (there
 //!   is no logger to tell), any other NULL pointer where the standard
 //!   allows none returns fmi2Error with a message; a component or FMU
-//!   state pointer that does not carry this library's magic number is
-//!   refused;
+//!   state pointer that is not a live one of this library (looked up in
+//!   [`super::registry`] before it is read through: also one already
+//!   freed) is refused;
 //! - turns the C arguments into slices and strings and calls the safe
 //!   [`Component`] (a tissue [`super::instance::Instance`] or a hinge
 //!   [`super::hinge::HingeInstance`], chosen at `fmi2Instantiate`
 //!   by `resources/fmu.json`'s `kind`) through [`Component::call`] (state
 //!   machine first).
 //!
-//! An instance is a `Box<InstanceBox>` (a magic number and a mutex around
-//! the `Box<dyn Component>`); the mutex only serialises a master that calls
-//! one instance from several threads at once. Instances share nothing.
+//! An instance is a registered `InstanceCell` (a mutex around the
+//! `Box<dyn Component>`), an FMU state a registered `StateCell`; the
+//! mutexes only serialise a master that calls one instance from several
+//! threads at once. Instances share nothing but the registry's lock, held
+//! only to look a pointer up.
 //!
 //! # Safety
 //! The functions are `unsafe extern "C"`: the master must pass the pointers
@@ -31,24 +34,24 @@
 
 use super::component::{Component, ComponentState};
 use super::logger::LogSink;
+use super::registry::{self, Registry};
 use super::session::{FmiError, FmiResult};
 use super::state_machine::Function;
 use super::types::*;
 use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
-const INSTANCE_MAGIC: u64 = 0x4859_4452_4f53_5441; // "HYDROSTA"
-const STATE_MAGIC: u64 = 0x4853_5441_5453_4156; // "HSTATSAV"
+/// An instance, behind its `fmi2Component`.
+type InstanceCell = Mutex<Box<dyn Component>>;
+/// An FMU state, behind its `fmi2FMUstate`.
+type StateCell = Mutex<ComponentState>;
 
-struct InstanceBox {
-    magic: u64,
-    inner: Mutex<Box<dyn Component>>,
-}
+/// Every live instance and state of the process.
+static LIVE: Mutex<Registry<InstanceCell, StateCell>> = Mutex::new(Registry::new());
 
-struct StateBox {
-    magic: u64,
-    state: ComponentState,
+fn live() -> std::sync::MutexGuard<'static, Registry<InstanceCell, StateCell>> {
+    registry::lock(&LIVE)
 }
 
 /// The master's logger with its environment and our instance name.
@@ -106,20 +109,11 @@ unsafe fn with_instance(
     body: impl FnOnce(&mut dyn Component) -> FmiResult<Status>,
 ) -> Status {
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        if c.is_null() {
+        // (NULL and pointers that are not live instances: not found)
+        let Some(cell) = live().instance(c as usize) else {
             return Status::Error;
-        }
-        let b = &*(c as *const InstanceBox);
-        if b.magic != INSTANCE_MAGIC {
-            return Status::Error;
-        }
-        let mut guard = match b.inner.lock() {
-            Ok(g) => g,
-            Err(poisoned) => {
-                b.inner.clear_poison();
-                poisoned.into_inner()
-            }
         };
+        let mut guard = registry::lock(&cell);
         let inst: &mut dyn Component = &mut **guard;
         let mut body = Some(body);
         let mut once = |c: &mut dyn Component| match body.take() {
@@ -175,28 +169,30 @@ unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> FmiResult<&'a mut
     Ok(std::slice::from_raw_parts_mut(p, n))
 }
 
-unsafe fn saved<'a>(s: Fmi2FmuState) -> FmiResult<&'a mut StateBox> {
+/// The live FMU state behind `s`.
+fn saved(s: Fmi2FmuState) -> FmiResult<Arc<StateCell>> {
     if s.is_null() {
         return Err(null("the FMU state"));
     }
-    let b = &mut *(s as *mut StateBox);
-    if b.magic != STATE_MAGIC {
-        return Err(FmiError::rejected(
-            "the pointer is not an FMU state of this FMU (or it was freed)",
-        ));
-    }
-    Ok(b)
+    live().state(s as usize).ok_or_else(not_a_state)
 }
 
-/// Stores a state into `*out`: a new one when `*out` is NULL, else in place.
-unsafe fn put_state(out: *mut Fmi2FmuState, state: ComponentState) -> FmiResult<()> {
+fn not_a_state() -> FmiError {
+    FmiError::rejected("the pointer is not an FMU state of this FMU (or it was freed)")
+}
+
+/// Stores a state of the instance `owner` into `*out`: a new one when
+/// `*out` is NULL, else in place.
+unsafe fn put_state(
+    owner: Fmi2Component,
+    out: *mut Fmi2FmuState,
+    state: ComponentState,
+) -> FmiResult<()> {
     if (*out).is_null() {
-        *out = Box::into_raw(Box::new(StateBox {
-            magic: STATE_MAGIC,
-            state,
-        })) as Fmi2FmuState;
+        *out = live().add_state(owner as usize, Mutex::new(state)) as Fmi2FmuState;
     } else {
-        saved(*out)?.state = state;
+        let cell = saved(*out)?;
+        *registry::lock(&cell) = state;
     }
     Ok(())
 }
@@ -283,10 +279,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         });
         match super::component::instantiate(&name, &guid, &location, sink, logging_on != FMI2_FALSE)
         {
-            Ok(inst) => Box::into_raw(Box::new(InstanceBox {
-                magic: INSTANCE_MAGIC,
-                inner: Mutex::new(inst),
-            })) as Fmi2Component,
+            Ok(inst) => live().add_instance(Mutex::new(inst)) as Fmi2Component,
             Err((message, logger)) => {
                 logger.status(Status::Error, &message);
                 std::ptr::null_mut()
@@ -299,15 +292,11 @@ pub unsafe extern "C" fn fmi2Instantiate(
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
     let _ = catch_unwind(AssertUnwindSafe(|| {
-        if c.is_null() {
-            return;
-        }
-        let b = c as *mut InstanceBox;
-        if (*b).magic != INSTANCE_MAGIC {
-            return;
-        }
-        std::ptr::write_volatile(&mut (*b).magic, 0);
-        drop(Box::from_raw(b));
+        // (NULL, or not a live instance: nothing to free)
+        let removed = live().remove_instance(c as usize);
+        // dropped after the registry's lock: the instance and the states
+        // its master did not free
+        drop(removed);
     }));
 }
 
@@ -503,7 +492,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FmuSt
         if state.is_null() {
             return Err(null("FMUstate (the pointer to store the state in)"));
         }
-        put_state(state, inst.save())?;
+        put_state(c, state, inst.save())?;
         Ok(Status::Ok)
     })
 }
@@ -512,7 +501,8 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FmuSt
 pub unsafe extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FmuState) -> Status {
     with_instance(c, Function::SetFmuState, |inst| {
         let s = saved(state)?;
-        inst.restore(&s.state)
+        let s = registry::lock(&s);
+        inst.restore(&s)
     })
 }
 
@@ -525,9 +515,8 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut Fmi2FmuS
         if (*state).is_null() {
             return Ok(Status::Ok);
         }
-        let b = saved(*state)?;
-        std::ptr::write_volatile(&mut b.magic, 0);
-        drop(Box::from_raw(b as *mut StateBox));
+        let removed = live().remove_state(*state as usize);
+        removed.ok_or_else(not_a_state)?;
         *state = std::ptr::null_mut();
         Ok(Status::Ok)
     })
@@ -544,7 +533,7 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
         if size.is_null() {
             return Err(null("size"));
         }
-        *size = s.state.to_bytes().len();
+        *size = registry::lock(&s).to_bytes().len();
         Ok(Status::Ok)
     })
 }
@@ -558,7 +547,7 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
 ) -> Status {
     with_instance(c, Function::SerializeFmuState, |_| {
         let s = saved(state)?;
-        let bytes = s.state.to_bytes();
+        let bytes = registry::lock(&s).to_bytes();
         if size < bytes.len() {
             return Err(FmiError::rejected(format!(
                 "the buffer of {size} bytes is smaller than the {} bytes of the state (see fmi2SerializedFMUstateSize)",
@@ -591,7 +580,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
         }
         let bytes = slice(serialized_state as *const u8, size, "serializedState[]")?;
         let s = inst.deserialize(bytes)?;
-        put_state(state, s)?;
+        put_state(c, state, s)?;
         Ok(Status::Ok)
     })
 }

@@ -4,6 +4,7 @@
 //! | module | what |
 //! |---|---|
 //! | [`ffi`] | the 34 exported `fmi2…` functions (the only `unsafe` code) |
+//! | [`registry`] | the live instances and FMU states by address, which `ffi` looks every pointer up in |
 //! | [`types`] | the C types of the standard |
 //! | [`state_machine`] | allowed states per function |
 //! | [`component`] | the [`component::Component`] trait `ffi` calls, and the choice of instance by `fmu.json`'s `kind` |
@@ -20,9 +21,10 @@
 //! | [`saved_state`] | FMU states, and the versioned, checked framing every kind's serialised form uses |
 //! | [`logger`] | log categories and message escaping |
 //!
-//! No global mutable state: every instance owns its model, simulation and
-//! logger, so instances in one process (also in different threads) are
-//! independent.
+//! Every instance owns its model, simulation and logger, so instances in
+//! one process (also in different threads) are independent; the only
+//! global state is the [`registry`] of live pointers, locked only to look
+//! one up.
 
 #![deny(unsafe_code)]
 
@@ -35,6 +37,7 @@ pub mod instance;
 pub mod logger;
 pub mod model_description;
 pub mod ports;
+pub mod registry;
 pub mod resources;
 pub mod saved_state;
 pub mod session;
