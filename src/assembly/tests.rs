@@ -188,3 +188,51 @@ fn the_step_matrix_is_the_mass_plus_the_element_stiffnesses() {
     }
     assert_eq!(stored, values.len(), "every stored entry compared");
 }
+
+/// A fibre dashpot of c (N·s/m) adds h c [n nᵀ −n nᵀ; −n nᵀ n nᵀ] (kg) at
+/// its nodes' dofs, n its direction at q_k, and nothing elsewhere (every
+/// shipped fibre has c = 0, so no other test sees the term).
+#[test]
+fn a_fibre_dashpot_adds_h_c_n_n_in_the_fibre_pattern() {
+    let mut model = Model::build(&crate::model::tentacle::tentacle(), ExciterMode::File).unwrap();
+    let f = (model.fibres.iter())
+        .position(|fib| fib.nodes.iter().all(|&n| model.dof_base[n].is_some()))
+        .expect("a fibre with both ends free");
+    let mut state = State::rest(&model);
+    for (n, x) in state.q.iter_mut().enumerate() {
+        let s = (n as f64 * 0.37).sin();
+        *x += Vector3::new(2e-3 * s, -1e-3 * s * s, 5e-4 * s);
+    }
+    let p = StepParams::from_model(&model);
+    let matrix = |model: &Model| {
+        let mut assembly = Assembly::new(model, p.incompressibility).unwrap();
+        assembly.assemble(model, &state, &p, true);
+        let values = assembly.kkt.values_mut().to_vec();
+        (assembly, values)
+    };
+    let (_, without) = matrix(&model);
+    let c = 3.0;
+    model.fibres[f].damping = c;
+    let (assembly, with) = matrix(&model);
+    let (n, _) = muscle::direction(&state.q, model.fibres[f].nodes);
+    let nn = n * n.transpose() * (p.h * c);
+    let dofs = local_dofs(&model, &model.fibres[f].nodes);
+    let mut expected = vec![0.0; with.len()];
+    for (r, dr) in dofs.iter().enumerate() {
+        for (s, ds) in dofs.iter().enumerate() {
+            let (i, j) = (dr.unwrap(), ds.unwrap());
+            if i <= j {
+                let sign = if (r < 3) == (s < 3) { 1.0 } else { -1.0 };
+                expected[assembly.kkt.position(i, j).unwrap()] += sign * nn[(r % 3, s % 3)];
+            }
+        }
+    }
+    for (k, ((w, o), e)) in with.iter().zip(&without).zip(&expected).enumerate() {
+        assert!(
+            (w - o - e).abs() <= 1e-12 * w.abs().max(1.0),
+            "entry {k}: {} against {e}",
+            w - o
+        );
+    }
+    assert!(expected.iter().any(|&e| e != 0.0));
+}

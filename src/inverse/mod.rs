@@ -626,6 +626,64 @@ mod tests {
         }
     }
 
+    /// A target point on an attached node moves with its frame whatever
+    /// the activations: v₀ is the frame's velocity there and H_v's rows
+    /// are zero, on both paths (no shipped target touches a frame node, so
+    /// dropping the attached velocity from v₀ went unnoticed: mutation
+    /// audit). A free point beside it keeps activation-dependent rows.
+    #[test]
+    fn a_target_on_an_attached_node_moves_at_its_frames_velocity() {
+        use crate::frame::Pose;
+        use crate::model::{TargetPoint, TargetSet};
+        let mut model = tentacle_model();
+        let attached = (0..model.rest.len()).find(|&n| model.dof_base[n].is_none());
+        let free = (0..model.rest.len())
+            .rev()
+            .find(|&n| model.dof_base[n].is_some());
+        let (attached, free) = (attached.unwrap(), free.unwrap());
+        model.target_sets.push(TargetSet {
+            name: "attached".into(),
+            points: [attached, free]
+                .map(|n| TargetPoint {
+                    nodes: vec![(n, 1.0)],
+                })
+                .to_vec(),
+        });
+        let set = model.target_sets.len() - 1;
+        let state = State::rest(&model);
+        let params = crate::assembly::StepParams::from_model(&model);
+        let mut integrator = Integrator::new(&model, params).unwrap();
+        let h = integrator.params.h;
+        let shift = Vector3::new(1e-4, -2e-4, 3e-4);
+        integrator.frames_end = vec![Pose {
+            position: state.frames[0].position + shift,
+            rotation: Vector3::zeros(),
+        }];
+        integrator.prepare(&model, &state).unwrap();
+        for adjoint in [false, true] {
+            let mut kept = None;
+            let (hv, v0, _) = sensitivities(
+                &model,
+                set,
+                &mut integrator,
+                adjoint.then_some(&mut kept),
+                true,
+            );
+            for c in 0..3 {
+                let v = shift[c] / h;
+                assert!(
+                    (v0[c] - v).abs() <= 1e-12 * v.abs(),
+                    "adjoint {adjoint}: {v0:?}"
+                );
+                assert!((0..hv.ncols()).all(|j| hv[(c, j)] == 0.0));
+            }
+            assert!(
+                (0..hv.ncols()).any(|j| hv[(3, j)] != 0.0),
+                "the free point's rows"
+            );
+        }
+    }
+
     #[test]
     fn frobenius_norm_matches_the_scaled_norm_also_beyond_the_range_of_squares() {
         for scale in [1.0, 1e-3, 1e200, 1e-200, 1e-310] {
