@@ -684,6 +684,41 @@ mod tests {
         }
     }
 
+    /// Each step's QP starts from the previous step's activations:
+    /// measured over these 40 steps of the 276-fibre tentacle's elongation
+    /// plus bending, 1.79 active-set iterations per step, and 8.33 when
+    /// started from zero, with the same activations, so only the count
+    /// shows it (mutation audit). The bound lies between the two.
+    #[test]
+    fn each_qp_is_warm_started_from_the_previous_activations() {
+        use crate::scenario::Trajectory;
+        let model = Model::build(&tentacle::tentacle(), ExciterMode::PerFibre).unwrap();
+        let set = (model.target_sets.iter())
+            .position(|t| t.name == "tip")
+            .unwrap();
+        let mut state = State::rest(&model);
+        let rest = Controller::points(&model, set, &state.q);
+        let traj = Trajectory::tentacle("elongation_bend", rest).unwrap();
+        let params = crate::assembly::StepParams::from_model(&model);
+        let mut integrator = Integrator::new(&model, params).unwrap();
+        let mut controller = Controller::new(InverseParams::default());
+        let steps = 40;
+        let mut iterations = 0;
+        for k in 0..steps {
+            let t = k as f64 * integrator.params.h;
+            let (xt, vt) = (traj.position(t), traj.velocity(t));
+            let step = controller.step(&model, set, &mut integrator, &mut state, &xt, &vt);
+            let (_, report) = step.unwrap();
+            assert_eq!(report.qp.status, QpStatus::Optimal, "step {k}");
+            // (the first starts from rest, with every activation zero)
+            if k > 0 {
+                iterations += report.qp.iterations;
+            }
+        }
+        let mean = iterations as f64 / (steps - 1) as f64;
+        assert!(mean <= 4.0, "{mean} active-set iterations per step");
+    }
+
     #[test]
     fn frobenius_norm_matches_the_scaled_norm_also_beyond_the_range_of_squares() {
         for scale in [1.0, 1e-3, 1e200, 1e-200, 1e-310] {
