@@ -24,9 +24,10 @@
 //!
 //! # Safety
 //! The functions are `unsafe extern "C"`: the master must pass the pointers
-//! the FMI 2.0 standard describes (arrays of the announced lengths, an
-//! `fmi2Component` returned by `fmi2Instantiate` and not yet freed, FMU
-//! states returned by this instance's functions and not yet freed).
+//! the FMI 2.0 standard describes where the library cannot check them
+//! (arrays of the announced lengths, strings with their terminating zero,
+//! the callback functions). Components and FMU states it checks itself:
+//! one that is not live is refused, not read.
 
 #![allow(unsafe_code)]
 #![allow(non_snake_case)]
