@@ -6,9 +6,11 @@ usage: logger_probe.py FMU_OR_FOLDER DEBUG_LOGGING(0|1) [START_VALUES_JSON]
 """
 
 import json
+import os
 import sys
+import tempfile
 
-from fmpy import simulate_fmu
+from fmpy import extract, simulate_fmu
 
 messages = []
 
@@ -21,11 +23,16 @@ def main():
     path, debug = sys.argv[1], sys.argv[2] == "1"
     start = json.loads(sys.argv[3]) if len(sys.argv) > 3 else {}
     error = None
-    try:
-        simulate_fmu(path, stop_time=0.03, step_size=0.01, output_interval=0.01, debug_logging=debug,
-                     logger=logger, start_values=start)
-    except Exception as e:  # the error is part of what the test checks
-        error = str(e)
+    # an .fmu is extracted here, not by simulate_fmu, which leaves its
+    # folder behind when the simulation raises
+    with tempfile.TemporaryDirectory() as tmp:
+        if os.path.isfile(path):
+            path = extract(path, unzipdir=tmp)
+        try:
+            simulate_fmu(path, stop_time=0.03, step_size=0.01, output_interval=0.01, debug_logging=debug,
+                         logger=logger, start_values=start)
+        except Exception as e:  # the error is part of what the test checks
+            error = str(e)
     print(json.dumps({"messages": messages, "error": error}))
 
 
