@@ -75,6 +75,7 @@
 #![forbid(unsafe_code)]
 
 use crate::assembly::{Assembly, StepParams};
+use crate::element;
 use crate::frame::{Pose, Wrench};
 use crate::kkt::KktError;
 use crate::model::{Incompressibility, Model};
@@ -143,6 +144,39 @@ fn body_size(model: &Model) -> f64 {
 /// with reuse 4 they change by at most 0.05).
 pub const MAX_ACTIVATION_DRIFT: f64 = 0.1;
 
+/// A failed factorisation of the step matrix at positions `q` with the
+/// tissue's most compressed point. A pivot that stays zero (or factors
+/// that overflow) means a step matrix far from positive definite, which
+/// a material tangent is where the tissue is crushed or inverted (the
+/// Mooney-Rivlin law's volumetric term changes sign at det F = 1/2):
+/// measured on the tongue in forward mode, SL excited from rest to 0.4 at
+/// h = 10 ms, the first step leaves a quadrature point at det F = 0.35 and
+/// the second cannot be factorised, while at h = 5 ms every step can.
+fn explained(e: StepError, model: &Model, q: &[Vector3<f64>]) -> StepError {
+    let StepError::Factorisation(k @ (KktError::ZeroPivot { .. } | KktError::NonFiniteFactor), _) =
+        e
+    else {
+        return e;
+    };
+    let mut worst = (f64::INFINITY, 0);
+    for (i, el) in model.elements.iter().enumerate() {
+        let x: Vec<_> = el.nodes.iter().map(|&n| q[n]).collect();
+        let j = element::min_det_f(&el.quadrature, &x);
+        if j.is_nan() {
+            worst = (j, i);
+            break;
+        }
+        if j < worst.0 {
+            worst = (j, i);
+        }
+    }
+    let (j, i) = worst;
+    let cause = format!(
+        ": the step matrix is far from positive definite; the tissue's most compressed quadrature point, in element {i}, is at det F = {j:.3} (1 at rest, below 0 inverted): the last steps deformed it farther than one linearisation per step follows; shorter internal steps (a smaller h) or excitations ramped over several steps avoid it"
+    );
+    StepError::Factorisation(k, cause)
+}
+
 fn activation_drift(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
         .zip(b)
@@ -153,7 +187,9 @@ fn activation_drift(a: &[f64], b: &[f64]) -> f64 {
 /// Why a step failed. The state is left as it was before the step.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StepError {
-    Factorisation(KktError),
+    /// The step matrix could not be factorised, with what explains it
+    /// (empty if nothing does; see [`Integrator::prepare`]).
+    Factorisation(KktError, String),
     /// The step diverged: its new state would not be finite, would move a
     /// free node farther than the body is large, or (a reused step
     /// matrix) its solve did not converge.
@@ -168,7 +204,7 @@ pub enum StepError {
 impl std::fmt::Display for StepError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            StepError::Factorisation(e) => write!(f, "step failed: {e}"),
+            StepError::Factorisation(e, cause) => write!(f, "step failed: {e}{cause}"),
             StepError::Diverged(m) => write!(f, "step diverged: {m}"),
             StepError::BadInput(m) => write!(f, "bad input: {m}"),
             StepError::TooLong(m) => write!(f, "step too long: {m}"),
@@ -180,7 +216,7 @@ impl std::error::Error for StepError {}
 
 impl From<KktError> for StepError {
     fn from(e: KktError) -> Self {
-        StepError::Factorisation(e)
+        StepError::Factorisation(e, String::new())
     }
 }
 
@@ -294,7 +330,8 @@ impl Integrator {
         let Some(l) = lagged else {
             self.matrix_at = None;
             self.assembly.assemble(model, state, &self.params, true);
-            self.factorise()?;
+            self.factorise()
+                .map_err(|e| explained(e, model, &state.q))?;
             self.timings.assembly = t0.elapsed().as_secs_f64() - self.timings.factorisation;
             self.matrix_at = (self.params.matrix_reuse > 1).then(|| MatrixKey {
                 q: state.q.clone(),
@@ -317,7 +354,7 @@ impl Integrator {
                 ..state.clone()
             };
             self.assembly.assemble(model, &at, &self.params, true);
-            self.factorise()?;
+            self.factorise().map_err(|e| explained(e, model, &at.q))?;
             self.matrix_at = Some(key);
         }
         self.assembly.assemble(model, state, &self.params, false);

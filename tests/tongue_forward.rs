@@ -64,3 +64,38 @@ fn superior_longitudinal_lifts_and_retracts_the_tip() {
         "steps 2–10 volume error {later_volume_error}"
     );
 }
+
+/// Regression (physics review, session 16): SL excited from rest to 0.4
+/// at h = 10 ms leaves a quadrature point at det F = 0.35 after one step,
+/// and the second step's matrix cannot be factorised. The error now says
+/// why (the most compressed point) and what avoids it, the state is the
+/// one before the failed step, and at h = 5 ms the same excitation runs.
+#[test]
+fn a_sudden_excitation_that_crushes_the_tissue_fails_with_its_cause_and_runs_at_half_the_step() {
+    let m = Model::build(&tongue::tongue(Variant::TONGUE).unwrap(), ExciterMode::File).unwrap();
+    let mut a = vec![0.0; m.n_exciters()];
+    a[m.exciter_index("SL").unwrap()] = 0.4;
+    let run = |h: f64, steps: usize| {
+        let p = StepParams {
+            h,
+            ..StepParams::from_model(&m)
+        };
+        let mut integ = Integrator::new(&m, p).unwrap();
+        let mut s = State::rest(&m);
+        for k in 0..steps {
+            let before = s.clone();
+            if let Err(e) = integ.forward_step(&m, &mut s, &a) {
+                assert_eq!(s, before, "a failed step changed the state");
+                return Err((k, e.to_string()));
+            }
+        }
+        Ok(s)
+    };
+    let (k, message) = run(0.01, 3).unwrap_err();
+    assert_eq!(k, 1, "{message}");
+    for part in ["positive definite", "det F = 0.35", "smaller h"] {
+        assert!(message.contains(part), "{part:?} not in {message:?}");
+    }
+    let s = run(0.005, 20).unwrap();
+    assert!(s.is_finite());
+}

@@ -35,7 +35,8 @@ pub(crate) use force::{element_matrices, upper_entries, Scatter, NOT_STORED};
 pub use force::{internal_force, internal_force_and_volume};
 pub use quadrature::{rest_quadrature, DEGENERATE_RELATIVE_VOLUME};
 pub use volume::{
-    exact_volume, exact_volume_and_gradient, volume, volume_and_gradient, volume_gradient,
+    exact_volume, exact_volume_and_gradient, min_det_f, volume, volume_and_gradient,
+    volume_gradient,
 };
 
 use nalgebra::{Matrix3, Vector3};

@@ -32,6 +32,17 @@ pub fn volume(qps: &[QuadPoint], x: &[Vector3<f64>]) -> f64 {
         .sum()
 }
 
+/// The smallest `det F` over the quadrature points (1 at rest, ≤ 0 where
+/// the element is inverted; NaN if any is).
+pub fn min_det_f(qps: &[QuadPoint], x: &[Vector3<f64>]) -> f64 {
+    qps.iter()
+        .map(|qp| deformation_gradient(qp, x).determinant())
+        .fold(
+            f64::INFINITY,
+            |m, j| if m.is_nan() || j >= m { m } else { j },
+        )
+}
+
 /// The element's current volume, m³: the closed form for the hex (module
 /// doc), else [`volume`].
 pub fn exact_volume(kind: ElementKind, qps: &[QuadPoint], x: &[Vector3<f64>]) -> f64 {
@@ -157,6 +168,26 @@ mod tests {
         let a = rng.deformation(0.5, 1.5);
         let x = affine(&rest, &a, &rng.vector(3.0));
         assert!((volume(&qps, &x) - a.determinant() * v0).abs() < 1e-13 * v0);
+    }
+
+    /// 1 at rest, det A under an affine map, the folded corner's value
+    /// when one node is pushed through the opposite face, NaN kept.
+    #[test]
+    fn min_det_f_finds_the_most_compressed_point() {
+        let rest = unit_cube();
+        let qps = rest_quadrature(ElementKind::Hex8, &rest).unwrap();
+        assert!((min_det_f(&qps, &rest) - 1.0).abs() < 1e-15);
+        let a = Matrix3::new(1.2, 0.1, 0.0, 0.0, 0.5, 0.0, 0.0, 0.2, 1.1);
+        let x = affine(&rest, &a, &Vector3::zeros());
+        assert!((min_det_f(&qps, &x) - a.determinant()).abs() < 1e-14);
+        let mut folded = rest.clone();
+        folded[6].z = -1.0; // the (1, 1, 1) corner through the bottom face
+        let point = |q: &QuadPoint| deformation_gradient(q, &folded).determinant();
+        let lowest = qps.iter().map(point).fold(f64::INFINITY, f64::min);
+        assert!(lowest < 0.0);
+        assert_eq!(min_det_f(&qps, &folded), lowest);
+        folded[0].x = f64::NAN;
+        assert!(min_det_f(&qps, &folded).is_nan());
     }
 
     #[test]
