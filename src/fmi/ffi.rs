@@ -7,9 +7,9 @@
 //! - checks its pointers: a NULL `fmi2Component` returns fmi2Error (there
 //!   is no logger to tell), any other NULL pointer where the standard
 //!   allows none returns fmi2Error with a message; a component or FMU
-//!   state pointer that is not a live one of this library (looked up in
-//!   [`super::registry`] before it is read through: also one already
-//!   freed) is refused;
+//!   state pointer is a handle, never an address, looked up in
+//!   [`super::registry`]: one that is not live (never made, or freed: a
+//!   handle is never given out twice) is refused;
 //! - turns the C arguments into slices and strings and calls the safe
 //!   [`Component`] (a tissue [`super::instance::Instance`] or a hinge
 //!   [`super::hinge::HingeInstance`], chosen at `fmi2Instantiate`
@@ -19,15 +19,17 @@
 //! An instance is a registered `InstanceCell` (a mutex around the
 //! `Box<dyn Component>`), an FMU state a registered `StateCell`; the
 //! mutexes only serialise a master that calls one instance from several
-//! threads at once. Instances share nothing but the registry's lock, held
-//! only to look a pointer up.
+//! threads at once (`fmi2FreeInstance` waits for such a call to end; a
+//! master that frees an instance from its own logger callback during a
+//! call on it would wait forever). Instances share nothing but the
+//! registry's lock, held only to look a handle up.
 //!
 //! # Safety
 //! The functions are `unsafe extern "C"`: the master must pass the pointers
 //! the FMI 2.0 standard describes where the library cannot check them
 //! (arrays of the announced lengths, strings with their terminating zero,
-//! the callback functions). Components and FMU states it checks itself:
-//! one that is not live is refused, not read.
+//! the callback functions). Components and FMU states are handles it
+//! checks itself.
 
 #![allow(unsafe_code)]
 #![allow(non_snake_case)]
@@ -192,7 +194,9 @@ unsafe fn put_state(
     if (*out).is_null() {
         *out = live().add_state(owner as usize, Mutex::new(state)) as Fmi2FmuState;
     } else {
-        let cell = saved(*out)?;
+        // (written by `owner`, it now goes with `owner`)
+        let adopted = live().adopt_state(*out as usize, owner as usize);
+        let cell = adopted.ok_or_else(not_a_state)?;
         *registry::lock(&cell) = state;
     }
     Ok(())
@@ -294,10 +298,15 @@ pub unsafe extern "C" fn fmi2Instantiate(
 pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
     let _ = catch_unwind(AssertUnwindSafe(|| {
         // (NULL, or not a live instance: nothing to free)
-        let removed = live().remove_instance(c as usize);
-        // dropped after the registry's lock: the instance and the states
-        // its master did not free
-        drop(removed);
+        let Some((instance, states)) = live().remove_instance(c as usize) else {
+            return;
+        };
+        // a call still running on the instance in another thread (a
+        // master error) ends before the instance goes, and with it the
+        // master's logger callbacks; then the instance and the states its
+        // master did not free are dropped, after the registry's lock
+        drop(registry::lock(&instance));
+        drop((instance, states));
     }));
 }
 

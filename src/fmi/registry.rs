@@ -1,19 +1,23 @@
-//! The live instances and FMU states of the process, by address.
+//! The live instances and FMU states of the process, by handle.
 //!
 //! `ffi` hands the master an `fmi2Component` or `fmi2FMUstate` that is the
-//! address of an entry here, and looks every pointer it is given up here
-//! before it uses it: a pointer that was never one of this library's, or
-//! was freed (a second `fmi2FreeInstance` or `fmi2FreeFMUstate`, a call
-//! through a copy of a freed pointer), is refused without being read
-//! through. (A magic number in the pointed-to memory, checked before, told
-//! the same only by reading freed memory.) An address is unique while its
-//! entry lives; once freed, the allocator may give it to a new entry, and
-//! a stale copy then names that one.
+//! handle of an entry here, not an address, and looks every pointer it is
+//! given up here before it uses it: a pointer that was never one of this
+//! library's, or was freed (a second `fmi2FreeInstance` or
+//! `fmi2FreeFMUstate`, a call through a copy of a freed pointer), is
+//! refused, and nothing is read through it. (A magic number in the
+//! pointed-to memory, checked before, told the same only by reading freed
+//! memory.) Handles count up and are never given out twice: addresses
+//! would be, since the allocator hands a freed one to the next entry
+//! (measured: a state freed and the next one made had the same address
+//! every time, so a second free through a stale copy freed the new state;
+//! found by review).
 //!
 //! The entries are reference counted: a call holds its instance (or state)
 //! while it runs, so a concurrent free, which only unregisters it, never
-//! frees memory in use. An FMU state belongs to the instance that made it:
-//! `fmi2FreeInstance` releases the states its master has not freed.
+//! frees memory in use. An FMU state belongs to the instance that made or
+//! last wrote it: `fmi2FreeInstance` releases the states its master has
+//! not freed.
 //!
 //! The lock is held only to look up, add or remove an entry (a map of a
 //! few entries): calls on different instances still run in parallel.
@@ -21,12 +25,18 @@
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, MutexGuard};
 
-/// Instances `I` and states `S` by address.
+/// Instances `I` and states `S` by handle.
 pub struct Registry<I, S> {
     instances: BTreeMap<usize, Arc<I>>,
-    /// each state with its owner's address
+    /// each state with its owner's handle
     states: BTreeMap<usize, (usize, Arc<S>)>,
+    /// the last handle given out
+    last: usize,
 }
+
+/// Handles step by this much (any step works; 16 keeps them looking like
+/// aligned pointers in a master's debugger).
+const HANDLE_STEP: usize = 16;
 
 impl<I, S> Default for Registry<I, S> {
     fn default() -> Self {
@@ -39,14 +49,20 @@ impl<I, S> Registry<I, S> {
         Registry {
             instances: BTreeMap::new(),
             states: BTreeMap::new(),
+            last: 0,
         }
     }
 
-    /// Registers an instance; returns its address (never 0).
+    /// A handle never given out before (never 0).
+    fn handle(&mut self) -> usize {
+        self.last = (self.last.checked_add(HANDLE_STEP)).expect("2^60 handles given out");
+        self.last
+    }
+
+    /// Registers an instance; returns its handle.
     pub fn add_instance(&mut self, instance: I) -> usize {
-        let entry = Arc::new(instance);
-        let key = Arc::as_ptr(&entry) as usize;
-        self.instances.insert(key, entry);
+        let key = self.handle();
+        self.instances.insert(key, Arc::new(instance));
         key
     }
 
@@ -70,17 +86,24 @@ impl<I, S> Registry<I, S> {
         Some((instance, states))
     }
 
-    /// Registers a state of the instance `owner`; returns its address.
+    /// Registers a state of the instance `owner`; returns its handle.
     pub fn add_state(&mut self, owner: usize, state: S) -> usize {
-        let entry = Arc::new(state);
-        let key = Arc::as_ptr(&entry) as usize;
-        self.states.insert(key, (owner, entry));
+        let key = self.handle();
+        self.states.insert(key, (owner, Arc::new(state)));
         key
     }
 
     /// The live state at `key` (of any instance).
     pub fn state(&self, key: usize) -> Option<Arc<S>> {
         self.states.get(&key).map(|(_, s)| s.clone())
+    }
+
+    /// The live state at `key`, now owned by the instance `owner` (which is
+    /// about to write it).
+    pub fn adopt_state(&mut self, key: usize, owner: usize) -> Option<Arc<S>> {
+        let (o, s) = self.states.get_mut(&key)?;
+        *o = owner;
+        Some(s.clone())
     }
 
     /// Unregisters the state at `key`; `None` if it is not live.
@@ -94,8 +117,8 @@ impl<I, S> Registry<I, S> {
     }
 }
 
-/// `m` locked; a poisoned lock is taken over (the maps stay consistent:
-/// every change to them is a single insert or remove).
+/// `m` locked; a poisoned lock is taken over (the registry's maps stay
+/// consistent: nothing between their changes can panic).
 pub fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|poisoned| {
         m.clear_poison();
@@ -114,12 +137,19 @@ mod tests {
         let s = r.add_state(a, 7);
         assert_ne!(a, 0);
         assert_eq!(r.instance(a).as_deref(), Some(&"a"));
+        assert_ne!(s, a);
         assert_eq!(r.state(s).as_deref(), Some(&7));
         assert_eq!(r.remove_state(s).as_deref(), Some(&7));
         // a second free, and a use after it, find nothing
         assert!(r.remove_state(s).is_none());
         assert!(r.state(s).is_none());
+        // the next state gets a new handle: the stale one stays dead
+        let next = r.add_state(a, 8);
+        assert_ne!(next, s);
+        assert!(r.remove_state(s).is_none());
+        assert_eq!(r.state(next).as_deref(), Some(&8));
         assert!(r.remove_instance(a).is_some());
+        assert!(r.state(next).is_none(), "released with its instance");
         assert!(r.remove_instance(a).is_none());
         assert!(r.instance(a).is_none());
         assert_eq!(r.counts(), (0, 0));
@@ -137,6 +167,13 @@ mod tests {
         assert!(r.state(sa1).is_none() && r.state(sa2).is_none());
         assert_eq!(r.state(sb).as_deref(), Some(&3));
         assert_eq!(r.counts(), (1, 1));
+        // a state written by another instance goes with that one
+        let sb2 = r.add_state(b, 4);
+        let c = r.add_instance("c");
+        assert!(r.adopt_state(sb2, c).is_some());
+        let (_, released) = r.remove_instance(c).unwrap();
+        assert_eq!(released.iter().map(|s| **s).collect::<Vec<_>>(), [4]);
+        assert_eq!(r.state(sb).as_deref(), Some(&3));
     }
 
     #[test]

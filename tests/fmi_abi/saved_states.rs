@@ -1,9 +1,11 @@
 //! FMU states: a discarded step keeps the last good state, saved states
 //! and their serialised bytes replay bit for bit (in the instance and in a
-//! new one), and corrupted or foreign bytes are refused.
+//! new one), corrupted or foreign bytes are refused, and so are states and
+//! instances already freed.
 
 use crate::master::*;
 use std::ffi::c_char;
+use std::ptr::null_mut;
 
 #[test]
 fn discarded_step_keeps_the_last_good_state_and_a_saved_state_recovers() {
@@ -159,4 +161,62 @@ fn corrupted_and_foreign_state_bytes_are_refused() {
     let (st, p) = f.deserialize(&bytes);
     f.ok(st);
     f.free_state(p);
+}
+
+/// Regression (FMI review, session 18): a state freed twice through a
+/// copied pointer was refused only because its magic number was read
+/// from freed memory; and (review of the fix, session 19) with pointers
+/// that were addresses, the next state made got the freed one's address
+/// every time, so the stale copy's second free freed the new state.
+/// Handles are never given out twice.
+#[test]
+fn freed_states_and_instances_are_refused() {
+    let a = api();
+    let res = tentacle();
+    let f = Fmu::initialised(&res);
+    unsafe {
+        // a state freed, then used and freed again through a copy, with a
+        // new state made in between
+        let s = f.get_state();
+        let mut copy = s;
+        f.free_state(s);
+        let next = f.get_state();
+        assert_ne!(next, copy);
+        assert_eq!((a.set_fmu_state)(f.c, copy), ERROR);
+        assert!(f.last_message().contains("freed"), "{}", f.last_message());
+        let mut size = 0usize;
+        assert_eq!((a.serialized_fmu_state_size)(f.c, copy, &mut size), ERROR);
+        assert_eq!((a.free_fmu_state)(f.c, &mut copy), ERROR);
+        assert!(!copy.is_null(), "a refused free leaves the pointer");
+        // the new state is untouched, and so is the instance
+        f.ok((a.set_fmu_state)(f.c, next));
+        assert!(f.do_step(0.0, 0.01) <= WARNING);
+        f.ok((a.set_fmu_state)(f.c, next));
+
+        // an instance freed with a state its master kept: both go
+        let g = Fmu::initialised(&res);
+        let orphan = g.get_state();
+        // a state of f that g writes goes with g
+        let mut adopted = f.get_state();
+        f.ok((a.get_fmu_state)(g.c, &mut adopted));
+        let freed = g.c;
+        drop(g);
+        assert_eq!((a.do_step)(freed, 0.0, 0.01, 1), ERROR);
+        let mut st = null_mut();
+        assert_eq!((a.get_fmu_state)(freed, &mut st), ERROR);
+        (a.free_instance)(freed); // a second free: nothing happens
+        for gone in [orphan, adopted] {
+            assert_eq!((a.set_fmu_state)(f.c, gone), ERROR);
+            assert!(f.last_message().contains("freed"), "{}", f.last_message());
+        }
+        // a new instance does not take the freed one's handle
+        let h = Fmu::initialised(&res);
+        assert_ne!(h.c, freed);
+        assert_eq!((a.do_step)(freed, 0.0, 0.01, 1), ERROR);
+
+        // the first instance is untouched by all of this (back at t = 0,
+        // where `next` was taken)
+        f.free_state(next);
+        assert!(f.do_step(0.0, 0.01) <= WARNING);
+    }
 }
