@@ -64,7 +64,11 @@
 //! diagonal) plus the farthest any attached node moves, is refused with
 //! [`StepError::Diverged`] and changes nothing; a step with a reused
 //! matrix is then taken again with a fresh one
-//! ([`crate::sim::Simulation::step`]).
+//! ([`crate::sim::Simulation::step`]). A step that would compress a
+//! quadrature point below half its volume (models with a law whose
+//! tangent can be indefinite, [`crate::compression`]) is refused with
+//! [`StepError::Crushing`] and changes nothing;
+//! [`crate::sim::Simulation::advance`] takes it again as two half steps.
 //!
 //! A step is a list of stages: [`Integrator::prepare`] (prescribe the
 //! attached nodes' motion, assemble, factorise),
@@ -75,6 +79,7 @@
 #![forbid(unsafe_code)]
 
 use crate::assembly::{Assembly, StepParams};
+use crate::compression::{self, Compression};
 use crate::element;
 use crate::frame::{Pose, Wrench};
 use crate::kkt::KktError;
@@ -194,6 +199,10 @@ pub enum StepError {
     /// free node farther than the body is large, or (a reused step
     /// matrix) its solve did not converge.
     Diverged(String),
+    /// The step would compress a quadrature point below
+    /// [`compression::MIN_JACOBIAN_RATIO`] of its volume at the step's
+    /// start: more than one linearisation per step follows.
+    Crushing(String),
     /// An input was unusable (NaN activation, wrong length…).
     BadInput(String),
     /// The requested interval needs more internal steps than allowed; nothing
@@ -206,6 +215,7 @@ impl std::fmt::Display for StepError {
         match self {
             StepError::Factorisation(e, cause) => write!(f, "step failed: {e}{cause}"),
             StepError::Diverged(m) => write!(f, "step diverged: {m}"),
+            StepError::Crushing(m) => write!(f, "step too large: {m}"),
             StepError::BadInput(m) => write!(f, "bad input: {m}"),
             StepError::TooLong(m) => write!(f, "step too long: {m}"),
         }
@@ -261,6 +271,9 @@ pub struct Integrator {
     pub force_fresh: bool,
     /// m, [`body_size`] of the model
     body_size: f64,
+    /// the check that refuses steps that crush the tissue (models whose
+    /// law's tangent can be indefinite, [`compression`])
+    compression: Option<Compression>,
 }
 
 /// What a step matrix is a function of.
@@ -291,6 +304,7 @@ impl Integrator {
             fresh: true,
             force_fresh: false,
             body_size: body_size(model),
+            compression: Compression::new(model),
         })
     }
 
@@ -537,6 +551,17 @@ impl Integrator {
                 "node {n} would move {d:.3e} m in one step at t = {:.6} s, farther than the body is large ({:.3e} m) plus the {carried:.3e} m its frames move",
                 state.time + h,
                 self.body_size
+            )));
+        }
+        // (the last check: a step it passes is committed, and it keeps
+        // the new positions' J for the next step)
+        if let Some((e, ratio)) =
+            (self.compression.as_mut()).and_then(|c| c.crushed(model, &state.q, &q))
+        {
+            return Err(StepError::Crushing(format!(
+                "the step of {h} s from t = {:.6} s would compress a quadrature point of element {e} to {ratio:.3} of its volume (at least {} is followed by one linearisation)",
+                state.time,
+                compression::MIN_JACOBIAN_RATIO
             )));
         }
         self.wrenches = self.assembly.attachment.wrenches(

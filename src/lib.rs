@@ -13,7 +13,7 @@
 //! - [`frame`]: rigid attachment frames (bones): poses and wrenches;
 //! - [`state`], [`assembly`], [`attachment`], [`kkt`], [`integrator`]: one
 //!   constrained backward-Euler step with moving attachments and their
-//!   reactions;
+//!   reactions ([`compression`]: how far one step may compress the tissue);
 //! - [`inverse`]: the per-step QP controller;
 //! - [`sim`]: model + state + controller, the object the FMU drives;
 //! - [`hinge`]: a rigid body on a hinge (the mandible of `jaw.fmu`);
@@ -21,6 +21,7 @@
 
 pub mod assembly;
 pub mod attachment;
+pub mod compression;
 pub mod element;
 pub mod fmi;
 pub mod frame;

@@ -3,11 +3,13 @@
 //! direction), symmetrically, with volumes conserved.
 
 use hydrostat_fmu::assembly::StepParams;
-use hydrostat_fmu::integrator::Integrator;
+use hydrostat_fmu::integrator::{Integrator, StepError};
 use hydrostat_fmu::model::tongue::{self, Variant};
 use hydrostat_fmu::model::{ExciterMode, Model};
+use hydrostat_fmu::sim::{Mode, Simulation};
 use hydrostat_fmu::state::State;
 use nalgebra::Vector3;
+use std::sync::Arc;
 use std::time::Instant;
 
 #[test]
@@ -66,36 +68,66 @@ fn superior_longitudinal_lifts_and_retracts_the_tip() {
 }
 
 /// Regression (physics review, session 16): SL excited from rest to 0.4
-/// at h = 10 ms leaves a quadrature point at det F = 0.35 after one step,
-/// and the second step's matrix cannot be factorised. The error now says
-/// why (the most compressed point) and what avoids it, the state is the
-/// one before the failed step, and at h = 5 ms the same excitation runs.
+/// at h = 10 ms left a quadrature point at det F = 0.35 after one step,
+/// and the second step's matrix could not be factorised. The step is now
+/// refused as crushing the tissue (the integrator's state unchanged), and
+/// a communication interval takes it again as two of 5 ms: ten intervals
+/// of 10 ms run in 11 internal steps and end within 1.5 mm of a run with
+/// h = 5 ms throughout (measured 1.0 mm; their largest displacement 34 mm).
 #[test]
-fn a_sudden_excitation_that_crushes_the_tissue_fails_with_its_cause_and_runs_at_half_the_step() {
-    let m = Model::build(&tongue::tongue(Variant::TONGUE).unwrap(), ExciterMode::File).unwrap();
+fn a_step_that_would_crush_the_tissue_is_halved() {
+    let m = Arc::new(
+        Model::build(&tongue::tongue(Variant::TONGUE).unwrap(), ExciterMode::File).unwrap(),
+    );
+    let sl = m.exciter_index("SL").unwrap();
     let mut a = vec![0.0; m.n_exciters()];
-    a[m.exciter_index("SL").unwrap()] = 0.4;
-    let run = |h: f64, steps: usize| {
-        let p = StepParams {
+    a[sl] = 0.4;
+    let mut integ = Integrator::new(&m, StepParams::from_model(&m)).unwrap();
+    let mut s = State::rest(&m);
+    let e = integ.forward_step(&m, &mut s, &a).unwrap_err();
+    assert!(matches!(e, StepError::Crushing(_)), "{e}");
+    assert_eq!(s, State::rest(&m), "a refused step changed the state");
+
+    let run = |h: f64, interval: f64| {
+        let mut sim = Simulation::new(m.clone(), "tip14").unwrap();
+        sim.set_step_params(StepParams {
             h,
             ..StepParams::from_model(&m)
-        };
-        let mut integ = Integrator::new(&m, p).unwrap();
-        let mut s = State::rest(&m);
-        for k in 0..steps {
-            let before = s.clone();
-            if let Err(e) = integ.forward_step(&m, &mut s, &a) {
-                assert_eq!(s, before, "a failed step changed the state");
-                return Err((k, e.to_string()));
-            }
+        })
+        .unwrap();
+        sim.mode = Mode::Forward;
+        sim.excitation = a.clone();
+        for _ in 0..(0.1 / interval).round() as usize {
+            sim.advance(interval).unwrap();
         }
-        Ok(s)
+        sim.state
     };
-    let (k, message) = run(0.01, 3).unwrap_err();
-    assert_eq!(k, 1, "{message}");
-    for part in ["positive definite", "det F = 0.35", "smaller h"] {
+    let halved = run(0.01, 0.01);
+    assert_eq!(halved.steps, 11);
+    let fine = run(0.005, 0.01);
+    let d = (halved.q.iter().zip(&fine.q))
+        .map(|(x, y)| (x - y).norm())
+        .fold(0.0, f64::max);
+    assert!(d < 1.5e-3, "{d} m from the run at h = 5 ms");
+}
+
+/// A step matrix that cannot be factorised names the tissue's most
+/// compressed point and what avoids it: a state with one node pushed
+/// deep into its element (as no step now leaves it).
+#[test]
+fn a_matrix_that_cannot_be_factorised_names_the_most_compressed_point() {
+    let m = Model::build(&tongue::tongue(Variant::TONGUE).unwrap(), ExciterMode::File).unwrap();
+    let mut s = State::rest(&m);
+    let el = &m.elements[100];
+    let (n, opposite) = (el.nodes[0], el.nodes[6]);
+    s.q[n] += 0.9 * (m.rest[opposite] - m.rest[n]);
+    let mut integ = Integrator::new(&m, StepParams::from_model(&m)).unwrap();
+    let e = integ
+        .forward_step(&m, &mut s, &vec![0.0; m.n_exciters()])
+        .unwrap_err();
+    let message = e.to_string();
+    assert!(matches!(e, StepError::Factorisation(..)), "{message}");
+    for part in ["positive definite", "det F = ", "smaller h"] {
         assert!(message.contains(part), "{part:?} not in {message:?}");
     }
-    let s = run(0.005, 20).unwrap();
-    assert!(s.is_finite());
 }

@@ -19,6 +19,8 @@
 
 #![forbid(unsafe_code)]
 
+mod advance;
+
 use crate::assembly::StepParams;
 use crate::frame::{Pose, Wrench};
 use crate::integrator::{Integrator, StepError, StepTimings};
@@ -27,11 +29,6 @@ use crate::model::Model;
 use crate::state::{Linearisation, ProjectionBasis, State};
 use nalgebra::Vector3;
 use std::sync::Arc;
-
-/// Most internal steps one [`Simulation::advance`] may take: 10⁶ steps of
-/// 10 ms are almost three simulated hours, far beyond any communication
-/// step; a longer request is refused instead of running for hours.
-const MAX_SUBSTEPS: f64 = 1e6;
 
 /// What the simulation computes the activations from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -347,63 +344,6 @@ impl Simulation {
         self.last.tracking_error = self.tracking_error();
         self.last.timings = self.integrator.timings;
         Ok(self.last)
-    }
-
-    /// Advances by `duration` s in equal internal steps no longer than the
-    /// configured h (the last configured h is restored afterwards). On error
-    /// the state is the one after the last successful internal step.
-    pub fn advance(&mut self, duration: f64) -> Result<StepSummary, StepError> {
-        if !(duration.is_finite() && duration > 0.0) {
-            return Err(StepError::BadInput(format!(
-                "communication step {duration} is not positive"
-            )));
-        }
-        let h = self.integrator.params.h;
-        let n = ((duration / h) - 1e-9).ceil().max(1.0);
-        if n > MAX_SUBSTEPS {
-            return Err(StepError::TooLong(format!(
-                "{duration:e} s would take {n:.3e} internal steps of {h} s (at most {MAX_SUBSTEPS:e})"
-            )));
-        }
-        let n = n as usize;
-        let t_end = self.state.time + duration;
-        self.check_world_targets(duration)?;
-        self.integrator.params.h = duration / n as f64;
-        let t0 = self.state.time;
-        let mut result = Ok(self.last);
-        // the internal steps are equally long, so the mean wrench is the
-        // sum of theirs over their count (not an impulse over the span in
-        // seconds, whose reciprocal overflows for a subnormal step)
-        let mut sum = vec![Wrench::default(); self.model.frames.len()];
-        let mut origins: Vec<Vector3<f64>> = self.state.frames.iter().map(|p| p.position).collect();
-        let mut done = 0;
-        for k in 0..n {
-            result = self.step();
-            if result.is_err() {
-                break;
-            }
-            done += 1;
-            // each step's moment is about the frame's origin at its end: the
-            // sum so far moves to the new origin before the step is added,
-            // so the mean is about the origin at the end of the interval
-            for (f, w) in self.integrator.wrenches.iter().enumerate() {
-                let p = self.state.frames[f].position;
-                sum[f].moment = sum[f].moment_about(&origins[f], &p);
-                origins[f] = p;
-                sum[f] += *w;
-            }
-            // keep time exact: t0 + k·h_sub, end exactly at t_end
-            self.state.time = if k + 1 == n {
-                t_end
-            } else {
-                t0 + (k + 1) as f64 * duration / n as f64
-            };
-        }
-        self.integrator.params.h = h;
-        if done > 0 {
-            self.wrenches = sum.iter().map(|w| w.scaled(1.0 / done as f64)).collect();
-        }
-        result
     }
 }
 

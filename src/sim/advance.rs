@@ -1,0 +1,137 @@
+//! [`Simulation::advance`]: a communication interval in internal steps,
+//! and the frames' mean wrench over it.
+//!
+//! The interval is split into n equal steps no longer than the configured
+//! h. A step refused as too large ([`StepError::Crushing`]: it would crush
+//! the tissue, see [`crate::compression`]) is taken again as two steps of
+//! half its length, and so on, at most [`MAX_HALVINGS`] times (a step of
+//! h/16). The mean wrench weighs every step by its length.
+
+use super::{Simulation, StepSummary};
+use crate::frame::Wrench;
+use crate::integrator::StepError;
+use nalgebra::Vector3;
+
+/// Most internal steps one [`Simulation::advance`] may take: 10⁶ steps of
+/// 10 ms are almost three simulated hours, far beyond any communication
+/// step; a longer request is refused instead of running for hours.
+const MAX_SUBSTEPS: f64 = 1e6;
+
+/// How often a refused step is halved: 4, down to h/16 (measured: a jump
+/// of SL from rest to 0.4 on the tongue needs one halving at h = 10 ms,
+/// [`crate::compression`]); a step still refused then fails.
+pub const MAX_HALVINGS: u32 = 4;
+
+/// The frames' wrenches summed over the steps taken, each weighted by its
+/// length in units of the interval's first step, with the moments about
+/// each frame's latest origin.
+struct WrenchSum {
+    sum: Vec<Wrench>,
+    origins: Vec<Vector3<f64>>,
+    weight: f64,
+}
+
+impl WrenchSum {
+    /// Adds a step's wrenches (moments about the frames' origins at its
+    /// end, `origins`) with its weight.
+    fn add(
+        &mut self,
+        wrenches: &[Wrench],
+        origins: impl Iterator<Item = Vector3<f64>>,
+        weight: f64,
+    ) {
+        for ((s, o), (w, p)) in self
+            .sum
+            .iter_mut()
+            .zip(&mut self.origins)
+            .zip(wrenches.iter().zip(origins))
+        {
+            // the sum so far moves to the new origin before the step is
+            // added, so the mean is about the origin at the interval's end
+            s.moment = s.moment_about(o, &p);
+            *o = p;
+            *s += w.scaled(weight);
+        }
+        self.weight += weight;
+    }
+}
+
+impl Simulation {
+    /// Advances by `duration` s in equal internal steps no longer than the
+    /// configured h (the last configured h is restored afterwards), each
+    /// refused one halved (module doc). On error the state is the one after
+    /// the last successful internal step.
+    pub fn advance(&mut self, duration: f64) -> Result<StepSummary, StepError> {
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(StepError::BadInput(format!(
+                "communication step {duration} is not positive"
+            )));
+        }
+        let h = self.integrator.params.h;
+        let n = ((duration / h) - 1e-9).ceil().max(1.0);
+        if n > MAX_SUBSTEPS {
+            return Err(StepError::TooLong(format!(
+                "{duration:e} s would take {n:.3e} internal steps of {h} s (at most {MAX_SUBSTEPS:e})"
+            )));
+        }
+        self.check_world_targets(duration)?;
+        let mut sum = WrenchSum {
+            sum: vec![Wrench::default(); self.model.frames.len()],
+            origins: self.state.frames.iter().map(|p| p.position).collect(),
+            weight: 0.0,
+        };
+        let result = self.steps(self.state.time, duration, n as usize, 0, &mut sum);
+        self.integrator.params.h = h;
+        if sum.weight > 0.0 {
+            // (the steps' weights are in units of one of the n steps: the
+            // mean is their sum over the weight, not an impulse over the
+            // span in seconds, whose reciprocal overflows for a subnormal
+            // step)
+            self.wrenches = sum.sum.iter().map(|w| w.scaled(1.0 / sum.weight)).collect();
+        }
+        result
+    }
+
+    /// `n` equal steps over `duration` from `t0` (the state's time), at
+    /// halving depth `depth`; their wrenches into `sum`.
+    fn steps(
+        &mut self,
+        t0: f64,
+        duration: f64,
+        n: usize,
+        depth: u32,
+        sum: &mut WrenchSum,
+    ) -> Result<StepSummary, StepError> {
+        let mut result = Ok(self.last);
+        for k in 0..n {
+            let start = self.state.time;
+            // keep time exact: t0 + k·h_sub, end exactly at t0 + duration
+            let end = if k + 1 == n {
+                t0 + duration
+            } else {
+                t0 + (k + 1) as f64 * duration / n as f64
+            };
+            self.integrator.params.h = duration / n as f64;
+            result = match self.step() {
+                Err(StepError::Crushing(_)) if depth < MAX_HALVINGS => {
+                    self.steps(start, end - start, 2, depth + 1, sum)
+                }
+                Ok(summary) => {
+                    let origins = self.state.frames.iter().map(|p| p.position);
+                    sum.add(
+                        &self.integrator.wrenches,
+                        origins,
+                        0.5f64.powi(depth as i32),
+                    );
+                    self.state.time = end;
+                    Ok(summary)
+                }
+                Err(e) => Err(e),
+            };
+            if result.is_err() {
+                break;
+            }
+        }
+        result
+    }
+}
