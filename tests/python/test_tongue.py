@@ -58,3 +58,23 @@ def test_r_with_a_reused_step_matrix_tracks_like_the_default():
     assert da > 0, "matrix_reuse = 4 gave the default's very activations: the parameter did not take effect"
     mean = {n: float(np.mean(reused[n])) for n in acts}
     assert max(mean, key=mean.get).startswith("activation.SL")
+
+
+def test_a_sudden_excitation_runs_in_forward_mode():
+    """SL jumping from rest to 0.4 at h = 10 ms crushed a quadrature point
+    in the first step and failed the second (fmi2Discard); the FMU now
+    takes such a step again as shorter ones (src/compression.rs) and the
+    run completes, with the tip raised."""
+    path = str(fmu_path("tongue"))
+    md = read_model_description(path)
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    times = np.arange(0.0, 0.1 + STEP / 2, STEP)
+    sig = np.zeros(len(times), dtype=[("time", np.float64), ("excitation.SL", np.float64)])
+    sig["time"] = times
+    sig["excitation.SL"] = 0.4
+    r = simulate_fmu(path, stop_time=0.1, step_size=STEP, output_interval=STEP, input=sig,
+                     start_values={"mode": 1}, output=outputs)
+    assert r["time"][-1] == pytest.approx(0.1)
+    rise = [float(r[n][-1] - r[n][0]) for n in outputs if n.startswith("marker[") and n.endswith(".z")]
+    print(f"SL 0.4 from rest: the tip markers rose {min(rise) * 1e3:.1f} to {max(rise) * 1e3:.1f} mm in 0.1 s")
+    assert min(rise) > 0.005
