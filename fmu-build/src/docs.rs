@@ -61,7 +61,9 @@ Outputs <code>F.force.x|y|z</code> (N) and <code>F.moment.x|y|z</code> (N·m): <
 moment about the frame's origin at the end of the last communication step (the position input extrapolated to then), world axes, averaged over that step (at rest under gravity the forces of \
 all frames add up to the tissue's weight). <code>target_frame = f</code> &gt; 0 makes the targets coordinates in the f-th frame's \
 rest coordinates (they ride on the bone); markers stay world coordinates.</li>\n\
-<li>A communication step may span several internal steps of at most <code>h</code> and may vary from call to call.</li>\n\
+<li>A communication step may span several internal steps of at most <code>h</code> and may vary from call to call. \
+An internal step that would compress the tissue at a quadrature point below half its volume (models with a Mooney-Rivlin material) \
+is taken again as two of half the length, down to <code>h</code>/16.</li>\n\
 <li><b>Speed</b>: <code>matrix_reuse = N</code> &gt; 1 lets one assembled and factorised step matrix serve N internal steps, each with \
 its own forces and volume-constraint gradients (a lagged-Jacobian step; replaced early when an activation moves by more than 0.1). Measured on the tongue /r/ with N = 4: \
 about half the step time (faster than real time at h = 10 ms on one core) and the same tracking; the default 1 assembles a fresh matrix \
