@@ -13,11 +13,12 @@
 //! | SL 0.2 | 0.83 | runs |
 //! | SL 0.3 | 0.68 | runs |
 //! | SL 0.4 | 0.35 | the second step's matrix cannot be factorised |
-//! | all 0.2 | 0.15 | runs |
+//! | all 0.2 | 0.15 | the second step's matrix cannot be factorised |
 //! | all 0.3 | −3.5 (inverted) | the second step's matrix cannot be factorised |
 //!
 //! and at h = 5 ms the first steps give 0.84 (SL 0.4) and 0.39 (all
-//! 0.3), and both run. So a step that leaves a point below
+//! 0.3), and both run; halving where the ratio falls below
+//! [`MIN_JACOBIAN_RATIO`] runs all three failing cases. So a step that leaves a point below
 //! [`MIN_JACOBIAN_RATIO`] of its start is refused
 //! ([`crate::integrator::StepError::Crushing`]) and
 //! [`crate::sim::Simulation::advance`] takes it again as two of half the
@@ -121,7 +122,7 @@ impl Compression {
         self.jacobians_into(model, q1, &mut j1);
         let mut worst: Option<(usize, f64)> = None;
         let mut k = 0;
-        for (e, el) in model.elements.iter().enumerate() {
+        'elements: for (e, el) in model.elements.iter().enumerate() {
             for _ in 0..el.quadrature.len() {
                 let (j0, j1) = (self.jacobians[k], j1[k]);
                 k += 1;
@@ -131,7 +132,7 @@ impl Compression {
                 let ratio = j1 / j0;
                 if ratio.is_nan() {
                     worst = Some((e, ratio));
-                    break;
+                    break 'elements;
                 }
                 if ratio < MIN_JACOBIAN_RATIO && worst.is_none_or(|(_, r)| ratio < r) {
                     worst = Some((e, ratio));

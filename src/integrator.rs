@@ -67,8 +67,10 @@
 //! ([`crate::sim::Simulation::step`]). A step that would compress a
 //! quadrature point below half its volume (models with a law whose
 //! tangent can be indefinite, [`crate::compression`]) is refused with
-//! [`StepError::Crushing`] and changes nothing;
-//! [`crate::sim::Simulation::advance`] takes it again as two half steps.
+//! [`StepError::Crushing`] and changes nothing; a step with a reused
+//! matrix is then taken again with a fresh one, and
+//! [`crate::sim::Simulation::advance`] takes one still refused again as
+//! two half steps.
 //!
 //! A step is a list of stages: [`Integrator::prepare`] (prescribe the
 //! attached nodes' motion, assemble, factorise),
@@ -201,8 +203,9 @@ pub enum StepError {
     Diverged(String),
     /// The step would compress a quadrature point below
     /// [`compression::MIN_JACOBIAN_RATIO`] of its volume at the step's
-    /// start: more than one linearisation per step follows.
-    Crushing(String),
+    /// start: more than one linearisation per step follows. With the
+    /// smallest ratio J_{k+1}/J_k.
+    Crushing(String, f64),
     /// An input was unusable (NaN activation, wrong length…).
     BadInput(String),
     /// The requested interval needs more internal steps than allowed; nothing
@@ -215,7 +218,7 @@ impl std::fmt::Display for StepError {
         match self {
             StepError::Factorisation(e, cause) => write!(f, "step failed: {e}{cause}"),
             StepError::Diverged(m) => write!(f, "step diverged: {m}"),
-            StepError::Crushing(m) => write!(f, "step too large: {m}"),
+            StepError::Crushing(m, _) => write!(f, "step too large: {m}"),
             StepError::BadInput(m) => write!(f, "bad input: {m}"),
             StepError::TooLong(m) => write!(f, "step too long: {m}"),
         }
@@ -274,6 +277,9 @@ pub struct Integrator {
     /// the check that refuses steps that crush the tissue (models whose
     /// law's tangent can be indefinite, [`compression`])
     compression: Option<Compression>,
+    /// Whether steps are checked with it (default true; cleared for one
+    /// step that halving cannot help, [`crate::sim::Simulation::advance`]).
+    pub check_compression: bool,
 }
 
 /// What a step matrix is a function of.
@@ -305,6 +311,7 @@ impl Integrator {
             force_fresh: false,
             body_size: body_size(model),
             compression: Compression::new(model),
+            check_compression: true,
         })
     }
 
@@ -555,14 +562,18 @@ impl Integrator {
         }
         // (the last check: a step it passes is committed, and it keeps
         // the new positions' J for the next step)
-        if let Some((e, ratio)) =
-            (self.compression.as_mut()).and_then(|c| c.crushed(model, &state.q, &q))
+        if let Some((e, ratio)) = (self.compression.as_mut())
+            .filter(|_| self.check_compression)
+            .and_then(|c| c.crushed(model, &state.q, &q))
         {
-            return Err(StepError::Crushing(format!(
-                "the step of {h} s from t = {:.6} s would compress a quadrature point of element {e} to {ratio:.3} of its volume (at least {} is followed by one linearisation)",
-                state.time,
-                compression::MIN_JACOBIAN_RATIO
-            )));
+            return Err(StepError::Crushing(
+                format!(
+                    "the step of {h} s from t = {:.6} s would compress a quadrature point of element {e} to {ratio:.3} of its volume (at least {} is followed by one linearisation)",
+                    state.time,
+                    compression::MIN_JACOBIAN_RATIO
+                ),
+                ratio,
+            ));
         }
         self.wrenches = self.assembly.attachment.wrenches(
             model,

@@ -245,7 +245,7 @@ pub fn run_inverse(
         let t = sim.state.time;
         (sim.targets, sim.target_velocities) = traj.sample(t);
         sim.target_time = t;
-        sim.step()?;
+        sim.advance(sim.integrator.params.h)?;
         rec.push(sim, traj.sample(sim.state.time).0);
     }
     Ok(rec)
@@ -278,7 +278,7 @@ pub fn run_forward(
     let mut rec = Record::default();
     for a in activations {
         sim.excitation.clone_from(a);
-        sim.step()?;
+        sim.advance(sim.integrator.params.h)?;
         let target = traj.map_or_else(|| sim.markers(), |t| t.position(sim.state.time));
         rec.push(sim, target);
     }

@@ -413,3 +413,71 @@ fn a_subnormal_communication_step_keeps_the_mean_wrench_finite() {
         assert!(w.force.iter().all(|c| c.is_finite()) && w.force.norm() > 0.0);
     }
 }
+
+fn wrench_bits(w: &[Wrench]) -> Vec<u64> {
+    w.iter()
+        .flat_map(|w| w.to_array())
+        .map(f64::to_bits)
+        .collect()
+}
+
+/// A 10 ms interval whose step is halved (SL from rest to 0.4: it would
+/// crush the tissue, `src/compression.rs`) ends where two 5 ms intervals
+/// do, bit for bit, with the jaw rotating: the state and the mean wrench
+/// (weighted by step length, the moments about the jaw's origin at the
+/// end). A snapshot taken before the halved interval replays it bit for
+/// bit (review, session 19).
+#[test]
+fn a_halved_interval_is_two_half_intervals_and_replays() {
+    let m = tongue();
+    let start = |m: &Arc<Model>| {
+        let mut sim = Simulation::new(m.clone(), "tip14").unwrap();
+        sim.mode = Mode::Forward;
+        sim.excitation[m.exciter_index("SL").unwrap()] = 0.4;
+        sim.frame_rates[0] = Pose {
+            position: Vector3::zeros(),
+            rotation: hinge().1 * 3.0,
+        };
+        sim
+    };
+    let mut a = start(&m);
+    let before = a.snapshot();
+    a.advance(0.01).unwrap();
+    assert_eq!(a.state.steps, 2, "the step was not halved");
+    assert_eq!(a.state.time, 0.01);
+    assert_eq!(a.integrator.params.h, 0.01);
+    let mut b = start(&m);
+    b.advance(0.005).unwrap();
+    let (w1, o1) = (b.wrenches.clone(), b.state.frames[0].position);
+    b.advance(0.005).unwrap();
+    assert_eq!(a.state, b.state);
+    let mut first = w1[0];
+    first.moment = first.moment_about(&o1, &b.state.frames[0].position);
+    let mut mean = first.scaled(0.5);
+    mean += b.wrenches[0].scaled(0.5);
+    assert_eq!(wrench_bits(&[mean]), wrench_bits(&a.wrenches[..1]));
+    let (state, wrenches) = (a.state.clone(), a.wrenches.clone());
+    a.restore(&before).unwrap();
+    a.advance(0.01).unwrap();
+    assert_eq!(a.state, state);
+    assert_eq!(wrench_bits(&a.wrenches), wrench_bits(&wrenches));
+}
+
+/// A jump of the jaw's pose puts all its motion into the first step,
+/// however short, so halving only compresses the tissue more (review,
+/// session 19: 0.36, 0.31, 0.22, 0.07, then inverted, and the interval
+/// failed): when a half step is refused with a smaller ratio than its
+/// whole, the interval's step is taken as it is, as before the check.
+#[test]
+fn a_frame_jump_that_halving_cannot_help_is_taken_as_it_is() {
+    let m = tongue();
+    let mut sim = Simulation::new(m.clone(), "tip14").unwrap();
+    sim.mode = Mode::Forward;
+    sim.frame_poses[0] = jaw_open(0.1);
+    for _ in 0..10 {
+        sim.advance(0.01).unwrap();
+    }
+    assert_eq!(sim.state.steps, 10);
+    assert!(sim.state.is_finite());
+    assert!(attachment_error(&sim) < 1e-12);
+}

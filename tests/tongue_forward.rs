@@ -85,7 +85,7 @@ fn a_step_that_would_crush_the_tissue_is_halved() {
     let mut integ = Integrator::new(&m, StepParams::from_model(&m)).unwrap();
     let mut s = State::rest(&m);
     let e = integ.forward_step(&m, &mut s, &a).unwrap_err();
-    assert!(matches!(e, StepError::Crushing(_)), "{e}");
+    assert!(matches!(e, StepError::Crushing(..)), "{e}");
     assert_eq!(s, State::rest(&m), "a refused step changed the state");
 
     let run = |h: f64, interval: f64| {

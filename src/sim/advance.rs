@@ -5,7 +5,12 @@
 //! h. A step refused as too large ([`StepError::Crushing`]: it would crush
 //! the tissue, see [`crate::compression`]) is taken again as two steps of
 //! half its length, and so on, at most [`MAX_HALVINGS`] times (a step of
-//! h/16). The mean wrench weighs every step by its length.
+//! h/16), each half with a fresh step matrix. When that does not do (a half
+//! step refused with a smaller ratio than its whole, so halving does not
+//! help, as when a frame's pose jumps; or a step of h/16 still refused),
+//! the interval's step goes back to its start and is taken as it is,
+//! unchecked, as before the check existed. The mean wrench weighs every
+//! step by its length.
 
 use super::{Simulation, StepSummary};
 use crate::frame::Wrench;
@@ -25,6 +30,7 @@ pub const MAX_HALVINGS: u32 = 4;
 /// The frames' wrenches summed over the steps taken, each weighted by its
 /// length in units of the interval's first step, with the moments about
 /// each frame's latest origin.
+#[derive(Clone)]
 struct WrenchSum {
     sum: Vec<Wrench>,
     origins: Vec<Vector3<f64>>,
@@ -80,7 +86,8 @@ impl Simulation {
             origins: self.state.frames.iter().map(|p| p.position).collect(),
             weight: 0.0,
         };
-        let result = self.steps(self.state.time, duration, n as usize, 0, &mut sum);
+        let result = self.steps(self.state.time, duration, n as usize, 0, &mut sum, f64::NAN);
+        self.integrator.check_compression = true;
         self.integrator.params.h = h;
         if sum.weight > 0.0 {
             // (the steps' weights are in units of one of the n steps: the
@@ -93,7 +100,8 @@ impl Simulation {
     }
 
     /// `n` equal steps over `duration` from `t0` (the state's time), at
-    /// halving depth `depth`; their wrenches into `sum`.
+    /// halving depth `depth` (0: the interval's own steps), their wrenches
+    /// into `sum`; `whole` is the ratio that refused the step they halve.
     fn steps(
         &mut self,
         t0: f64,
@@ -101,6 +109,7 @@ impl Simulation {
         n: usize,
         depth: u32,
         sum: &mut WrenchSum,
+        whole: f64,
     ) -> Result<StepSummary, StepError> {
         let mut result = Ok(self.last);
         for k in 0..n {
@@ -112,10 +121,8 @@ impl Simulation {
                 t0 + (k + 1) as f64 * duration / n as f64
             };
             self.integrator.params.h = duration / n as f64;
+            self.integrator.force_fresh |= depth > 0;
             result = match self.step() {
-                Err(StepError::Crushing(_)) if depth < MAX_HALVINGS => {
-                    self.steps(start, end - start, 2, depth + 1, sum)
-                }
                 Ok(summary) => {
                     let origins = self.state.frames.iter().map(|p| p.position);
                     sum.add(
@@ -126,6 +133,18 @@ impl Simulation {
                     self.state.time = end;
                     Ok(summary)
                 }
+                // halving does not help: up to the interval's step
+                Err(e @ StepError::Crushing(_, ratio)) if depth > 0 && ratio <= whole => Err(e),
+                Err(StepError::Crushing(_, ratio)) if depth < MAX_HALVINGS => {
+                    let halves = |sim: &mut Simulation, sum: &mut WrenchSum| {
+                        sim.steps(start, end - start, 2, depth + 1, sum, ratio)
+                    };
+                    if depth == 0 {
+                        self.halved_or_as_it_is(halves, sum, end)
+                    } else {
+                        halves(self, sum)
+                    }
+                }
                 Err(e) => Err(e),
             };
             if result.is_err() {
@@ -133,5 +152,34 @@ impl Simulation {
             }
         }
         result
+    }
+
+    /// An interval's step refused as crushing: its `halves`, or, if they
+    /// are refused too, the step again from its start, unchecked (module
+    /// doc).
+    fn halved_or_as_it_is(
+        &mut self,
+        halves: impl FnOnce(&mut Simulation, &mut WrenchSum) -> Result<StepSummary, StepError>,
+        sum: &mut WrenchSum,
+        end: f64,
+    ) -> Result<StepSummary, StepError> {
+        let (before, sum_before) = (self.snapshot(), sum.clone());
+        let h = self.integrator.params.h;
+        match halves(self, sum) {
+            Err(StepError::Crushing(..)) => {
+                self.restore(&before).map_err(StepError::Diverged)?;
+                *sum = sum_before;
+                self.integrator.params.h = h;
+                self.integrator.check_compression = false;
+                let result = self.step();
+                self.integrator.check_compression = true;
+                let summary = result?;
+                let origins = self.state.frames.iter().map(|p| p.position);
+                sum.add(&self.integrator.wrenches, origins, 1.0);
+                self.state.time = end;
+                Ok(summary)
+            }
+            result => result,
+        }
     }
 }

@@ -287,11 +287,15 @@ impl Simulation {
     }
 
     /// One internal step of size `integrator.params.h`. On error the state
-    /// is unchanged. A step with a reused step matrix that diverges is
-    /// taken again with a fresh one (the state's linearisation restarts).
+    /// is unchanged. A step with a reused step matrix that diverges or
+    /// would crush the tissue is taken again with a fresh one (the state's
+    /// linearisation restarts); one that still would crush it is refused
+    /// ([`StepError::Crushing`]: [`Simulation::advance`] halves it).
     pub fn step(&mut self) -> Result<StepSummary, StepError> {
         match self.step_once() {
-            Err(StepError::Diverged(_)) if self.integrator.reuses_matrix() => {
+            Err(StepError::Diverged(_) | StepError::Crushing(..))
+                if self.integrator.reuses_matrix() =>
+            {
                 self.integrator.force_fresh = true;
                 self.step_once()
             }

@@ -277,7 +277,7 @@ impl Component for Instance {
                 }
                 Ok(Status::Ok)
             }
-            Err(e @ (StepError::Diverged(_) | StepError::Crushing(_) | StepError::Factorisation(..) | StepError::TooLong(_))) => Err(FmiError::step_failed(format!(
+            Err(e @ (StepError::Diverged(_) | StepError::Crushing(..) | StepError::Factorisation(..) | StepError::TooLong(_))) => Err(FmiError::step_failed(format!(
                     "the step from {t} s to {} s was not completed ({e}); the outputs show the last good state at t = {} s (fmi2LastSuccessfulTime); restore a saved FMU state (e.g. to retry with a smaller h) or call fmi2Reset",
                     t + step,
                     self.sim.state.time
