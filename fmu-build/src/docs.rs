@@ -63,7 +63,8 @@ all frames add up to the tissue's weight). <code>target_frame = f</code> &gt; 0 
 rest coordinates (they ride on the bone); markers stay world coordinates.</li>\n\
 <li>A communication step may span several internal steps of at most <code>h</code> and may vary from call to call. \
 An internal step that would compress the tissue at a quadrature point below half its volume (models with a Mooney-Rivlin material) \
-is taken again as two of half the length, down to <code>h</code>/16.</li>\n\
+is taken again as two of half the length, down to <code>h</code>/16 (where halving does not help, as for a jump of a frame's pose, \
+it is taken as it is).</li>\n\
 <li><b>Speed</b>: <code>matrix_reuse = N</code> &gt; 1 lets one assembled and factorised step matrix serve N internal steps, each with \
 its own forces and volume-constraint gradients (a lagged-Jacobian step; replaced early when an activation moves by more than 0.1). Measured on the tongue /r/ with N = 4: \
 about half the step time (faster than real time at h = 10 ms on one core) and the same tracking; the default 1 assembles a fresh matrix \
