@@ -24,7 +24,8 @@ const MAX_SUBSTEPS: f64 = 1e6;
 
 /// How often a refused step is halved: 4, down to h/16 (measured: a jump
 /// of SL from rest to 0.4 on the tongue needs one halving at h = 10 ms,
-/// [`crate::compression`]); a step still refused then fails.
+/// [`crate::compression`]); a step still refused then is taken as it is
+/// (module doc).
 pub const MAX_HALVINGS: u32 = 4;
 
 /// The frames' wrenches summed over the steps taken, each weighted by its
@@ -87,7 +88,6 @@ impl Simulation {
             weight: 0.0,
         };
         let result = self.steps(self.state.time, duration, n as usize, 0, &mut sum, f64::NAN);
-        self.integrator.check_compression = true;
         self.integrator.params.h = h;
         if sum.weight > 0.0 {
             // (the steps' weights are in units of one of the n steps: the
@@ -123,16 +123,7 @@ impl Simulation {
             self.integrator.params.h = duration / n as f64;
             self.integrator.force_fresh |= depth > 0;
             result = match self.step() {
-                Ok(summary) => {
-                    let origins = self.state.frames.iter().map(|p| p.position);
-                    sum.add(
-                        &self.integrator.wrenches,
-                        origins,
-                        0.5f64.powi(depth as i32),
-                    );
-                    self.state.time = end;
-                    Ok(summary)
-                }
+                Ok(summary) => Ok(self.taken(summary, sum, 0.5f64.powi(depth as i32), end)),
                 // halving does not help: up to the interval's step
                 Err(e @ StepError::Crushing(_, ratio)) if depth > 0 && ratio <= whole => Err(e),
                 Err(StepError::Crushing(_, ratio)) if depth < MAX_HALVINGS => {
@@ -173,13 +164,24 @@ impl Simulation {
                 self.integrator.check_compression = false;
                 let result = self.step();
                 self.integrator.check_compression = true;
-                let summary = result?;
-                let origins = self.state.frames.iter().map(|p| p.position);
-                sum.add(&self.integrator.wrenches, origins, 1.0);
-                self.state.time = end;
-                Ok(summary)
+                Ok(self.taken(result?, sum, 1.0, end))
             }
             result => result,
         }
+    }
+
+    /// A step just taken, of weight `weight`, that ends at `end`: its
+    /// wrenches into `sum`, the clock exactly at `end`.
+    fn taken(
+        &mut self,
+        summary: StepSummary,
+        sum: &mut WrenchSum,
+        weight: f64,
+        end: f64,
+    ) -> StepSummary {
+        let origins = self.state.frames.iter().map(|p| p.position);
+        sum.add(&self.integrator.wrenches, origins, weight);
+        self.state.time = end;
+        summary
     }
 }
