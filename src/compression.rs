@@ -17,12 +17,12 @@
 //! | all 0.3 | −3.5 (inverted) | the second step's matrix cannot be factorised |
 //!
 //! and at h = 5 ms the first steps give 0.84 (SL 0.4) and 0.39 (all
-//! 0.3), and both run; halving where the ratio falls below
-//! [`MIN_JACOBIAN_RATIO`] runs all three failing cases. So a step that leaves a point below
+//! 0.3), and both run. So a step that leaves a point below
 //! [`MIN_JACOBIAN_RATIO`] of its start is refused
 //! ([`crate::integrator::StepError::Crushing`]) and
 //! [`crate::sim::Simulation::advance`] takes it again as two of half the
-//! length. The check applies to models with a law whose assembled tangent
+//! length (or, where halving does not help, as it is): the three failing
+//! cases then run. The check applies to models with a law whose assembled tangent
 //! can be indefinite (Mooney-Rivlin); the corotated law's warped tangent is
 //! positive semi-definite at any deformation, so its step matrices always
 //! factorise and the check would only cost time.
