@@ -32,9 +32,13 @@
 //! (each vector (1/8) Σ_a ±x_a): J_q = w_q det(∂x/∂ξ(ξ_q)) / W_q, with the
 //! rule's weight w_q and the stored weight W_q = w_q det(∂X/∂ξ), from the
 //! node positions and one number a point, both kept compactly here, the
-//! points as SIMD lanes: 0.049 ms for the tongue's 5920 points (measured;
-//! through each point's deformation gradient, 0.2 ms). The J of a step's
-//! end are kept for the next step's start, so a step computes them once.
+//! points as SIMD lanes under `pulp` dispatch: 0.049 ms for the tongue's
+//! 5920 points on a fast spell of the machine (measured; through each
+//! point's deformation gradient, 0.2 ms; without the dispatch 130 against
+//! 108 µs on a slow one). The J of a step's end are kept for the next
+//! step's start, so a step computes them once: in the tongue's forward
+//! step, 1 % of it (0.14–0.19 ms of 16 ms, three interleaved runs on a
+//! slow spell, check on and off).
 
 #![forbid(unsafe_code)]
 
@@ -149,11 +153,40 @@ impl Compression {
         worst
     }
 
-    /// J at every quadrature point of positions `q`, into `out`.
+    /// J at every quadrature point of positions `q`, into `out`, compiled
+    /// for the widest instruction set the processor has (`pulp` dispatch,
+    /// as the element pass: the same bits, Rust fuses no multiply-adds).
     fn jacobians_into(&self, model: &Model, q: &[Vector3<f64>], out: &mut Vec<f64>) {
         out.clear();
+        pulp::Arch::new().dispatch(Jacobians {
+            check: self,
+            model,
+            q,
+            out,
+        });
+    }
+}
+
+struct Jacobians<'a> {
+    check: &'a Compression,
+    model: &'a Model,
+    q: &'a [Vector3<f64>],
+    out: &'a mut Vec<f64>,
+}
+
+impl pulp::WithSimd for Jacobians<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let Jacobians {
+            check,
+            model,
+            q,
+            out,
+        } = self;
         let mut x = Vec::new();
-        for (el, hex) in model.elements.iter().zip(&self.hexes) {
+        for (el, hex) in model.elements.iter().zip(&check.hexes) {
             match hex {
                 Some(h) => out.extend(hex_jacobians(h, q)),
                 None => {
@@ -170,6 +203,7 @@ impl Compression {
 
 /// J at a hex's eight Gauss points from its trilinear map (module doc),
 /// the points as lanes (the compiler vectorises the per-point sums).
+#[inline(always)]
 fn hex_jacobians(h: &Hex, q: &[Vector3<f64>]) -> [f64; 8] {
     // e₁, e₂, e₃, h₁ (ξ₂ξ₃), h₂ (ξ₁ξ₃), h₃ (ξ₁ξ₂), h₄ (ξ₁ξ₂ξ₃)
     let mut v = [Vector3::zeros(); 7];
