@@ -153,12 +153,14 @@ pub const MAX_ACTIVATION_DRIFT: f64 = 0.1;
 
 /// A failed factorisation of the step matrix at positions `q` with the
 /// tissue's most compressed point. A pivot that stays zero (or factors
-/// that overflow) means a step matrix far from positive definite, which
-/// a material tangent is where the tissue is crushed or inverted (the
+/// that overflow) means a step matrix far from positive definite, as a
+/// material tangent becomes where the tissue is crushed or inverted (the
 /// Mooney-Rivlin law's volumetric term changes sign at det F = 1/2):
 /// measured on the tongue in forward mode, SL excited from rest to 0.4 at
-/// h = 10 ms, the first step leaves a quadrature point at det F = 0.35 and
-/// the second cannot be factorised, while at h = 5 ms every step can.
+/// h = 10 ms, the first step left a quadrature point at det F = 0.35 and
+/// the second could not be factorised, while at h = 5 ms every step could
+/// (such steps are now refused, [`compression`]; a state restored or set
+/// there still meets this).
 fn explained(e: StepError, model: &Model, q: &[Vector3<f64>]) -> StepError {
     let StepError::Factorisation(k @ (KktError::ZeroPivot { .. } | KktError::NonFiniteFactor), _) =
         e
