@@ -111,8 +111,9 @@ impl<I, S> Registry<I, S> {
         self.states.remove(&key).map(|(_, s)| s)
     }
 
-    /// The numbers of live instances and states.
-    pub fn counts(&self) -> (usize, usize) {
+    /// The numbers of live instances and states (for the tests).
+    #[cfg(test)]
+    fn counts(&self) -> (usize, usize) {
         (self.instances.len(), self.states.len())
     }
 }
