@@ -246,13 +246,8 @@ fn hex_jacobians(h: &Hex, q: &[Vector3<f64>]) -> [f64; 8] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::tongue::models_dir;
+    use crate::model::tongue::checked_in_model as tongue;
     use crate::model::{tentacle, ExciterMode};
-
-    fn tongue() -> Model {
-        let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
-        Model::from_json(&text, ExciterMode::File).unwrap()
-    }
 
     #[test]
     fn only_laws_with_indefinite_tangents_are_checked() {

@@ -12,9 +12,13 @@ use nalgebra::Vector3;
 use std::sync::Arc;
 use std::time::Instant;
 
+fn tongue_model() -> Model {
+    Model::build(&tongue::tongue(Variant::TONGUE).unwrap(), ExciterMode::File).unwrap()
+}
+
 #[test]
 fn superior_longitudinal_lifts_and_retracts_the_tip() {
-    let m = Model::build(&tongue::tongue(Variant::TONGUE).unwrap(), ExciterMode::File).unwrap();
+    let m = tongue_model();
     let mut integ = Integrator::new(&m, StepParams::from_model(&m)).unwrap();
     let mut s = State::rest(&m);
     let mut a = vec![0.0; m.n_exciters()];
@@ -76,9 +80,7 @@ fn superior_longitudinal_lifts_and_retracts_the_tip() {
 /// h = 5 ms throughout (measured 1.0 mm; their largest displacement 34 mm).
 #[test]
 fn a_step_that_would_crush_the_tissue_is_halved() {
-    let m = Arc::new(
-        Model::build(&tongue::tongue(Variant::TONGUE).unwrap(), ExciterMode::File).unwrap(),
-    );
+    let m = Arc::new(tongue_model());
     let sl = m.exciter_index("SL").unwrap();
     let mut a = vec![0.0; m.n_exciters()];
     a[sl] = 0.4;
@@ -116,7 +118,7 @@ fn a_step_that_would_crush_the_tissue_is_halved() {
 /// deep into its element (as no step now leaves it).
 #[test]
 fn a_matrix_that_cannot_be_factorised_names_the_most_compressed_point() {
-    let m = Model::build(&tongue::tongue(Variant::TONGUE).unwrap(), ExciterMode::File).unwrap();
+    let m = tongue_model();
     let mut s = State::rest(&m);
     let el = &m.elements[100];
     let (n, opposite) = (el.nodes[0], el.nodes[6]);

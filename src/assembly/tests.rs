@@ -1,11 +1,6 @@
 use super::*;
-use crate::model::tongue::models_dir;
+use crate::model::tongue::checked_in_model as tongue;
 use crate::model::ExciterMode;
-
-fn tongue() -> Model {
-    let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
-    Model::from_json(&text, ExciterMode::File).unwrap()
-}
 
 /// A deformed, moving, active state, with the attached nodes moving too
 /// (so the blocks the attachment keeps enter the right-hand side).

@@ -23,6 +23,16 @@ fn instance() -> (Instance, Capture) {
     (inst, cap)
 }
 
+/// An initialised instance after one step of 10 ms, and its saved state.
+fn saved_after_a_step() -> (Instance, SavedState) {
+    let (mut inst, _) = instance();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    inst.do_step(0.0, 0.01).unwrap();
+    let good = inst.save();
+    (inst, good)
+}
+
 #[test]
 fn error_state_allows_reset_and_restore_only() {
     let (mut inst, cap) = instance();
@@ -166,11 +176,7 @@ fn saved_state_bytes_round_trip() {
 /// checks the target frame before it changes anything.
 #[test]
 fn serialised_states_with_impossible_fields_are_refused() {
-    let (mut inst, _) = instance();
-    inst.enter_initialization_mode().unwrap();
-    inst.exit_initialization_mode().unwrap();
-    inst.do_step(0.0, 0.01).unwrap();
-    let good = inst.save();
+    let (mut inst, good) = saved_after_a_step();
     let refused = |inst: &Instance, s: &SavedState| match inst.deserialize(&s.to_bytes()) {
         Err(e) => e.message,
         Ok(_) => panic!("accepted: {:?}, {:?}", s.clock, s.settings),
@@ -205,11 +211,7 @@ fn serialised_states_with_impossible_fields_are_refused() {
 /// with "not the FMU's time NaN s"). Each such field is refused by name.
 #[test]
 fn serialised_states_with_non_finite_fields_are_refused() {
-    let (mut inst, _) = instance();
-    inst.enter_initialization_mode().unwrap();
-    inst.exit_initialization_mode().unwrap();
-    inst.do_step(0.0, 0.01).unwrap();
-    let good = inst.save();
+    let (inst, good) = saved_after_a_step();
     type Edit = fn(&mut SavedState);
     let edits: [(&str, Edit); 6] = [
         ("clock", |s| s.clock.last_successful_time = f64::NAN),

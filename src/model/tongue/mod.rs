@@ -135,6 +135,14 @@ pub fn models_dir() -> PathBuf {
         .join("tongue")
 }
 
+/// The checked-in `models/tongue/tongue.json` with its file's exciters:
+/// the tongue the unit tests step.
+#[cfg(test)]
+pub(crate) fn checked_in_model() -> crate::model::Model {
+    let text = std::fs::read_to_string(models_dir().join("tongue.json")).unwrap();
+    crate::model::Model::from_json(&text, crate::model::ExciterMode::File).unwrap()
+}
+
 /// The parsed source with everything derived from it.
 #[derive(Clone, Debug)]
 pub struct Tongue {
