@@ -204,17 +204,16 @@ impl Controller {
             .collect()
     }
 
+    /// v* of the tracking law (module doc) from the target points'
+    /// positions `x` (m) and velocities `v` (m/s) at step k.
     fn desired_velocity(
         &self,
-        model: &Model,
-        set: usize,
-        state: &State,
+        x: &[Vector3<f64>],
+        v: &[Vector3<f64>],
         xt: &[Vector3<f64>],
         vt: &[Vector3<f64>],
         h: f64,
     ) -> Vec<Vector3<f64>> {
-        let x = Controller::points(model, set, &state.q);
-        let v = Controller::points(model, set, &state.u);
         (0..x.len())
             .map(|i| match self.params.law {
                 TrackingLaw::Chase { time } => vt[i] + (xt[i] - x[i]) / time,
@@ -254,12 +253,11 @@ impl Controller {
                 i % points.len() + 1
             )));
         }
-        check_reach(
-            xt,
-            vt,
-            &Controller::points(model, set, &state.q),
-            integrator,
-        )?;
+        // the target points' positions and velocities at step k (the reach
+        // check's and the desired velocity's)
+        let x = Controller::points(model, set, &state.q);
+        let v = Controller::points(model, set, &state.u);
+        check_reach(xt, vt, &x, integrator)?;
         if self.backend != self.params.backend {
             self.backend = self.params.backend;
             self.solver = self.backend.solver();
@@ -287,7 +285,7 @@ impl Controller {
 
         // QP
         let t1 = Instant::now();
-        let vstar = self.desired_velocity(model, set, state, xt, vt, h);
+        let vstar = self.desired_velocity(&x, &v, xt, vt, h);
         let a = self.solve_qp(model, &hv, &v0, &vstar, &state.activation);
         let (a, qp_report) = a;
         integrator.timings.qp = t1.elapsed().as_secs_f64();
@@ -609,7 +607,8 @@ mod tests {
                 law,
                 ..InverseParams::default()
             });
-            let vstar = controller.desired_velocity(&model, set, &state, &xt, &vt, h);
+            let v = Controller::points(&model, set, &state.u);
+            let vstar = controller.desired_velocity(&x, &v, &xt, &vt, h);
             for i in 0..x.len() {
                 let expected = match law {
                     TrackingLaw::Chase { time } => vt[i] + (xt[i] - x[i]) / time,
