@@ -55,21 +55,26 @@ def tip_rest_positions(md):
     return np.array([[start[f"target[{i}].{c}"] for c in "xyz"] for i in range(1, n + 1)])
 
 
-def run_scenario(fmu, md, name):
-    rest = tip_rest_positions(md)
-    times = np.arange(0.0, 1.0 + STEP / 2, STEP)
-    pos, _ = trajectory(name, rest, times)
-    # excitations are forward-mode inputs: given as zeros so fmpy does not warn
-    excitations = [v.name for v in md.modelVariables if v.name.startswith("excitation.")]
-    names = ["time"] + [f"target[{i}].{c}" for i in range(1, len(rest) + 1) for c in "xyz"] + excitations
-    signals = np.zeros(len(times), dtype=[(n, np.float64) for n in names])
+def target_signals(md, times, pos):
+    """fmpy's input table: the targets along `pos` (time × point × xyz), and
+    every other input (excitations, frame poses) held at its start value, so
+    that fmpy has a column for each input and does not warn about it."""
+    inputs = [v for v in md.modelVariables if v.causality == "input"]
+    signals = np.zeros(len(times), dtype=[("time", np.float64)] + [(v.name, np.float64) for v in inputs])
     signals["time"] = times
-    for i in range(len(rest)):
+    for v in inputs:
+        signals[v.name] = float(v.start)
+    for i in range(pos.shape[1]):
         for k, c in enumerate("xyz"):
             signals[f"target[{i + 1}].{c}"] = pos[:, i, k]
+    return signals
+
+
+def simulate(fmu, md, signals):
+    """fmpy's simulation of `fmu` along `signals` over 1 s, every output."""
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     with input_derivatives_fix():
-        result = simulate_fmu(
+        return simulate_fmu(
             fmu,
             stop_time=1.0,
             step_size=STEP,
@@ -78,7 +83,13 @@ def run_scenario(fmu, md, name):
             set_input_derivatives=True,
             output=outputs,
         )
-    return result, signals
+
+
+def run_scenario(fmu, md, name):
+    times = np.arange(0.0, 1.0 + STEP / 2, STEP)
+    pos, _ = trajectory(name, tip_rest_positions(md), times)
+    signals = target_signals(md, times, pos)
+    return simulate(fmu, md, signals), signals
 
 
 def write_csv(path, result, signals):
@@ -179,19 +190,8 @@ def run_tongue(fmu, md):
     """The /r/ scenario: the 14 tip targets follow upbend_final.txt."""
     times = np.arange(0.0, 1.0 + STEP / 2, STEP)
     pos, _ = tongue_sample(times)
-    n = pos.shape[1]
-    excitations = [v.name for v in md.modelVariables if v.name.startswith("excitation.")]
-    names = ["time"] + [f"target[{i}].{c}" for i in range(1, n + 1) for c in "xyz"] + excitations
-    signals = np.zeros(len(times), dtype=[(nm, np.float64) for nm in names])
-    signals["time"] = times
-    for i in range(n):
-        for k, c in enumerate("xyz"):
-            signals[f"target[{i + 1}].{c}"] = pos[:, i, k]
-    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
-    with input_derivatives_fix():
-        result = simulate_fmu(fmu, stop_time=1.0, step_size=STEP, output_interval=STEP, input=signals,
-                              set_input_derivatives=True, output=outputs)
-    return result, signals
+    signals = target_signals(md, times, pos)
+    return simulate(fmu, md, signals), signals
 
 
 def plot_tongue_tip(path, result, signals):
