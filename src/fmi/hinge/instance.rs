@@ -14,7 +14,7 @@ use crate::fmi::session::{self, FmiError, FmiResult, Session};
 use crate::fmi::state_machine::Function;
 use crate::fmi::types::Status;
 use crate::fmi::variables::{Value, VarType};
-use crate::hinge::HingeSim;
+use crate::hinge::{AdvanceError, HingeSim};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
@@ -241,7 +241,13 @@ impl Component for HingeInstance {
                 );
                 Ok(Status::Ok)
             }
-            Err(e) => {
+            Err(AdvanceError::Refused(e)) => {
+                self.sim = before;
+                Err(FmiError::rejected(format!(
+                    "fmi2DoStep from {t} s refused, nothing changed: {e}"
+                )))
+            }
+            Err(AdvanceError::Failed(e)) => {
                 self.sim = before;
                 Err(FmiError::step_failed(format!(
                     "the step from {t} s to {} s was not completed ({e}); the outputs show the state at t = {t} s (fmi2LastSuccessfulTime); restore a saved FMU state or call fmi2Reset",
@@ -429,6 +435,35 @@ mod tests {
             e.message.contains("cannot have been saved"),
             "{}",
             e.message
+        );
+    }
+
+    /// Regression (FMI review, session 20): h may be any positive number,
+    /// and with h = 5e-324 s a step of 10 ms never returned (⌈0.01/h⌉ RK4
+    /// steps). Such a step is refused at once and changes nothing.
+    #[test]
+    fn a_step_of_too_many_internal_steps_is_refused_at_once() {
+        let mut i = ready();
+        assert_eq!(
+            i.call(Function::SetReal, &mut |c| c.set_real(&[1], &[5e-324])),
+            Status::Ok
+        );
+        let before = i.save();
+        let wall = std::time::Instant::now();
+        assert_eq!(
+            i.call(Function::DoStep, &mut |c| c.do_step(0.0, 0.01)),
+            Status::Error
+        );
+        assert!(wall.elapsed().as_secs_f64() < 1.0, "{:?}", wall.elapsed());
+        assert_eq!(i.save(), before);
+        assert_eq!(i.machine_state(), MachineState::StepComplete);
+        assert_eq!(
+            i.call(Function::SetReal, &mut |c| c.set_real(&[1], &[1e-3])),
+            Status::Ok
+        );
+        assert_eq!(
+            i.call(Function::DoStep, &mut |c| c.do_step(0.0, 0.01)),
+            Status::Ok
         );
     }
 
