@@ -68,7 +68,7 @@ pub const TARGET_REACH: f64 = 1e6;
 
 /// Refuses targets `xt` (m) or target velocities `vt` (m/s) beyond
 /// [`TARGET_REACH`] of their points at `x` (m).
-fn check_reach(
+pub(crate) fn check_reach(
     xt: &[Vector3<f64>],
     vt: &[Vector3<f64>],
     x: &[Vector3<f64>],

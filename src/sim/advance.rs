@@ -19,7 +19,10 @@ use nalgebra::Vector3;
 
 /// Most internal steps one [`Simulation::advance`] may take: 10⁶ steps of
 /// 10 ms are almost three simulated hours, far beyond any communication
-/// step; a longer request is refused instead of running for hours.
+/// step. A longer request (a step of 1e300 s, or h set to 1e-12 s) is
+/// refused before anything changes instead of blocking its caller for
+/// good; one just under the limit still computes for a long time (10⁶
+/// tongue steps: about 3 hours, the tentacle's: 5 minutes).
 const MAX_SUBSTEPS: f64 = 1e6;
 
 /// How often a refused step is halved: 4, down to h/16 (measured: a jump
@@ -78,7 +81,7 @@ impl Simulation {
         let n = ((duration / h) - 1e-9).ceil().max(1.0);
         if n > MAX_SUBSTEPS {
             return Err(StepError::TooLong(format!(
-                "{duration:e} s would take {n:.3e} internal steps of {h} s (at most {MAX_SUBSTEPS:e})"
+                "{duration:e} s would take {n:.3e} internal steps of {h:e} s (at most {MAX_SUBSTEPS:e})"
             )));
         }
         self.check_world_targets(duration)?;

@@ -24,7 +24,7 @@ mod advance;
 use crate::assembly::StepParams;
 use crate::frame::{Pose, Wrench};
 use crate::integrator::{Integrator, StepError, StepTimings};
-use crate::inverse::{qp::QpStatus, Controller, InverseParams};
+use crate::inverse::{self, qp::QpStatus, Controller, InverseParams};
 use crate::model::Model;
 use crate::state::{Linearisation, ProjectionBasis, State};
 use nalgebra::Vector3;
@@ -237,33 +237,54 @@ impl Simulation {
         (start, v)
     }
 
-    /// With a target frame in inverse mode, refuses (before anything
-    /// changes) targets that are not finite in world coordinates at the
-    /// start of an interval of `duration` s or in their mean velocity over
-    /// it (what the first internal step hands the controller): finite
-    /// inputs can leave the range of f64 through the target frame's pose (a
-    /// base position of 1e308 is finite, its rate over 10 ms is not). With
-    /// a rotating frame the later internal steps' velocities (chords of an
-    /// arc) differ a little from the mean; such a step is still refused by
-    /// the controller, after the steps before it.
+    /// In inverse mode, refuses (before anything changes) targets that are
+    /// not finite in world coordinates at the start of an interval of
+    /// `duration` s or in their mean velocity over it (what the first
+    /// internal step hands the controller): finite inputs can leave the
+    /// range of f64 through the target frame's pose (a base position of
+    /// 1e308 is finite, its rate over 10 ms is not); and targets that would
+    /// be beyond [`inverse::TARGET_REACH`] of their points (as they are now)
+    /// by the interval's end, which the controller would otherwise refuse
+    /// at a later internal step, after the steps before it had changed the
+    /// state (FMI review, session 20: a target moving at 5e6 m/s failed at
+    /// the fourth of ten internal steps). With a rotating frame the later
+    /// internal steps' velocities (chords of an arc) differ a little from
+    /// the mean; such a step is still refused by the controller, after the
+    /// steps before it.
     fn check_world_targets(&self, duration: f64) -> Result<(), StepError> {
-        if self.mode != Mode::Inverse || self.target_frame.is_none() {
+        if self.mode != Mode::Inverse {
             return Ok(());
         }
         let t_end = self.state.time + duration;
         let (start, v) = self.world_targets_over(duration, &self.frame_poses_at(t_end));
         let finite = |p: &Vector3<f64>| p.iter().all(|c| c.is_finite());
         let show = |p: &Vector3<f64>| format!("({:e}, {:e}, {:e})", p.x, p.y, p.z);
-        match start.iter().zip(&v).position(|(a, v)| !(finite(a) && finite(v))) {
-            Some(i) => Err(StepError::BadInput(format!(
+        if let Some(i) = start
+            .iter()
+            .zip(&v)
+            .position(|(a, v)| !(finite(a) && finite(v)))
+        {
+            return Err(StepError::BadInput(format!(
                 "target {} is not finite in world coordinates over t = {} .. {t_end} s (at {} m, moving at {} m/s, through the target frame's pose)",
                 i + 1,
                 self.state.time,
                 show(&start[i]),
                 show(&v[i])
-            ))),
-            None => Ok(()),
+            )));
         }
+        // where the targets will be at the interval's end, against where
+        // their points are now
+        let end: Vec<_> = start
+            .iter()
+            .zip(&v)
+            .map(|(a, v)| a + v * duration)
+            .collect();
+        inverse::check_reach(&end, &v, &self.markers(), &self.integrator).map_err(|e| match e {
+            StepError::BadInput(m) => {
+                StepError::BadInput(format!("at the interval's end, t = {t_end} s: {m}"))
+            }
+            other => other,
+        })
     }
 
     /// RMS over target points of |x − x_t(now)| (world), m; scaled by the

@@ -411,6 +411,31 @@ impl Fmu {
         unsafe { (api().do_step)(self.c, t, h, 1) }
     }
 
+    /// `fmi2SetRealInputDerivatives` of one input, first order.
+    pub fn set_derivative(&self, vr: Vr, value: f64) -> i32 {
+        unsafe { (api().set_real_input_derivatives)(self.c, &vr, 1, &1, &value) }
+    }
+
+    /// A step from `t` that fails after it has computed (fmi2Discard): the
+    /// base frame jumps 1 m (ten body lengths) in one step, which the next
+    /// step cannot follow (it would move a free node farther than the body
+    /// is large). The instance is then in stepFailed at `t + 0.01`; returns
+    /// the outputs after the jump, the last good state.
+    pub fn discarded_step(&self, t: f64) -> Vec<f64> {
+        let vr = hydrostat_fmu::fmi::ports::VR_FRAME_BASE + 2; // base.position.z
+        let z = self.reals(&[vr])[0];
+        self.ok(self.set_real(&[vr], &[z + 1.0]));
+        assert!(self.do_step(t, 0.01) <= WARNING, "{:?}", self.messages());
+        let good = self.reals(&self.output_vrs());
+        assert_eq!(
+            self.do_step(t + 0.01, 0.01),
+            DISCARD,
+            "{:?}",
+            self.messages()
+        );
+        good
+    }
+
     pub fn target_vrs(&self) -> Vec<Vr> {
         (0..3 * self.n_points as u32)
             .map(|k| VR_TARGET_BASE + k)

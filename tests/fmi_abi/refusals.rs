@@ -94,7 +94,7 @@ fn in_state(s: MachineState) -> Fmu {
         MachineState::StepComplete => Fmu::initialised(res),
         MachineState::StepFailed => {
             let f = Fmu::initialised(res);
-            assert_eq!(f.do_step(0.0, 1e300), DISCARD, "{:?}", f.messages());
+            f.discarded_step(0.0);
             f
         }
         MachineState::Terminated => {
@@ -259,23 +259,10 @@ fn nan_and_inf_inputs_are_refused_and_the_instance_stays_usable() {
         );
         assert_eq!(f.set_real(&[2], &[bad]), ERROR); // h
         assert_eq!(f.set_real(&[VR_EXCITATION_BASE], &[bad]), ERROR);
-        let vr = [VR_TARGET_BASE];
-        let order = [1];
-        let v = [bad];
-        assert_eq!(
-            unsafe {
-                (api().set_real_input_derivatives)(f.c, vr.as_ptr(), 1, order.as_ptr(), v.as_ptr())
-            },
-            ERROR
-        );
+        assert_eq!(f.set_derivative(VR_TARGET_BASE, bad), ERROR);
     }
     // a derivative that makes the extrapolated target overflow is refused at the step
-    let vr = [VR_TARGET_BASE];
-    let v = [1.7e308];
-    let order = [1];
-    f.ok(unsafe {
-        (api().set_real_input_derivatives)(f.c, vr.as_ptr(), 1, order.as_ptr(), v.as_ptr())
-    });
+    f.ok(f.set_derivative(VR_TARGET_BASE, 1.7e308));
     assert_eq!(f.do_step(0.0, 10.0), ERROR);
     assert!(
         f.last_message().contains("not finite"),
@@ -318,6 +305,51 @@ fn a_target_beyond_any_reach_is_refused_and_the_tracking_error_stays_finite() {
     assert!(f.do_step(0.01, 0.01) <= WARNING, "{:?}", f.messages());
     let e = f.reals(&[VR_TRACKING_ERROR])[0];
     assert!(e.is_finite() && e > 1e299, "{e}");
+}
+
+/// Regression (FMI review, session 20): a target within the reach limit at
+/// the step's start but moving beyond it during the step (5e6 m/s over 0.1
+/// s: 5e5 m, the tentacle's limit 1e6 body sizes is about 1.2e5 m) failed
+/// at the fourth of ten internal steps with fmi2Error, in the error state,
+/// after three steps had moved the tissue. It is refused before any.
+#[test]
+fn a_target_that_leaves_the_reach_during_the_step_is_refused_before_it() {
+    let f = Fmu::initialised(&tentacle());
+    f.run(0.0, 1, 0.01, false);
+    let before = f.reals(&f.output_vrs());
+    f.ok(f.set_derivative(VR_TARGET_BASE, 5e6));
+    assert_eq!(f.do_step(0.01, 0.1), ERROR, "{:?}", f.messages());
+    let m = f.last_message();
+    assert!(
+        m.contains("nothing changed") && m.contains("interval's end") && m.contains("body sizes"),
+        "{m}"
+    );
+    assert_eq!(
+        f.reals(&f.output_vrs()),
+        before,
+        "the refused step moved the tissue"
+    );
+    // still usable: the same target over a step it stays within reach in
+    f.ok(f.set_derivative(VR_TARGET_BASE, 5e6));
+    assert!(f.do_step(0.01, 0.01) <= WARNING, "{:?}", f.messages());
+}
+
+/// Regression (FMI review, session 20): a step needing more internal steps
+/// than allowed computed nothing but returned fmi2Discard and left the
+/// instance in stepFailed, which only a saved state or a reset leaves.
+#[test]
+fn a_step_needing_too_many_internal_steps_is_refused_and_changes_nothing() {
+    let f = Fmu::initialised(&tentacle());
+    f.run(0.0, 1, 0.01, false);
+    let before = f.reals(&f.output_vrs());
+    assert_eq!(f.do_step(0.01, 1e300), ERROR, "{:?}", f.messages());
+    let m = f.last_message();
+    assert!(
+        m.contains("nothing changed") && m.contains("internal steps"),
+        "{m}"
+    );
+    assert_eq!(f.reals(&f.output_vrs()), before);
+    assert!(f.do_step(0.01, 0.01) <= WARNING, "{:?}", f.messages());
 }
 
 #[test]

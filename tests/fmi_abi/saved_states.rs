@@ -11,9 +11,8 @@ use std::ptr::null_mut;
 fn discarded_step_keeps_the_last_good_state_and_a_saved_state_recovers() {
     let f = Fmu::initialised(&tentacle());
     f.run(0.0, 5, 0.01, false);
-    let good = f.reals(&f.output_vrs());
     let saved = f.get_state();
-    assert_eq!(f.do_step(0.05, 1e300), DISCARD, "{:?}", f.messages());
+    let good = f.discarded_step(0.05);
     assert!(
         f.last_message().contains("fmi2LastSuccessfulTime"),
         "{}",
@@ -21,13 +20,13 @@ fn discarded_step_keeps_the_last_good_state_and_a_saved_state_recovers() {
     );
     let mut t = 0.0;
     f.ok(unsafe { (api().get_real_status)(f.c, 2, &mut t) });
-    assert!((t - 0.05).abs() < 1e-12, "{t}");
+    assert!((t - 0.06).abs() < 1e-12, "{t}");
     assert_eq!(
         f.reals(&f.output_vrs()),
         good,
         "outputs changed by the discarded step"
     );
-    assert_eq!(f.do_step(0.05, 0.01), ERROR); // stepFailed
+    assert_eq!(f.do_step(0.06, 0.01), ERROR); // stepFailed
     f.ok(unsafe { (api().set_fmu_state)(f.c, saved) });
     assert!(f.do_step(0.05, 0.01) <= WARNING, "{:?}", f.messages());
     f.free_state(saved);

@@ -277,20 +277,19 @@ impl Component for Instance {
                 }
                 Ok(Status::Ok)
             }
-            Err(e @ (StepError::Diverged(_) | StepError::Crushing(..) | StepError::Factorisation(..) | StepError::TooLong(_))) => Err(FmiError::step_failed(format!(
-                    "the step from {t} s to {} s was not completed ({e}); the outputs show the last good state at t = {} s (fmi2LastSuccessfulTime); restore a saved FMU state (e.g. to retry with a smaller h) or call fmi2Reset",
-                    t + step,
-                    self.sim.state.time
-            ))),
             // refused before any internal step: the inputs as they were
-            Err(e @ StepError::BadInput(_)) if self.sim.state.steps == steps0 => {
+            Err(e @ (StepError::BadInput(_) | StepError::TooLong(_)))
+                if self.sim.state.steps == steps0 =>
+            {
                 self.restore(&before)?;
                 Err(FmiError::rejected(format!(
                     "fmi2DoStep from {t} s refused, nothing changed: {e}"
                 )))
             }
-            Err(e) => Err(FmiError::failed(format!(
-                "the step from {t} s failed at t = {} s: {e}",
+            // (after the internal steps that were taken, if any)
+            Err(e) => Err(FmiError::step_failed(format!(
+                "the step from {t} s to {} s was not completed ({e}); the outputs show the last good state at t = {} s (fmi2LastSuccessfulTime); restore a saved FMU state (e.g. to retry with a smaller h) or call fmi2Reset",
+                t + step,
                 self.sim.state.time
             ))),
         }
