@@ -20,10 +20,13 @@
 //! | `logStatusFatal` | messages with status fmi2Fatal |
 //! | `logAll` | all of the above |
 //!
-//! With `loggingOn = fmi2False` at instantiation only `logStatusDiscard`,
-//! `logStatusError` and `logStatusFatal` are on: these explain a status the
-//! master has to act on (the standard expects every fmi2Error to come with
-//! an explanation); they are not debug messages. With `loggingOn =
+//! With `loggingOn = fmi2False` at instantiation only the four status
+//! categories, `logStatusWarning`, `logStatusDiscard`, `logStatusError`
+//! and `logStatusFatal`, are on: these explain a status the master gets
+//! back (the standard expects every fmi2Error to come with an
+//! explanation); they are not debug messages. (Until session 20 warnings
+//! were off by default, so an fmi2Warning, such as a QP's best effort,
+//! came with no word of why: FMI review.) With `loggingOn =
 //! fmi2True` every category is on. `fmi2SetDebugLogging(on, 0, NULL)`
 //! switches all categories on, or back to that default; with a list it
 //! switches the named categories (`logAll`: every category) on or off and
@@ -98,6 +101,11 @@ impl Category {
         }
     }
 
+    /// Whether this is the category of a status (on by default).
+    fn is_status(self) -> bool {
+        !matches!(self, Category::Events | Category::Step)
+    }
+
     fn index(self) -> usize {
         Category::ALL
             .iter()
@@ -136,14 +144,10 @@ impl Logger {
         l
     }
 
-    /// All categories on, or the default (discard, error, fatal).
+    /// All categories on, or the default (the status categories).
     fn set_all(&mut self, on: bool) {
         for c in Category::ALL {
-            self.enabled[c.index()] = on
-                || matches!(
-                    c,
-                    Category::StatusDiscard | Category::StatusError | Category::StatusFatal
-                );
+            self.enabled[c.index()] = on || c.is_status();
         }
     }
 
@@ -229,11 +233,12 @@ mod tests {
         let cap = Capture::default();
         let mut l = Logger::new(Some(Box::new(cap.clone())), false);
         l.log(Status::Ok, Category::Events, "hidden");
-        l.status(Status::Warning, "hidden");
+        l.log(Status::Ok, Category::Step, "hidden");
+        l.status(Status::Warning, "shown");
         l.status(Status::Error, "shown");
-        assert_eq!(cap.messages().len(), 1);
-        l.status(Status::Discard, "shown");
         assert_eq!(cap.messages().len(), 2);
+        l.status(Status::Discard, "shown");
+        assert_eq!(cap.messages().len(), 3);
         cap.0.lock().unwrap().clear();
         l.status(Status::Error, "shown");
         assert!(l.set_debug_logging(true, &["logEvents", "nope"]) == vec!["nope".to_string()]);
