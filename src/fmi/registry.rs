@@ -38,6 +38,23 @@ pub struct Registry<I, S> {
 /// aligned pointers in a master's debugger).
 const HANDLE_STEP: usize = 16;
 
+/// Where this copy of the library starts its handles: a random multiple of
+/// [`HANDLE_STEP`] in [2^32, 2^62) (on 64-bit targets), drawn once per
+/// registry from the process's random hash keys. Every FMU carries its own
+/// copy of this library, with its own registry, so handles that start at
+/// a fixed value collide between FMUs loaded into one process (FMI review,
+/// session 20: the tentacle's and the tongue's first instances were both
+/// 0x10, and the tongue's state, given to the tentacle's
+/// `fmi2SetFMUstate`, restored one of the tentacle's own); from random
+/// starts, two copies' handles meet with a chance of about 2⁻⁵⁸ per handle
+/// given out.
+fn first_handle() -> usize {
+    use std::hash::BuildHasher;
+    let random = std::collections::hash_map::RandomState::new().hash_one(HANDLE_STEP) as usize;
+    let floor = 1usize << (usize::BITS / 2);
+    ((random & (usize::MAX >> 2)) | floor) & !(HANDLE_STEP - 1)
+}
+
 impl<I, S> Default for Registry<I, S> {
     fn default() -> Self {
         Self::new()
@@ -53,9 +70,16 @@ impl<I, S> Registry<I, S> {
         }
     }
 
-    /// A handle never given out before (never 0).
+    /// A handle never given out before (never 0): the first at
+    /// [`first_handle`], then counting up.
     fn handle(&mut self) -> usize {
-        self.last = (self.last.checked_add(HANDLE_STEP)).expect("2^60 handles given out");
+        self.last = if self.last == 0 {
+            first_handle()
+        } else {
+            self.last
+                .checked_add(HANDLE_STEP)
+                .expect("2^58 handles given out")
+        };
         self.last
     }
 
@@ -154,6 +178,22 @@ mod tests {
         assert!(r.remove_instance(a).is_none());
         assert!(r.instance(a).is_none());
         assert_eq!(r.counts(), (0, 0));
+    }
+
+    /// Two registries (as in two FMUs' copies of the library) start their
+    /// handles apart, at aligned values far from small integers.
+    #[test]
+    fn registries_start_their_handles_apart() {
+        let (mut r1, mut r2): (Registry<&str, u32>, Registry<&str, u32>) =
+            (Registry::new(), Registry::new());
+        let (a, b) = (r1.add_instance("a"), r2.add_instance("b"));
+        assert_ne!(a, b);
+        for h in [a, b] {
+            assert_eq!(h % HANDLE_STEP, 0);
+            assert!(h >= 1 << (usize::BITS / 2), "{h:#x}");
+        }
+        assert!(r2.instance(a).is_none() && r1.instance(b).is_none());
+        assert_eq!(r1.add_state(a, 1), a + HANDLE_STEP);
     }
 
     #[test]

@@ -123,6 +123,32 @@ def test_corrupted_and_foreign_state_bytes_are_refused(slave, tentacle_fibres_fm
     slave.run(2)
 
 
+def test_another_fmus_instance_and_state_are_refused(slave, tentacle_fibres_fmu):
+    """Regression (FMI review, session 20): every FMU has its own copy of
+    the library, and each counted its handles from the same start, so the
+    other FMU's first state was also a valid state here, and setting it
+    silently restored one of this instance's own."""
+    slave.run(2)
+    mine = slave.fmu.getFMUstate()
+    other = Slave(tentacle_fibres_fmu, "fibres")
+    try:
+        assert other.fmu.component != slave.fmu.component
+        theirs = other.fmu.getFMUstate()
+        assert theirs != mine
+        with pytest.raises(FMICallException):
+            slave.fmu.setFMUstate(theirs)
+        with pytest.raises(FMICallException):
+            slave.fmu.freeFMUstate(theirs)
+        other.fmu.freeFMUstate(theirs)  # still the other's, still live
+    finally:
+        other.close()
+    before = slave.fmu.getReal(slave.outputs)
+    slave.run(1)
+    slave.fmu.setFMUstate(mine)  # this instance's own state is untouched
+    assert slave.fmu.getReal(slave.outputs) == before
+    slave.fmu.freeFMUstate(mine)
+
+
 def test_variable_steps_and_wrong_calls(slave):
     slave.run(2)
     # a doStep at the wrong time is refused, then the right one works
