@@ -56,7 +56,7 @@ use ::clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use super::problem::{accepts, residual, sanitize_into_box};
+use super::problem::{accepts, max_width, residual, sanitize_into_box};
 use super::{kkt_error, objective, LsqBoxProblem, QpReport, QpSolver, QpStatus};
 
 /// Which conic formulation [`ClarabelSolver`] builds (see the module
@@ -82,14 +82,20 @@ pub struct ClarabelOptions {
     /// trouble, not slowness.
     pub max_iter: u32,
     /// Absolute and relative duality-gap and feasibility tolerance handed to
-    /// Clarabel. Default `1e-9`: a reference should be two or three orders
-    /// more accurate than the `1e-6` relative agreement it is checked to,
-    /// and `1e-9` is still reached reliably before the interior-point KKT
-    /// systems become too ill-conditioned (Clarabel's default is `1e-8`).
+    /// Clarabel, for the problem scaled to unit gradients ([`UnitScaled`]).
+    /// Default `1e-12` (Clarabel's default is `1e-8`). Measured over 100
+    /// steps each of the tentacle (16 exciters and 276 fibres, three
+    /// scenarios) and the tongue (21 muscles, /r/): activations within
+    /// 6e-6 of the dense optimum, `kkt_error` above 1e-6 at one step
+    /// (1.9e-6); at `1e-11` the tongue had five such steps (worst 3.2e-6,
+    /// activations 1.4e-5 off); before the scaling, at `1e-9`, `kkt_error`
+    /// was 1e-5–3e-4 at most steps and activations up to 4.5e-4 off (review,
+    /// session 20). The tentacle's single steps took 11–14 iterations
+    /// against 9–12 at `1e-9`.
     pub tol: f64,
     /// Snap distance to a bound, as a fraction of the box width. Default
     /// `1e-7`: two orders above the distance at which the interior-point
-    /// iterates stop short of active bounds at `tol = 1e-9`, far below any
+    /// iterates stop short of active bounds at `tol` (1e-9 and less), far below any
     /// physically meaningful activation difference.
     pub snap_rel: f64,
 }
@@ -99,7 +105,7 @@ impl Default for ClarabelOptions {
         ClarabelOptions {
             formulation: ClarabelFormulation::Auto,
             max_iter: 200,
-            tol: 1e-9,
+            tol: 1e-12,
             snap_rel: 1e-7,
         }
     }
@@ -292,7 +298,8 @@ impl QpSolver for ClarabelSolver {
                 kkt_error: 0.0,
             };
         }
-        let form = conic_form(p, self.options.formulation);
+        let unit = UnitScaled::new(p);
+        let form = conic_form(&unit.problem(p), self.options.formulation);
         let Some((cl_status, z, iters)) = run_clarabel(&form, &self.options) else {
             return QpReport::failure(p, x, 0);
         };
@@ -313,6 +320,62 @@ impl QpSolver for ClarabelSolver {
             iterations,
             objective: objective(p, x),
             kkt_error: kkt_error(p, x),
+        }
+    }
+}
+
+/// The problem times `s` (`A` and `b` times `√s`, `d` and `c` times `s`),
+/// with `s` the reciprocal of the scale [`kkt_error`] judges gradients by
+/// (the largest of `|c − 2Aᵀb|` and the curvature times the box width):
+/// the same minimiser, gradients of about unit size. Clarabel's duality-gap
+/// test is absolute as well as relative (a gap below `tol` passes), so on
+/// the controller's problems as they come (the tentacle's first step has
+/// `‖b‖² = 4.8e-6`) `Solved` had meant a relative accuracy of 1e-4–1e-3,
+/// `kkt_error` 1e-5–3e-4 (review, session 20).
+struct UnitScaled {
+    a: faer::Mat<f64>,
+    b: Vec<f64>,
+    diag: Vec<f64>,
+    linear: Vec<f64>,
+}
+
+impl UnitScaled {
+    fn new(p: &LsqBoxProblem<'_>) -> UnitScaled {
+        let (m, n) = (p.nrows(), p.nvars());
+        let mut gradient: f64 = 0.0;
+        let mut curvature: f64 = 0.0;
+        for j in 0..n {
+            let col = p.a.col(j);
+            let (atb, norm2) = (0..m).fold((0.0, 0.0), |(g, c), i| {
+                (g + col[i] * p.b[i], c + col[i] * col[i])
+            });
+            gradient = gradient.max((p.linear[j] - 2.0 * atb).abs());
+            curvature = curvature.max(2.0 * (norm2 + p.diag[j]));
+        }
+        let size = gradient.max(curvature * max_width(p.lower, p.upper));
+        let s = if size > 0.0 && size.is_finite() {
+            1.0 / size
+        } else {
+            1.0
+        };
+        let r = s.sqrt();
+        UnitScaled {
+            a: faer::Mat::from_fn(m, n, |i, j| r * p.a[(i, j)]),
+            b: p.b.iter().map(|v| r * v).collect(),
+            diag: p.diag.iter().map(|v| s * v).collect(),
+            linear: p.linear.iter().map(|v| s * v).collect(),
+        }
+    }
+
+    /// The scaled problem, with `p`'s bounds.
+    fn problem<'a>(&'a self, p: &LsqBoxProblem<'a>) -> LsqBoxProblem<'a> {
+        LsqBoxProblem {
+            a: self.a.as_ref(),
+            b: &self.b,
+            diag: &self.diag,
+            linear: &self.linear,
+            lower: p.lower,
+            upper: p.upper,
         }
     }
 }
@@ -338,6 +401,39 @@ fn snap_to_bounds(p: &LsqBoxProblem<'_>, x: &mut [f64], rel: f64) {
 mod tests {
     use super::super::test_support::*;
     use super::*;
+
+    /// Regression (review, session 20): on problems of the size the
+    /// controller hands over (gradients ~1e-6, not ~1), Clarabel's absolute
+    /// gap tolerance passed points 1e-4 off in relative terms, reported as
+    /// Optimal. Scaled to unit size, it reaches the dense solver's optimum.
+    #[test]
+    fn small_problems_are_solved_to_the_tolerance_of_unit_ones() {
+        let mut rng = Rng::new(7);
+        for &(m, n) in &[(48, 16), (42, 21), (12, 40)] {
+            let mut prob = random_problem(&mut rng, m, n, 0.3, BoxKind::Unit);
+            let k = 1e-3;
+            prob.a = faer::Mat::from_fn(m, n, |i, j| k * prob.a[(i, j)]);
+            prob.b.iter_mut().for_each(|v| *v *= k);
+            prob.diag.iter_mut().for_each(|v| *v *= k * k);
+            prob.linear.iter_mut().for_each(|v| *v *= k * k);
+            let p = prob.view();
+            let mut x = vec![0.0; n];
+            let rep = ClarabelSolver::new().solve(&p, &mut x);
+            assert_eq!(rep.status, QpStatus::Optimal);
+            assert!(rep.kkt_error <= 1e-7, "m={m} n={n}: {rep:?}");
+            let mut xd = vec![0.0; n];
+            crate::inverse::qp::DenseSolver::new().solve(&p, &mut xd);
+            let gap = x
+                .iter()
+                .zip(&xd)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                gap <= 1e-6,
+                "m={m} n={n}: activations {gap:.2e} from the dense optimum"
+            );
+        }
+    }
 
     #[test]
     fn formulations_agree() {
