@@ -83,3 +83,57 @@ fn bilateral_tongue_recruits_the_same_muscles() {
     assert!(mean("TRANS") >= 0.1 * mean("SL") && mean("MH") >= 0.1 * mean("SL"));
     assert!(r.rms_tracking_error() <= 1e-3);
 }
+
+/// Regression (QP review, session 20): targets held a few mm from rest
+/// asked the controller for a jump from rest to full activation in one
+/// step, which crushed the tongue (the 40 tip nodes 5.9 mm away: the first
+/// step failed, "zero pivot", det F = 0.54). The activations now rise as
+/// first-order activation dynamics allow (τ_act = 15 ms: at most 0.49 of
+/// the way to full in a step of 10 ms), and the tip closes on the target.
+#[test]
+fn a_target_held_a_step_away_is_approached_without_crushing_the_tongue() {
+    let model = tongue("tongue");
+    let peak = Tongue::load()
+        .unwrap()
+        .trajectory("tip14")
+        .unwrap()
+        .sample(0.5)
+        .0;
+    let mut sim = Simulation::new(model.clone(), "tip40").unwrap();
+    let rest14 = hydrostat_fmu::inverse::Controller::points(&model, 0, &sim.state.q);
+    let shift = peak
+        .iter()
+        .zip(&rest14)
+        .map(|(p, r)| p - r)
+        .sum::<nalgebra::Vector3<f64>>()
+        * (0.2 / 14.0);
+    let targets: Vec<_> = sim.markers().iter().map(|x| x + shift).collect();
+    let mut errors = Vec::new();
+    let mut rise: f64 = 0.0;
+    for _ in 0..20 {
+        sim.targets = targets.clone();
+        sim.target_velocities = vec![nalgebra::Vector3::zeros(); targets.len()];
+        sim.target_time = sim.state.time;
+        let before = sim.state.activation.clone();
+        let s = sim.advance(0.01).unwrap();
+        rise = before
+            .iter()
+            .zip(&sim.state.activation)
+            .map(|(a, b)| b - a)
+            .fold(rise, f64::max);
+        errors.push(s.tracking_error);
+    }
+    println!(
+        "a step of {:.2} mm held: tracking error {:.2} mm after 1 step, {:.2} mm after 20; largest rise in a step {rise:.3}",
+        shift.norm() * 1e3,
+        errors[0] * 1e3,
+        errors[19] * 1e3
+    );
+    assert!(shift.norm() > 5e-3);
+    let bound = 1.0 - (-0.01f64 / 0.015).exp();
+    assert!(
+        rise <= bound + 1e-12,
+        "an activation rose {rise} in one step"
+    );
+    assert!(errors[19] < 0.4 * shift.norm(), "{errors:?}");
+}

@@ -97,578 +97,584 @@
       <Integer start="1" min="1"/>
     </ScalarVariable>
     <!-- 17 -->
+    <ScalarVariable name="activation_time" valueReference="17" description="Activation time constant tau_act of the controller (inverse mode): in a step of h an activation rises at most to a + (1 - a)(1 - exp(-h/tau_act)), as first-order activation dynamics would; 0 = no bound" causality="parameter" variability="tunable" initial="exact">
+      <Real start="0.015" unit="s" min="0.0"/>
+    </ScalarVariable>
+    <!-- 18 -->
+    <ScalarVariable name="deactivation_time" valueReference="18" description="Deactivation time constant tau_deact of the controller (inverse mode): in a step of h an activation falls at most to a exp(-h/tau_deact); 0 = no bound" causality="parameter" variability="tunable" initial="exact">
+      <Real start="0.0" unit="s" min="0.0"/>
+    </ScalarVariable>
+    <!-- 19 -->
     <ScalarVariable name="target[1].x" valueReference="1000000" description="Target x position of point 1 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 18 -->
+    <!-- 20 -->
     <ScalarVariable name="target[1].y" valueReference="1000001" description="Target y position of point 1 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 19 -->
+    <!-- 21 -->
     <ScalarVariable name="target[1].z" valueReference="1000002" description="Target z position of point 1 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 20 -->
+    <!-- 22 -->
     <ScalarVariable name="target[2].x" valueReference="1000003" description="Target x position of point 2 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 21 -->
+    <!-- 23 -->
     <ScalarVariable name="target[2].y" valueReference="1000004" description="Target y position of point 2 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 22 -->
+    <!-- 24 -->
     <ScalarVariable name="target[2].z" valueReference="1000005" description="Target z position of point 2 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 23 -->
+    <!-- 25 -->
     <ScalarVariable name="target[3].x" valueReference="1000006" description="Target x position of point 3 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 24 -->
+    <!-- 26 -->
     <ScalarVariable name="target[3].y" valueReference="1000007" description="Target y position of point 3 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 25 -->
+    <!-- 27 -->
     <ScalarVariable name="target[3].z" valueReference="1000008" description="Target z position of point 3 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 26 -->
+    <!-- 28 -->
     <ScalarVariable name="target[4].x" valueReference="1000009" description="Target x position of point 4 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 27 -->
+    <!-- 29 -->
     <ScalarVariable name="target[4].y" valueReference="1000010" description="Target y position of point 4 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 28 -->
+    <!-- 30 -->
     <ScalarVariable name="target[4].z" valueReference="1000011" description="Target z position of point 4 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 29 -->
+    <!-- 31 -->
     <ScalarVariable name="target[5].x" valueReference="1000012" description="Target x position of point 5 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 30 -->
+    <!-- 32 -->
     <ScalarVariable name="target[5].y" valueReference="1000013" description="Target y position of point 5 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 31 -->
+    <!-- 33 -->
     <ScalarVariable name="target[5].z" valueReference="1000014" description="Target z position of point 5 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 32 -->
+    <!-- 34 -->
     <ScalarVariable name="target[6].x" valueReference="1000015" description="Target x position of point 6 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 33 -->
+    <!-- 35 -->
     <ScalarVariable name="target[6].y" valueReference="1000016" description="Target y position of point 6 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 34 -->
+    <!-- 36 -->
     <ScalarVariable name="target[6].z" valueReference="1000017" description="Target z position of point 6 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 35 -->
+    <!-- 37 -->
     <ScalarVariable name="target[7].x" valueReference="1000018" description="Target x position of point 7 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 36 -->
+    <!-- 38 -->
     <ScalarVariable name="target[7].y" valueReference="1000019" description="Target y position of point 7 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 37 -->
+    <!-- 39 -->
     <ScalarVariable name="target[7].z" valueReference="1000020" description="Target z position of point 7 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 38 -->
+    <!-- 40 -->
     <ScalarVariable name="target[8].x" valueReference="1000021" description="Target x position of point 8 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 39 -->
+    <!-- 41 -->
     <ScalarVariable name="target[8].y" valueReference="1000022" description="Target y position of point 8 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 40 -->
+    <!-- 42 -->
     <ScalarVariable name="target[8].z" valueReference="1000023" description="Target z position of point 8 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 41 -->
+    <!-- 43 -->
     <ScalarVariable name="target[9].x" valueReference="1000024" description="Target x position of point 9 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 42 -->
+    <!-- 44 -->
     <ScalarVariable name="target[9].y" valueReference="1000025" description="Target y position of point 9 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 43 -->
+    <!-- 45 -->
     <ScalarVariable name="target[9].z" valueReference="1000026" description="Target z position of point 9 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 44 -->
+    <!-- 46 -->
     <ScalarVariable name="target[10].x" valueReference="1000027" description="Target x position of point 10 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 45 -->
+    <!-- 47 -->
     <ScalarVariable name="target[10].y" valueReference="1000028" description="Target y position of point 10 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 46 -->
+    <!-- 48 -->
     <ScalarVariable name="target[10].z" valueReference="1000029" description="Target z position of point 10 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 47 -->
+    <!-- 49 -->
     <ScalarVariable name="target[11].x" valueReference="1000030" description="Target x position of point 11 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 48 -->
+    <!-- 50 -->
     <ScalarVariable name="target[11].y" valueReference="1000031" description="Target y position of point 11 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 49 -->
+    <!-- 51 -->
     <ScalarVariable name="target[11].z" valueReference="1000032" description="Target z position of point 11 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 50 -->
+    <!-- 52 -->
     <ScalarVariable name="target[12].x" valueReference="1000033" description="Target x position of point 12 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 51 -->
+    <!-- 53 -->
     <ScalarVariable name="target[12].y" valueReference="1000034" description="Target y position of point 12 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 52 -->
+    <!-- 54 -->
     <ScalarVariable name="target[12].z" valueReference="1000035" description="Target z position of point 12 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 53 -->
+    <!-- 55 -->
     <ScalarVariable name="target[13].x" valueReference="1000036" description="Target x position of point 13 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 54 -->
+    <!-- 56 -->
     <ScalarVariable name="target[13].y" valueReference="1000037" description="Target y position of point 13 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 55 -->
+    <!-- 57 -->
     <ScalarVariable name="target[13].z" valueReference="1000038" description="Target z position of point 13 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 56 -->
+    <!-- 58 -->
     <ScalarVariable name="target[14].x" valueReference="1000039" description="Target x position of point 14 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 57 -->
+    <!-- 59 -->
     <ScalarVariable name="target[14].y" valueReference="1000040" description="Target y position of point 14 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 58 -->
+    <!-- 60 -->
     <ScalarVariable name="target[14].z" valueReference="1000041" description="Target z position of point 14 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 59 -->
+    <!-- 61 -->
     <ScalarVariable name="target[15].x" valueReference="1000042" description="Target x position of point 15 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 60 -->
+    <!-- 62 -->
     <ScalarVariable name="target[15].y" valueReference="1000043" description="Target y position of point 15 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 61 -->
+    <!-- 63 -->
     <ScalarVariable name="target[15].z" valueReference="1000044" description="Target z position of point 15 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 62 -->
+    <!-- 64 -->
     <ScalarVariable name="target[16].x" valueReference="1000045" description="Target x position of point 16 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 63 -->
+    <!-- 65 -->
     <ScalarVariable name="target[16].y" valueReference="1000046" description="Target y position of point 16 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 64 -->
+    <!-- 66 -->
     <ScalarVariable name="target[16].z" valueReference="1000047" description="Target z position of point 16 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 65 -->
+    <!-- 67 -->
     <ScalarVariable name="excitation.long_rp" valueReference="3000000" description="Excitation of exciter &quot;long_rp&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 66 -->
+    <!-- 68 -->
     <ScalarVariable name="excitation.long_rm" valueReference="3000001" description="Excitation of exciter &quot;long_rm&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 67 -->
+    <!-- 69 -->
     <ScalarVariable name="excitation.long_ra" valueReference="3000002" description="Excitation of exciter &quot;long_ra&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 68 -->
+    <!-- 70 -->
     <ScalarVariable name="excitation.long_lp" valueReference="3000003" description="Excitation of exciter &quot;long_lp&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 69 -->
+    <!-- 71 -->
     <ScalarVariable name="excitation.long_lm" valueReference="3000004" description="Excitation of exciter &quot;long_lm&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 70 -->
+    <!-- 72 -->
     <ScalarVariable name="excitation.long_la" valueReference="3000005" description="Excitation of exciter &quot;long_la&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 71 -->
+    <!-- 73 -->
     <ScalarVariable name="excitation.long_sp" valueReference="3000006" description="Excitation of exciter &quot;long_sp&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 72 -->
+    <!-- 74 -->
     <ScalarVariable name="excitation.long_sm" valueReference="3000007" description="Excitation of exciter &quot;long_sm&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 73 -->
+    <!-- 75 -->
     <ScalarVariable name="excitation.long_sa" valueReference="3000008" description="Excitation of exciter &quot;long_sa&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 74 -->
+    <!-- 76 -->
     <ScalarVariable name="excitation.long_ip" valueReference="3000009" description="Excitation of exciter &quot;long_ip&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 75 -->
+    <!-- 77 -->
     <ScalarVariable name="excitation.long_im" valueReference="3000010" description="Excitation of exciter &quot;long_im&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 76 -->
+    <!-- 78 -->
     <ScalarVariable name="excitation.long_ia" valueReference="3000011" description="Excitation of exciter &quot;long_ia&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 77 -->
+    <!-- 79 -->
     <ScalarVariable name="excitation.vert_a" valueReference="3000012" description="Excitation of exciter &quot;vert_a&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 78 -->
+    <!-- 80 -->
     <ScalarVariable name="excitation.vert_p" valueReference="3000013" description="Excitation of exciter &quot;vert_p&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 79 -->
+    <!-- 81 -->
     <ScalarVariable name="excitation.horz_a" valueReference="3000014" description="Excitation of exciter &quot;horz_a&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 80 -->
+    <!-- 82 -->
     <ScalarVariable name="excitation.horz_p" valueReference="3000015" description="Excitation of exciter &quot;horz_p&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 81 -->
+    <!-- 83 -->
     <ScalarVariable name="activation.long_rp" valueReference="4000000" description="Activation of exciter &quot;long_rp&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 82 -->
+    <!-- 84 -->
     <ScalarVariable name="activation.long_rm" valueReference="4000001" description="Activation of exciter &quot;long_rm&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 83 -->
+    <!-- 85 -->
     <ScalarVariable name="activation.long_ra" valueReference="4000002" description="Activation of exciter &quot;long_ra&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 84 -->
+    <!-- 86 -->
     <ScalarVariable name="activation.long_lp" valueReference="4000003" description="Activation of exciter &quot;long_lp&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 85 -->
+    <!-- 87 -->
     <ScalarVariable name="activation.long_lm" valueReference="4000004" description="Activation of exciter &quot;long_lm&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 86 -->
+    <!-- 88 -->
     <ScalarVariable name="activation.long_la" valueReference="4000005" description="Activation of exciter &quot;long_la&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 87 -->
+    <!-- 89 -->
     <ScalarVariable name="activation.long_sp" valueReference="4000006" description="Activation of exciter &quot;long_sp&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 88 -->
+    <!-- 90 -->
     <ScalarVariable name="activation.long_sm" valueReference="4000007" description="Activation of exciter &quot;long_sm&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 89 -->
+    <!-- 91 -->
     <ScalarVariable name="activation.long_sa" valueReference="4000008" description="Activation of exciter &quot;long_sa&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 90 -->
+    <!-- 92 -->
     <ScalarVariable name="activation.long_ip" valueReference="4000009" description="Activation of exciter &quot;long_ip&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 91 -->
+    <!-- 93 -->
     <ScalarVariable name="activation.long_im" valueReference="4000010" description="Activation of exciter &quot;long_im&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 92 -->
+    <!-- 94 -->
     <ScalarVariable name="activation.long_ia" valueReference="4000011" description="Activation of exciter &quot;long_ia&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 93 -->
+    <!-- 95 -->
     <ScalarVariable name="activation.vert_a" valueReference="4000012" description="Activation of exciter &quot;vert_a&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 94 -->
+    <!-- 96 -->
     <ScalarVariable name="activation.vert_p" valueReference="4000013" description="Activation of exciter &quot;vert_p&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 95 -->
+    <!-- 97 -->
     <ScalarVariable name="activation.horz_a" valueReference="4000014" description="Activation of exciter &quot;horz_a&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 96 -->
+    <!-- 98 -->
     <ScalarVariable name="activation.horz_p" valueReference="4000015" description="Activation of exciter &quot;horz_p&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 97 -->
+    <!-- 99 -->
     <ScalarVariable name="marker[1].x" valueReference="2000000" description="Actual x position of point 1 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 98 -->
+    <!-- 100 -->
     <ScalarVariable name="marker[1].y" valueReference="2000001" description="Actual y position of point 1 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 99 -->
+    <!-- 101 -->
     <ScalarVariable name="marker[1].z" valueReference="2000002" description="Actual z position of point 1 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 100 -->
+    <!-- 102 -->
     <ScalarVariable name="marker[2].x" valueReference="2000003" description="Actual x position of point 2 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 101 -->
+    <!-- 103 -->
     <ScalarVariable name="marker[2].y" valueReference="2000004" description="Actual y position of point 2 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 102 -->
+    <!-- 104 -->
     <ScalarVariable name="marker[2].z" valueReference="2000005" description="Actual z position of point 2 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 103 -->
+    <!-- 105 -->
     <ScalarVariable name="marker[3].x" valueReference="2000006" description="Actual x position of point 3 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 104 -->
+    <!-- 106 -->
     <ScalarVariable name="marker[3].y" valueReference="2000007" description="Actual y position of point 3 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 105 -->
+    <!-- 107 -->
     <ScalarVariable name="marker[3].z" valueReference="2000008" description="Actual z position of point 3 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 106 -->
+    <!-- 108 -->
     <ScalarVariable name="marker[4].x" valueReference="2000009" description="Actual x position of point 4 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 107 -->
+    <!-- 109 -->
     <ScalarVariable name="marker[4].y" valueReference="2000010" description="Actual y position of point 4 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 108 -->
+    <!-- 110 -->
     <ScalarVariable name="marker[4].z" valueReference="2000011" description="Actual z position of point 4 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 109 -->
+    <!-- 111 -->
     <ScalarVariable name="marker[5].x" valueReference="2000012" description="Actual x position of point 5 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 110 -->
+    <!-- 112 -->
     <ScalarVariable name="marker[5].y" valueReference="2000013" description="Actual y position of point 5 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 111 -->
+    <!-- 113 -->
     <ScalarVariable name="marker[5].z" valueReference="2000014" description="Actual z position of point 5 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 112 -->
+    <!-- 114 -->
     <ScalarVariable name="marker[6].x" valueReference="2000015" description="Actual x position of point 6 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 113 -->
+    <!-- 115 -->
     <ScalarVariable name="marker[6].y" valueReference="2000016" description="Actual y position of point 6 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 114 -->
+    <!-- 116 -->
     <ScalarVariable name="marker[6].z" valueReference="2000017" description="Actual z position of point 6 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 115 -->
+    <!-- 117 -->
     <ScalarVariable name="marker[7].x" valueReference="2000018" description="Actual x position of point 7 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 116 -->
+    <!-- 118 -->
     <ScalarVariable name="marker[7].y" valueReference="2000019" description="Actual y position of point 7 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 117 -->
+    <!-- 119 -->
     <ScalarVariable name="marker[7].z" valueReference="2000020" description="Actual z position of point 7 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 118 -->
+    <!-- 120 -->
     <ScalarVariable name="marker[8].x" valueReference="2000021" description="Actual x position of point 8 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 119 -->
+    <!-- 121 -->
     <ScalarVariable name="marker[8].y" valueReference="2000022" description="Actual y position of point 8 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 120 -->
+    <!-- 122 -->
     <ScalarVariable name="marker[8].z" valueReference="2000023" description="Actual z position of point 8 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 121 -->
+    <!-- 123 -->
     <ScalarVariable name="marker[9].x" valueReference="2000024" description="Actual x position of point 9 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 122 -->
+    <!-- 124 -->
     <ScalarVariable name="marker[9].y" valueReference="2000025" description="Actual y position of point 9 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 123 -->
+    <!-- 125 -->
     <ScalarVariable name="marker[9].z" valueReference="2000026" description="Actual z position of point 9 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 124 -->
+    <!-- 126 -->
     <ScalarVariable name="marker[10].x" valueReference="2000027" description="Actual x position of point 10 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 125 -->
+    <!-- 127 -->
     <ScalarVariable name="marker[10].y" valueReference="2000028" description="Actual y position of point 10 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 126 -->
+    <!-- 128 -->
     <ScalarVariable name="marker[10].z" valueReference="2000029" description="Actual z position of point 10 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 127 -->
+    <!-- 129 -->
     <ScalarVariable name="marker[11].x" valueReference="2000030" description="Actual x position of point 11 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 128 -->
+    <!-- 130 -->
     <ScalarVariable name="marker[11].y" valueReference="2000031" description="Actual y position of point 11 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 129 -->
+    <!-- 131 -->
     <ScalarVariable name="marker[11].z" valueReference="2000032" description="Actual z position of point 11 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 130 -->
+    <!-- 132 -->
     <ScalarVariable name="marker[12].x" valueReference="2000033" description="Actual x position of point 12 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 131 -->
+    <!-- 133 -->
     <ScalarVariable name="marker[12].y" valueReference="2000034" description="Actual y position of point 12 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 132 -->
+    <!-- 134 -->
     <ScalarVariable name="marker[12].z" valueReference="2000035" description="Actual z position of point 12 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 133 -->
+    <!-- 135 -->
     <ScalarVariable name="marker[13].x" valueReference="2000036" description="Actual x position of point 13 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 134 -->
+    <!-- 136 -->
     <ScalarVariable name="marker[13].y" valueReference="2000037" description="Actual y position of point 13 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 135 -->
+    <!-- 137 -->
     <ScalarVariable name="marker[13].z" valueReference="2000038" description="Actual z position of point 13 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 136 -->
+    <!-- 138 -->
     <ScalarVariable name="marker[14].x" valueReference="2000039" description="Actual x position of point 14 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 137 -->
+    <!-- 139 -->
     <ScalarVariable name="marker[14].y" valueReference="2000040" description="Actual y position of point 14 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 138 -->
+    <!-- 140 -->
     <ScalarVariable name="marker[14].z" valueReference="2000041" description="Actual z position of point 14 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 139 -->
+    <!-- 141 -->
     <ScalarVariable name="marker[15].x" valueReference="2000042" description="Actual x position of point 15 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 140 -->
+    <!-- 142 -->
     <ScalarVariable name="marker[15].y" valueReference="2000043" description="Actual y position of point 15 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 141 -->
+    <!-- 143 -->
     <ScalarVariable name="marker[15].z" valueReference="2000044" description="Actual z position of point 15 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 142 -->
+    <!-- 144 -->
     <ScalarVariable name="marker[16].x" valueReference="2000045" description="Actual x position of point 16 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 143 -->
+    <!-- 145 -->
     <ScalarVariable name="marker[16].y" valueReference="2000046" description="Actual y position of point 16 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 144 -->
+    <!-- 146 -->
     <ScalarVariable name="marker[16].z" valueReference="2000047" description="Actual z position of point 16 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 145 -->
+    <!-- 147 -->
     <ScalarVariable name="tracking_error" valueReference="100" description="RMS over the target points of |marker - target| at the end of the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real unit="m" min="0.0"/>
     </ScalarVariable>
-    <!-- 146 -->
+    <!-- 148 -->
     <ScalarVariable name="qp_status" valueReference="101" description="Status of the last QP: 0 optimal, 1 iteration limit, 2 numerical failure, -1 forward mode or no step yet" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- 147 -->
+    <!-- 149 -->
     <ScalarVariable name="base.position.x" valueReference="5000000" description="Position x of the origin of frame &quot;base&quot; (at rest (0.05000000000000001, 0.0000000000000000004336808689942018, 0.0000000000000000002168404344971009) m; its 16 attached nodes follow the frame rigidly)" causality="input" variability="continuous">
       <Real start="0.05000000000000001" unit="m"/>
     </ScalarVariable>
-    <!-- 148 -->
+    <!-- 150 -->
     <ScalarVariable name="base.position.y" valueReference="5000001" description="Position y of the origin of frame &quot;base&quot; (at rest (0.05000000000000001, 0.0000000000000000004336808689942018, 0.0000000000000000002168404344971009) m; its 16 attached nodes follow the frame rigidly)" causality="input" variability="continuous">
       <Real start="4.336808689942018e-19" unit="m"/>
     </ScalarVariable>
-    <!-- 149 -->
+    <!-- 151 -->
     <ScalarVariable name="base.position.z" valueReference="5000002" description="Position z of the origin of frame &quot;base&quot; (at rest (0.05000000000000001, 0.0000000000000000004336808689942018, 0.0000000000000000002168404344971009) m; its 16 attached nodes follow the frame rigidly)" causality="input" variability="continuous">
       <Real start="2.168404344971009e-19" unit="m"/>
     </ScalarVariable>
-    <!-- 150 -->
+    <!-- 152 -->
     <ScalarVariable name="base.rotation.x" valueReference="5000003" description="Rotation vector x of frame &quot;base&quot; about its origin, world axes (rest 0)" causality="input" variability="continuous">
       <Real start="0.0" unit="rad"/>
     </ScalarVariable>
-    <!-- 151 -->
+    <!-- 153 -->
     <ScalarVariable name="base.rotation.y" valueReference="5000004" description="Rotation vector y of frame &quot;base&quot; about its origin, world axes (rest 0)" causality="input" variability="continuous">
       <Real start="0.0" unit="rad"/>
     </ScalarVariable>
-    <!-- 152 -->
+    <!-- 154 -->
     <ScalarVariable name="base.rotation.z" valueReference="5000005" description="Rotation vector z of frame &quot;base&quot; about its origin, world axes (rest 0)" causality="input" variability="continuous">
       <Real start="0.0" unit="rad"/>
     </ScalarVariable>
-    <!-- 153 -->
+    <!-- 155 -->
     <ScalarVariable name="base.force.x" valueReference="5000006" description="Force x that the tissue exerts on frame &quot;base&quot;, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 154 -->
+    <!-- 156 -->
     <ScalarVariable name="base.force.y" valueReference="5000007" description="Force y that the tissue exerts on frame &quot;base&quot;, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 155 -->
+    <!-- 157 -->
     <ScalarVariable name="base.force.z" valueReference="5000008" description="Force z that the tissue exerts on frame &quot;base&quot;, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 156 -->
+    <!-- 158 -->
     <ScalarVariable name="base.moment.x" valueReference="5000009" description="Moment x of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 157 -->
+    <!-- 159 -->
     <ScalarVariable name="base.moment.y" valueReference="5000010" description="Moment y of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 158 -->
+    <!-- 160 -->
     <ScalarVariable name="base.moment.z" valueReference="5000011" description="Moment z of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="81" dependencies=""/>
-      <Unknown index="82" dependencies=""/>
       <Unknown index="83" dependencies=""/>
       <Unknown index="84" dependencies=""/>
       <Unknown index="85" dependencies=""/>
@@ -731,18 +737,18 @@
       <Unknown index="142" dependencies=""/>
       <Unknown index="143" dependencies=""/>
       <Unknown index="144" dependencies=""/>
-      <Unknown index="145" dependencies="17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64"/>
+      <Unknown index="145" dependencies=""/>
       <Unknown index="146" dependencies=""/>
-      <Unknown index="153" dependencies=""/>
-      <Unknown index="154" dependencies=""/>
+      <Unknown index="147" dependencies="19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66"/>
+      <Unknown index="148" dependencies=""/>
       <Unknown index="155" dependencies=""/>
       <Unknown index="156" dependencies=""/>
       <Unknown index="157" dependencies=""/>
       <Unknown index="158" dependencies=""/>
+      <Unknown index="159" dependencies=""/>
+      <Unknown index="160" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="81" dependencies=""/>
-      <Unknown index="82" dependencies=""/>
       <Unknown index="83" dependencies=""/>
       <Unknown index="84" dependencies=""/>
       <Unknown index="85" dependencies=""/>
@@ -805,14 +811,16 @@
       <Unknown index="142" dependencies=""/>
       <Unknown index="143" dependencies=""/>
       <Unknown index="144" dependencies=""/>
-      <Unknown index="145" dependencies="14 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64"/>
+      <Unknown index="145" dependencies=""/>
       <Unknown index="146" dependencies=""/>
-      <Unknown index="153" dependencies=""/>
-      <Unknown index="154" dependencies=""/>
+      <Unknown index="147" dependencies="14 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66"/>
+      <Unknown index="148" dependencies=""/>
       <Unknown index="155" dependencies=""/>
       <Unknown index="156" dependencies=""/>
       <Unknown index="157" dependencies=""/>
       <Unknown index="158" dependencies=""/>
+      <Unknown index="159" dependencies=""/>
+      <Unknown index="160" dependencies=""/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

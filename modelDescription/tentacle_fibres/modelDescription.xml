@@ -97,2658 +97,2664 @@
       <Integer start="1" min="1"/>
     </ScalarVariable>
     <!-- 17 -->
+    <ScalarVariable name="activation_time" valueReference="17" description="Activation time constant tau_act of the controller (inverse mode): in a step of h an activation rises at most to a + (1 - a)(1 - exp(-h/tau_act)), as first-order activation dynamics would; 0 = no bound" causality="parameter" variability="tunable" initial="exact">
+      <Real start="0.015" unit="s" min="0.0"/>
+    </ScalarVariable>
+    <!-- 18 -->
+    <ScalarVariable name="deactivation_time" valueReference="18" description="Deactivation time constant tau_deact of the controller (inverse mode): in a step of h an activation falls at most to a exp(-h/tau_deact); 0 = no bound" causality="parameter" variability="tunable" initial="exact">
+      <Real start="0.0" unit="s" min="0.0"/>
+    </ScalarVariable>
+    <!-- 19 -->
     <ScalarVariable name="target[1].x" valueReference="1000000" description="Target x position of point 1 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 18 -->
+    <!-- 20 -->
     <ScalarVariable name="target[1].y" valueReference="1000001" description="Target y position of point 1 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 19 -->
+    <!-- 21 -->
     <ScalarVariable name="target[1].z" valueReference="1000002" description="Target z position of point 1 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 20 -->
+    <!-- 22 -->
     <ScalarVariable name="target[2].x" valueReference="1000003" description="Target x position of point 2 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 21 -->
+    <!-- 23 -->
     <ScalarVariable name="target[2].y" valueReference="1000004" description="Target y position of point 2 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 22 -->
+    <!-- 24 -->
     <ScalarVariable name="target[2].z" valueReference="1000005" description="Target z position of point 2 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 23 -->
+    <!-- 25 -->
     <ScalarVariable name="target[3].x" valueReference="1000006" description="Target x position of point 3 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 24 -->
+    <!-- 26 -->
     <ScalarVariable name="target[3].y" valueReference="1000007" description="Target y position of point 3 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 25 -->
+    <!-- 27 -->
     <ScalarVariable name="target[3].z" valueReference="1000008" description="Target z position of point 3 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 26 -->
+    <!-- 28 -->
     <ScalarVariable name="target[4].x" valueReference="1000009" description="Target x position of point 4 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 27 -->
+    <!-- 29 -->
     <ScalarVariable name="target[4].y" valueReference="1000010" description="Target y position of point 4 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 28 -->
+    <!-- 30 -->
     <ScalarVariable name="target[4].z" valueReference="1000011" description="Target z position of point 4 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 29 -->
+    <!-- 31 -->
     <ScalarVariable name="target[5].x" valueReference="1000012" description="Target x position of point 5 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 30 -->
+    <!-- 32 -->
     <ScalarVariable name="target[5].y" valueReference="1000013" description="Target y position of point 5 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 31 -->
+    <!-- 33 -->
     <ScalarVariable name="target[5].z" valueReference="1000014" description="Target z position of point 5 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 32 -->
+    <!-- 34 -->
     <ScalarVariable name="target[6].x" valueReference="1000015" description="Target x position of point 6 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 33 -->
+    <!-- 35 -->
     <ScalarVariable name="target[6].y" valueReference="1000016" description="Target y position of point 6 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 34 -->
+    <!-- 36 -->
     <ScalarVariable name="target[6].z" valueReference="1000017" description="Target z position of point 6 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 35 -->
+    <!-- 37 -->
     <ScalarVariable name="target[7].x" valueReference="1000018" description="Target x position of point 7 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 36 -->
+    <!-- 38 -->
     <ScalarVariable name="target[7].y" valueReference="1000019" description="Target y position of point 7 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 37 -->
+    <!-- 39 -->
     <ScalarVariable name="target[7].z" valueReference="1000020" description="Target z position of point 7 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 38 -->
+    <!-- 40 -->
     <ScalarVariable name="target[8].x" valueReference="1000021" description="Target x position of point 8 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 39 -->
+    <!-- 41 -->
     <ScalarVariable name="target[8].y" valueReference="1000022" description="Target y position of point 8 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 40 -->
+    <!-- 42 -->
     <ScalarVariable name="target[8].z" valueReference="1000023" description="Target z position of point 8 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 41 -->
+    <!-- 43 -->
     <ScalarVariable name="target[9].x" valueReference="1000024" description="Target x position of point 9 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 42 -->
+    <!-- 44 -->
     <ScalarVariable name="target[9].y" valueReference="1000025" description="Target y position of point 9 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 43 -->
+    <!-- 45 -->
     <ScalarVariable name="target[9].z" valueReference="1000026" description="Target z position of point 9 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 44 -->
+    <!-- 46 -->
     <ScalarVariable name="target[10].x" valueReference="1000027" description="Target x position of point 10 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 45 -->
+    <!-- 47 -->
     <ScalarVariable name="target[10].y" valueReference="1000028" description="Target y position of point 10 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 46 -->
+    <!-- 48 -->
     <ScalarVariable name="target[10].z" valueReference="1000029" description="Target z position of point 10 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 47 -->
+    <!-- 49 -->
     <ScalarVariable name="target[11].x" valueReference="1000030" description="Target x position of point 11 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 48 -->
+    <!-- 50 -->
     <ScalarVariable name="target[11].y" valueReference="1000031" description="Target y position of point 11 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 49 -->
+    <!-- 51 -->
     <ScalarVariable name="target[11].z" valueReference="1000032" description="Target z position of point 11 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 50 -->
+    <!-- 52 -->
     <ScalarVariable name="target[12].x" valueReference="1000033" description="Target x position of point 12 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 51 -->
+    <!-- 53 -->
     <ScalarVariable name="target[12].y" valueReference="1000034" description="Target y position of point 12 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 52 -->
+    <!-- 54 -->
     <ScalarVariable name="target[12].z" valueReference="1000035" description="Target z position of point 12 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 53 -->
+    <!-- 55 -->
     <ScalarVariable name="target[13].x" valueReference="1000036" description="Target x position of point 13 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 54 -->
+    <!-- 56 -->
     <ScalarVariable name="target[13].y" valueReference="1000037" description="Target y position of point 13 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 55 -->
+    <!-- 57 -->
     <ScalarVariable name="target[13].z" valueReference="1000038" description="Target z position of point 13 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 56 -->
+    <!-- 58 -->
     <ScalarVariable name="target[14].x" valueReference="1000039" description="Target x position of point 14 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 57 -->
+    <!-- 59 -->
     <ScalarVariable name="target[14].y" valueReference="1000040" description="Target y position of point 14 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 58 -->
+    <!-- 60 -->
     <ScalarVariable name="target[14].z" valueReference="1000041" description="Target z position of point 14 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.006666666666666666" unit="m"/>
     </ScalarVariable>
-    <!-- 59 -->
+    <!-- 61 -->
     <ScalarVariable name="target[15].x" valueReference="1000042" description="Target x position of point 15 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 60 -->
+    <!-- 62 -->
     <ScalarVariable name="target[15].y" valueReference="1000043" description="Target y position of point 15 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 61 -->
+    <!-- 63 -->
     <ScalarVariable name="target[15].z" valueReference="1000044" description="Target z position of point 15 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.006666666666666668" unit="m"/>
     </ScalarVariable>
-    <!-- 62 -->
+    <!-- 64 -->
     <ScalarVariable name="target[16].x" valueReference="1000045" description="Target x position of point 16 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="-0.05" unit="m"/>
     </ScalarVariable>
-    <!-- 63 -->
+    <!-- 65 -->
     <ScalarVariable name="target[16].y" valueReference="1000046" description="Target y position of point 16 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 64 -->
+    <!-- 66 -->
     <ScalarVariable name="target[16].z" valueReference="1000047" description="Target z position of point 16 of target set &quot;tip&quot; at the communication point (start: its rest position)" causality="input" variability="continuous">
       <Real start="0.02" unit="m"/>
     </ScalarVariable>
-    <!-- 65 -->
+    <!-- 67 -->
     <ScalarVariable name="excitation.long_ia[1]" valueReference="3000000" description="Excitation of exciter &quot;long_ia.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 66 -->
+    <!-- 68 -->
     <ScalarVariable name="excitation.long_ia[2]" valueReference="3000001" description="Excitation of exciter &quot;long_ia.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 67 -->
+    <!-- 69 -->
     <ScalarVariable name="excitation.long_im[1]" valueReference="3000002" description="Excitation of exciter &quot;long_im.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 68 -->
+    <!-- 70 -->
     <ScalarVariable name="excitation.long_im[2]" valueReference="3000003" description="Excitation of exciter &quot;long_im.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 69 -->
+    <!-- 71 -->
     <ScalarVariable name="excitation.long_im[3]" valueReference="3000004" description="Excitation of exciter &quot;long_im.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 70 -->
+    <!-- 72 -->
     <ScalarVariable name="excitation.long_ip[1]" valueReference="3000005" description="Excitation of exciter &quot;long_ip.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 71 -->
+    <!-- 73 -->
     <ScalarVariable name="excitation.long_ip[2]" valueReference="3000006" description="Excitation of exciter &quot;long_ip.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 72 -->
+    <!-- 74 -->
     <ScalarVariable name="excitation.long_la[1]" valueReference="3000007" description="Excitation of exciter &quot;long_la.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 73 -->
+    <!-- 75 -->
     <ScalarVariable name="excitation.long_la[2]" valueReference="3000008" description="Excitation of exciter &quot;long_la.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 74 -->
+    <!-- 76 -->
     <ScalarVariable name="excitation.long_lm[1]" valueReference="3000009" description="Excitation of exciter &quot;long_lm.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 75 -->
+    <!-- 77 -->
     <ScalarVariable name="excitation.long_lm[2]" valueReference="3000010" description="Excitation of exciter &quot;long_lm.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 76 -->
+    <!-- 78 -->
     <ScalarVariable name="excitation.long_lm[3]" valueReference="3000011" description="Excitation of exciter &quot;long_lm.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 77 -->
+    <!-- 79 -->
     <ScalarVariable name="excitation.long_lp[1]" valueReference="3000012" description="Excitation of exciter &quot;long_lp.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 78 -->
+    <!-- 80 -->
     <ScalarVariable name="excitation.long_lp[2]" valueReference="3000013" description="Excitation of exciter &quot;long_lp.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 79 -->
+    <!-- 81 -->
     <ScalarVariable name="excitation.long_la[3]" valueReference="3000014" description="Excitation of exciter &quot;long_la.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 80 -->
+    <!-- 82 -->
     <ScalarVariable name="excitation.long_la[4]" valueReference="3000015" description="Excitation of exciter &quot;long_la.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 81 -->
+    <!-- 83 -->
     <ScalarVariable name="excitation.long_lm[4]" valueReference="3000016" description="Excitation of exciter &quot;long_lm.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 82 -->
+    <!-- 84 -->
     <ScalarVariable name="excitation.long_lm[5]" valueReference="3000017" description="Excitation of exciter &quot;long_lm.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 83 -->
+    <!-- 85 -->
     <ScalarVariable name="excitation.long_lm[6]" valueReference="3000018" description="Excitation of exciter &quot;long_lm.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 84 -->
+    <!-- 86 -->
     <ScalarVariable name="excitation.long_lp[3]" valueReference="3000019" description="Excitation of exciter &quot;long_lp.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 85 -->
+    <!-- 87 -->
     <ScalarVariable name="excitation.long_lp[4]" valueReference="3000020" description="Excitation of exciter &quot;long_lp.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 86 -->
+    <!-- 88 -->
     <ScalarVariable name="excitation.long_sa[1]" valueReference="3000021" description="Excitation of exciter &quot;long_sa.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 87 -->
+    <!-- 89 -->
     <ScalarVariable name="excitation.long_sa[2]" valueReference="3000022" description="Excitation of exciter &quot;long_sa.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 88 -->
+    <!-- 90 -->
     <ScalarVariable name="excitation.long_sm[1]" valueReference="3000023" description="Excitation of exciter &quot;long_sm.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 89 -->
+    <!-- 91 -->
     <ScalarVariable name="excitation.long_sm[2]" valueReference="3000024" description="Excitation of exciter &quot;long_sm.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 90 -->
+    <!-- 92 -->
     <ScalarVariable name="excitation.long_sm[3]" valueReference="3000025" description="Excitation of exciter &quot;long_sm.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 91 -->
+    <!-- 93 -->
     <ScalarVariable name="excitation.long_sp[1]" valueReference="3000026" description="Excitation of exciter &quot;long_sp.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 92 -->
+    <!-- 94 -->
     <ScalarVariable name="excitation.long_sp[2]" valueReference="3000027" description="Excitation of exciter &quot;long_sp.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 93 -->
+    <!-- 95 -->
     <ScalarVariable name="excitation.long_ia[3]" valueReference="3000028" description="Excitation of exciter &quot;long_ia.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 94 -->
+    <!-- 96 -->
     <ScalarVariable name="excitation.long_ia[4]" valueReference="3000029" description="Excitation of exciter &quot;long_ia.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 95 -->
+    <!-- 97 -->
     <ScalarVariable name="excitation.long_im[4]" valueReference="3000030" description="Excitation of exciter &quot;long_im.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 96 -->
+    <!-- 98 -->
     <ScalarVariable name="excitation.long_im[5]" valueReference="3000031" description="Excitation of exciter &quot;long_im.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 97 -->
+    <!-- 99 -->
     <ScalarVariable name="excitation.long_im[6]" valueReference="3000032" description="Excitation of exciter &quot;long_im.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 98 -->
+    <!-- 100 -->
     <ScalarVariable name="excitation.long_ip[3]" valueReference="3000033" description="Excitation of exciter &quot;long_ip.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 99 -->
+    <!-- 101 -->
     <ScalarVariable name="excitation.long_ip[4]" valueReference="3000034" description="Excitation of exciter &quot;long_ip.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 100 -->
+    <!-- 102 -->
     <ScalarVariable name="excitation.long_sa[3]" valueReference="3000035" description="Excitation of exciter &quot;long_sa.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 101 -->
+    <!-- 103 -->
     <ScalarVariable name="excitation.long_sa[4]" valueReference="3000036" description="Excitation of exciter &quot;long_sa.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 102 -->
+    <!-- 104 -->
     <ScalarVariable name="excitation.long_sm[4]" valueReference="3000037" description="Excitation of exciter &quot;long_sm.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 103 -->
+    <!-- 105 -->
     <ScalarVariable name="excitation.long_sm[5]" valueReference="3000038" description="Excitation of exciter &quot;long_sm.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 104 -->
+    <!-- 106 -->
     <ScalarVariable name="excitation.long_sm[6]" valueReference="3000039" description="Excitation of exciter &quot;long_sm.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 105 -->
+    <!-- 107 -->
     <ScalarVariable name="excitation.long_sp[3]" valueReference="3000040" description="Excitation of exciter &quot;long_sp.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 106 -->
+    <!-- 108 -->
     <ScalarVariable name="excitation.long_sp[4]" valueReference="3000041" description="Excitation of exciter &quot;long_sp.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 107 -->
+    <!-- 109 -->
     <ScalarVariable name="excitation.long_ia[5]" valueReference="3000042" description="Excitation of exciter &quot;long_ia.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 108 -->
+    <!-- 110 -->
     <ScalarVariable name="excitation.long_ia[6]" valueReference="3000043" description="Excitation of exciter &quot;long_ia.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 109 -->
+    <!-- 111 -->
     <ScalarVariable name="excitation.long_im[7]" valueReference="3000044" description="Excitation of exciter &quot;long_im.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 110 -->
+    <!-- 112 -->
     <ScalarVariable name="excitation.long_im[8]" valueReference="3000045" description="Excitation of exciter &quot;long_im.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 111 -->
+    <!-- 113 -->
     <ScalarVariable name="excitation.long_im[9]" valueReference="3000046" description="Excitation of exciter &quot;long_im.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 112 -->
+    <!-- 114 -->
     <ScalarVariable name="excitation.long_ip[5]" valueReference="3000047" description="Excitation of exciter &quot;long_ip.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 113 -->
+    <!-- 115 -->
     <ScalarVariable name="excitation.long_ip[6]" valueReference="3000048" description="Excitation of exciter &quot;long_ip.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 114 -->
+    <!-- 116 -->
     <ScalarVariable name="excitation.long_sa[5]" valueReference="3000049" description="Excitation of exciter &quot;long_sa.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 115 -->
+    <!-- 117 -->
     <ScalarVariable name="excitation.long_sa[6]" valueReference="3000050" description="Excitation of exciter &quot;long_sa.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 116 -->
+    <!-- 118 -->
     <ScalarVariable name="excitation.long_sm[7]" valueReference="3000051" description="Excitation of exciter &quot;long_sm.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 117 -->
+    <!-- 119 -->
     <ScalarVariable name="excitation.long_sm[8]" valueReference="3000052" description="Excitation of exciter &quot;long_sm.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 118 -->
+    <!-- 120 -->
     <ScalarVariable name="excitation.long_sm[9]" valueReference="3000053" description="Excitation of exciter &quot;long_sm.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 119 -->
+    <!-- 121 -->
     <ScalarVariable name="excitation.long_sp[5]" valueReference="3000054" description="Excitation of exciter &quot;long_sp.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 120 -->
+    <!-- 122 -->
     <ScalarVariable name="excitation.long_sp[6]" valueReference="3000055" description="Excitation of exciter &quot;long_sp.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 121 -->
+    <!-- 123 -->
     <ScalarVariable name="excitation.long_ia[7]" valueReference="3000056" description="Excitation of exciter &quot;long_ia.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 122 -->
+    <!-- 124 -->
     <ScalarVariable name="excitation.long_ia[8]" valueReference="3000057" description="Excitation of exciter &quot;long_ia.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 123 -->
+    <!-- 125 -->
     <ScalarVariable name="excitation.long_im[10]" valueReference="3000058" description="Excitation of exciter &quot;long_im.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 124 -->
+    <!-- 126 -->
     <ScalarVariable name="excitation.long_im[11]" valueReference="3000059" description="Excitation of exciter &quot;long_im.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 125 -->
+    <!-- 127 -->
     <ScalarVariable name="excitation.long_im[12]" valueReference="3000060" description="Excitation of exciter &quot;long_im.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 126 -->
+    <!-- 128 -->
     <ScalarVariable name="excitation.long_ip[7]" valueReference="3000061" description="Excitation of exciter &quot;long_ip.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 127 -->
+    <!-- 129 -->
     <ScalarVariable name="excitation.long_ip[8]" valueReference="3000062" description="Excitation of exciter &quot;long_ip.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 128 -->
+    <!-- 130 -->
     <ScalarVariable name="excitation.long_ra[1]" valueReference="3000063" description="Excitation of exciter &quot;long_ra.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 129 -->
+    <!-- 131 -->
     <ScalarVariable name="excitation.long_ra[2]" valueReference="3000064" description="Excitation of exciter &quot;long_ra.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 130 -->
+    <!-- 132 -->
     <ScalarVariable name="excitation.long_rm[1]" valueReference="3000065" description="Excitation of exciter &quot;long_rm.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 131 -->
+    <!-- 133 -->
     <ScalarVariable name="excitation.long_rm[2]" valueReference="3000066" description="Excitation of exciter &quot;long_rm.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 132 -->
+    <!-- 134 -->
     <ScalarVariable name="excitation.long_rm[3]" valueReference="3000067" description="Excitation of exciter &quot;long_rm.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 133 -->
+    <!-- 135 -->
     <ScalarVariable name="excitation.long_rp[1]" valueReference="3000068" description="Excitation of exciter &quot;long_rp.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 134 -->
+    <!-- 136 -->
     <ScalarVariable name="excitation.long_rp[2]" valueReference="3000069" description="Excitation of exciter &quot;long_rp.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 135 -->
+    <!-- 137 -->
     <ScalarVariable name="excitation.long_ra[3]" valueReference="3000070" description="Excitation of exciter &quot;long_ra.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 136 -->
+    <!-- 138 -->
     <ScalarVariable name="excitation.long_ra[4]" valueReference="3000071" description="Excitation of exciter &quot;long_ra.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 137 -->
+    <!-- 139 -->
     <ScalarVariable name="excitation.long_rm[4]" valueReference="3000072" description="Excitation of exciter &quot;long_rm.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 138 -->
+    <!-- 140 -->
     <ScalarVariable name="excitation.long_rm[5]" valueReference="3000073" description="Excitation of exciter &quot;long_rm.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 139 -->
+    <!-- 141 -->
     <ScalarVariable name="excitation.long_rm[6]" valueReference="3000074" description="Excitation of exciter &quot;long_rm.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 140 -->
+    <!-- 142 -->
     <ScalarVariable name="excitation.long_rp[3]" valueReference="3000075" description="Excitation of exciter &quot;long_rp.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 141 -->
+    <!-- 143 -->
     <ScalarVariable name="excitation.long_rp[4]" valueReference="3000076" description="Excitation of exciter &quot;long_rp.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 142 -->
+    <!-- 144 -->
     <ScalarVariable name="excitation.long_sa[7]" valueReference="3000077" description="Excitation of exciter &quot;long_sa.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 143 -->
+    <!-- 145 -->
     <ScalarVariable name="excitation.long_sa[8]" valueReference="3000078" description="Excitation of exciter &quot;long_sa.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 144 -->
+    <!-- 146 -->
     <ScalarVariable name="excitation.long_sm[10]" valueReference="3000079" description="Excitation of exciter &quot;long_sm.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 145 -->
+    <!-- 147 -->
     <ScalarVariable name="excitation.long_sm[11]" valueReference="3000080" description="Excitation of exciter &quot;long_sm.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 146 -->
+    <!-- 148 -->
     <ScalarVariable name="excitation.long_sm[12]" valueReference="3000081" description="Excitation of exciter &quot;long_sm.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 147 -->
+    <!-- 149 -->
     <ScalarVariable name="excitation.long_sp[7]" valueReference="3000082" description="Excitation of exciter &quot;long_sp.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 148 -->
+    <!-- 150 -->
     <ScalarVariable name="excitation.long_sp[8]" valueReference="3000083" description="Excitation of exciter &quot;long_sp.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 149 -->
+    <!-- 151 -->
     <ScalarVariable name="excitation.horz_a[1]" valueReference="3000084" description="Excitation of exciter &quot;horz_a.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 150 -->
+    <!-- 152 -->
     <ScalarVariable name="excitation.horz_a[2]" valueReference="3000085" description="Excitation of exciter &quot;horz_a.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 151 -->
+    <!-- 153 -->
     <ScalarVariable name="excitation.horz_a[3]" valueReference="3000086" description="Excitation of exciter &quot;horz_a.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 152 -->
+    <!-- 154 -->
     <ScalarVariable name="excitation.horz_a[4]" valueReference="3000087" description="Excitation of exciter &quot;horz_a.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 153 -->
+    <!-- 155 -->
     <ScalarVariable name="excitation.horz_a[5]" valueReference="3000088" description="Excitation of exciter &quot;horz_a.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 154 -->
+    <!-- 156 -->
     <ScalarVariable name="excitation.horz_a[6]" valueReference="3000089" description="Excitation of exciter &quot;horz_a.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 155 -->
+    <!-- 157 -->
     <ScalarVariable name="excitation.horz_a[7]" valueReference="3000090" description="Excitation of exciter &quot;horz_a.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 156 -->
+    <!-- 158 -->
     <ScalarVariable name="excitation.horz_a[8]" valueReference="3000091" description="Excitation of exciter &quot;horz_a.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 157 -->
+    <!-- 159 -->
     <ScalarVariable name="excitation.horz_a[9]" valueReference="3000092" description="Excitation of exciter &quot;horz_a.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 158 -->
+    <!-- 160 -->
     <ScalarVariable name="excitation.horz_a[10]" valueReference="3000093" description="Excitation of exciter &quot;horz_a.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 159 -->
+    <!-- 161 -->
     <ScalarVariable name="excitation.horz_a[11]" valueReference="3000094" description="Excitation of exciter &quot;horz_a.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 160 -->
+    <!-- 162 -->
     <ScalarVariable name="excitation.horz_a[12]" valueReference="3000095" description="Excitation of exciter &quot;horz_a.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 161 -->
+    <!-- 163 -->
     <ScalarVariable name="excitation.vert_a[1]" valueReference="3000096" description="Excitation of exciter &quot;vert_a.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 162 -->
+    <!-- 164 -->
     <ScalarVariable name="excitation.vert_a[2]" valueReference="3000097" description="Excitation of exciter &quot;vert_a.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 163 -->
+    <!-- 165 -->
     <ScalarVariable name="excitation.vert_a[3]" valueReference="3000098" description="Excitation of exciter &quot;vert_a.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 164 -->
+    <!-- 166 -->
     <ScalarVariable name="excitation.vert_a[4]" valueReference="3000099" description="Excitation of exciter &quot;vert_a.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 165 -->
+    <!-- 167 -->
     <ScalarVariable name="excitation.vert_a[5]" valueReference="3000100" description="Excitation of exciter &quot;vert_a.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 166 -->
+    <!-- 168 -->
     <ScalarVariable name="excitation.vert_a[6]" valueReference="3000101" description="Excitation of exciter &quot;vert_a.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 167 -->
+    <!-- 169 -->
     <ScalarVariable name="excitation.vert_a[7]" valueReference="3000102" description="Excitation of exciter &quot;vert_a.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 168 -->
+    <!-- 170 -->
     <ScalarVariable name="excitation.vert_a[8]" valueReference="3000103" description="Excitation of exciter &quot;vert_a.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 169 -->
+    <!-- 171 -->
     <ScalarVariable name="excitation.vert_a[9]" valueReference="3000104" description="Excitation of exciter &quot;vert_a.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 170 -->
+    <!-- 172 -->
     <ScalarVariable name="excitation.vert_a[10]" valueReference="3000105" description="Excitation of exciter &quot;vert_a.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 171 -->
+    <!-- 173 -->
     <ScalarVariable name="excitation.vert_a[11]" valueReference="3000106" description="Excitation of exciter &quot;vert_a.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 172 -->
+    <!-- 174 -->
     <ScalarVariable name="excitation.vert_a[12]" valueReference="3000107" description="Excitation of exciter &quot;vert_a.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 173 -->
+    <!-- 175 -->
     <ScalarVariable name="excitation.horz_a[13]" valueReference="3000108" description="Excitation of exciter &quot;horz_a.12&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 174 -->
+    <!-- 176 -->
     <ScalarVariable name="excitation.horz_a[14]" valueReference="3000109" description="Excitation of exciter &quot;horz_a.13&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 175 -->
+    <!-- 177 -->
     <ScalarVariable name="excitation.horz_a[15]" valueReference="3000110" description="Excitation of exciter &quot;horz_a.14&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 176 -->
+    <!-- 178 -->
     <ScalarVariable name="excitation.horz_a[16]" valueReference="3000111" description="Excitation of exciter &quot;horz_a.15&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 177 -->
+    <!-- 179 -->
     <ScalarVariable name="excitation.horz_a[17]" valueReference="3000112" description="Excitation of exciter &quot;horz_a.16&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 178 -->
+    <!-- 180 -->
     <ScalarVariable name="excitation.horz_a[18]" valueReference="3000113" description="Excitation of exciter &quot;horz_a.17&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 179 -->
+    <!-- 181 -->
     <ScalarVariable name="excitation.horz_a[19]" valueReference="3000114" description="Excitation of exciter &quot;horz_a.18&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 180 -->
+    <!-- 182 -->
     <ScalarVariable name="excitation.horz_a[20]" valueReference="3000115" description="Excitation of exciter &quot;horz_a.19&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 181 -->
+    <!-- 183 -->
     <ScalarVariable name="excitation.horz_a[21]" valueReference="3000116" description="Excitation of exciter &quot;horz_a.20&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 182 -->
+    <!-- 184 -->
     <ScalarVariable name="excitation.horz_a[22]" valueReference="3000117" description="Excitation of exciter &quot;horz_a.21&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 183 -->
+    <!-- 185 -->
     <ScalarVariable name="excitation.horz_a[23]" valueReference="3000118" description="Excitation of exciter &quot;horz_a.22&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 184 -->
+    <!-- 186 -->
     <ScalarVariable name="excitation.horz_a[24]" valueReference="3000119" description="Excitation of exciter &quot;horz_a.23&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 185 -->
+    <!-- 187 -->
     <ScalarVariable name="excitation.vert_a[13]" valueReference="3000120" description="Excitation of exciter &quot;vert_a.12&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 186 -->
+    <!-- 188 -->
     <ScalarVariable name="excitation.vert_a[14]" valueReference="3000121" description="Excitation of exciter &quot;vert_a.13&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 187 -->
+    <!-- 189 -->
     <ScalarVariable name="excitation.vert_a[15]" valueReference="3000122" description="Excitation of exciter &quot;vert_a.14&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 188 -->
+    <!-- 190 -->
     <ScalarVariable name="excitation.vert_a[16]" valueReference="3000123" description="Excitation of exciter &quot;vert_a.15&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 189 -->
+    <!-- 191 -->
     <ScalarVariable name="excitation.vert_a[17]" valueReference="3000124" description="Excitation of exciter &quot;vert_a.16&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 190 -->
+    <!-- 192 -->
     <ScalarVariable name="excitation.vert_a[18]" valueReference="3000125" description="Excitation of exciter &quot;vert_a.17&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 191 -->
+    <!-- 193 -->
     <ScalarVariable name="excitation.vert_a[19]" valueReference="3000126" description="Excitation of exciter &quot;vert_a.18&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 192 -->
+    <!-- 194 -->
     <ScalarVariable name="excitation.vert_a[20]" valueReference="3000127" description="Excitation of exciter &quot;vert_a.19&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 193 -->
+    <!-- 195 -->
     <ScalarVariable name="excitation.vert_a[21]" valueReference="3000128" description="Excitation of exciter &quot;vert_a.20&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 194 -->
+    <!-- 196 -->
     <ScalarVariable name="excitation.vert_a[22]" valueReference="3000129" description="Excitation of exciter &quot;vert_a.21&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 195 -->
+    <!-- 197 -->
     <ScalarVariable name="excitation.vert_a[23]" valueReference="3000130" description="Excitation of exciter &quot;vert_a.22&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 196 -->
+    <!-- 198 -->
     <ScalarVariable name="excitation.vert_a[24]" valueReference="3000131" description="Excitation of exciter &quot;vert_a.23&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 197 -->
+    <!-- 199 -->
     <ScalarVariable name="excitation.horz_a[25]" valueReference="3000132" description="Excitation of exciter &quot;horz_a.24&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 198 -->
+    <!-- 200 -->
     <ScalarVariable name="excitation.horz_a[26]" valueReference="3000133" description="Excitation of exciter &quot;horz_a.25&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 199 -->
+    <!-- 201 -->
     <ScalarVariable name="excitation.horz_a[27]" valueReference="3000134" description="Excitation of exciter &quot;horz_a.26&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 200 -->
+    <!-- 202 -->
     <ScalarVariable name="excitation.horz_a[28]" valueReference="3000135" description="Excitation of exciter &quot;horz_a.27&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 201 -->
+    <!-- 203 -->
     <ScalarVariable name="excitation.horz_a[29]" valueReference="3000136" description="Excitation of exciter &quot;horz_a.28&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 202 -->
+    <!-- 204 -->
     <ScalarVariable name="excitation.horz_a[30]" valueReference="3000137" description="Excitation of exciter &quot;horz_a.29&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 203 -->
+    <!-- 205 -->
     <ScalarVariable name="excitation.horz_a[31]" valueReference="3000138" description="Excitation of exciter &quot;horz_a.30&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 204 -->
+    <!-- 206 -->
     <ScalarVariable name="excitation.horz_a[32]" valueReference="3000139" description="Excitation of exciter &quot;horz_a.31&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 205 -->
+    <!-- 207 -->
     <ScalarVariable name="excitation.horz_a[33]" valueReference="3000140" description="Excitation of exciter &quot;horz_a.32&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 206 -->
+    <!-- 208 -->
     <ScalarVariable name="excitation.horz_a[34]" valueReference="3000141" description="Excitation of exciter &quot;horz_a.33&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 207 -->
+    <!-- 209 -->
     <ScalarVariable name="excitation.horz_a[35]" valueReference="3000142" description="Excitation of exciter &quot;horz_a.34&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 208 -->
+    <!-- 210 -->
     <ScalarVariable name="excitation.horz_a[36]" valueReference="3000143" description="Excitation of exciter &quot;horz_a.35&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 209 -->
+    <!-- 211 -->
     <ScalarVariable name="excitation.vert_a[25]" valueReference="3000144" description="Excitation of exciter &quot;vert_a.24&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 210 -->
+    <!-- 212 -->
     <ScalarVariable name="excitation.vert_a[26]" valueReference="3000145" description="Excitation of exciter &quot;vert_a.25&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 211 -->
+    <!-- 213 -->
     <ScalarVariable name="excitation.vert_a[27]" valueReference="3000146" description="Excitation of exciter &quot;vert_a.26&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 212 -->
+    <!-- 214 -->
     <ScalarVariable name="excitation.vert_a[28]" valueReference="3000147" description="Excitation of exciter &quot;vert_a.27&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 213 -->
+    <!-- 215 -->
     <ScalarVariable name="excitation.vert_a[29]" valueReference="3000148" description="Excitation of exciter &quot;vert_a.28&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 214 -->
+    <!-- 216 -->
     <ScalarVariable name="excitation.vert_a[30]" valueReference="3000149" description="Excitation of exciter &quot;vert_a.29&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 215 -->
+    <!-- 217 -->
     <ScalarVariable name="excitation.vert_a[31]" valueReference="3000150" description="Excitation of exciter &quot;vert_a.30&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 216 -->
+    <!-- 218 -->
     <ScalarVariable name="excitation.vert_a[32]" valueReference="3000151" description="Excitation of exciter &quot;vert_a.31&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 217 -->
+    <!-- 219 -->
     <ScalarVariable name="excitation.vert_a[33]" valueReference="3000152" description="Excitation of exciter &quot;vert_a.32&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 218 -->
+    <!-- 220 -->
     <ScalarVariable name="excitation.vert_a[34]" valueReference="3000153" description="Excitation of exciter &quot;vert_a.33&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 219 -->
+    <!-- 221 -->
     <ScalarVariable name="excitation.vert_a[35]" valueReference="3000154" description="Excitation of exciter &quot;vert_a.34&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 220 -->
+    <!-- 222 -->
     <ScalarVariable name="excitation.vert_a[36]" valueReference="3000155" description="Excitation of exciter &quot;vert_a.35&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 221 -->
+    <!-- 223 -->
     <ScalarVariable name="excitation.horz_a[37]" valueReference="3000156" description="Excitation of exciter &quot;horz_a.36&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 222 -->
+    <!-- 224 -->
     <ScalarVariable name="excitation.horz_a[38]" valueReference="3000157" description="Excitation of exciter &quot;horz_a.37&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 223 -->
+    <!-- 225 -->
     <ScalarVariable name="excitation.horz_a[39]" valueReference="3000158" description="Excitation of exciter &quot;horz_a.38&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 224 -->
+    <!-- 226 -->
     <ScalarVariable name="excitation.horz_a[40]" valueReference="3000159" description="Excitation of exciter &quot;horz_a.39&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 225 -->
+    <!-- 227 -->
     <ScalarVariable name="excitation.horz_a[41]" valueReference="3000160" description="Excitation of exciter &quot;horz_a.40&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 226 -->
+    <!-- 228 -->
     <ScalarVariable name="excitation.horz_a[42]" valueReference="3000161" description="Excitation of exciter &quot;horz_a.41&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 227 -->
+    <!-- 229 -->
     <ScalarVariable name="excitation.horz_a[43]" valueReference="3000162" description="Excitation of exciter &quot;horz_a.42&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 228 -->
+    <!-- 230 -->
     <ScalarVariable name="excitation.horz_a[44]" valueReference="3000163" description="Excitation of exciter &quot;horz_a.43&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 229 -->
+    <!-- 231 -->
     <ScalarVariable name="excitation.horz_a[45]" valueReference="3000164" description="Excitation of exciter &quot;horz_a.44&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 230 -->
+    <!-- 232 -->
     <ScalarVariable name="excitation.horz_a[46]" valueReference="3000165" description="Excitation of exciter &quot;horz_a.45&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 231 -->
+    <!-- 233 -->
     <ScalarVariable name="excitation.horz_a[47]" valueReference="3000166" description="Excitation of exciter &quot;horz_a.46&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 232 -->
+    <!-- 234 -->
     <ScalarVariable name="excitation.horz_a[48]" valueReference="3000167" description="Excitation of exciter &quot;horz_a.47&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 233 -->
+    <!-- 235 -->
     <ScalarVariable name="excitation.vert_a[37]" valueReference="3000168" description="Excitation of exciter &quot;vert_a.36&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 234 -->
+    <!-- 236 -->
     <ScalarVariable name="excitation.vert_a[38]" valueReference="3000169" description="Excitation of exciter &quot;vert_a.37&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 235 -->
+    <!-- 237 -->
     <ScalarVariable name="excitation.vert_a[39]" valueReference="3000170" description="Excitation of exciter &quot;vert_a.38&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 236 -->
+    <!-- 238 -->
     <ScalarVariable name="excitation.vert_a[40]" valueReference="3000171" description="Excitation of exciter &quot;vert_a.39&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 237 -->
+    <!-- 239 -->
     <ScalarVariable name="excitation.vert_a[41]" valueReference="3000172" description="Excitation of exciter &quot;vert_a.40&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 238 -->
+    <!-- 240 -->
     <ScalarVariable name="excitation.vert_a[42]" valueReference="3000173" description="Excitation of exciter &quot;vert_a.41&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 239 -->
+    <!-- 241 -->
     <ScalarVariable name="excitation.vert_a[43]" valueReference="3000174" description="Excitation of exciter &quot;vert_a.42&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 240 -->
+    <!-- 242 -->
     <ScalarVariable name="excitation.vert_a[44]" valueReference="3000175" description="Excitation of exciter &quot;vert_a.43&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 241 -->
+    <!-- 243 -->
     <ScalarVariable name="excitation.vert_a[45]" valueReference="3000176" description="Excitation of exciter &quot;vert_a.44&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 242 -->
+    <!-- 244 -->
     <ScalarVariable name="excitation.vert_a[46]" valueReference="3000177" description="Excitation of exciter &quot;vert_a.45&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 243 -->
+    <!-- 245 -->
     <ScalarVariable name="excitation.vert_a[47]" valueReference="3000178" description="Excitation of exciter &quot;vert_a.46&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 244 -->
+    <!-- 246 -->
     <ScalarVariable name="excitation.vert_a[48]" valueReference="3000179" description="Excitation of exciter &quot;vert_a.47&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 245 -->
+    <!-- 247 -->
     <ScalarVariable name="excitation.horz_p[1]" valueReference="3000180" description="Excitation of exciter &quot;horz_p.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 246 -->
+    <!-- 248 -->
     <ScalarVariable name="excitation.horz_p[2]" valueReference="3000181" description="Excitation of exciter &quot;horz_p.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 247 -->
+    <!-- 249 -->
     <ScalarVariable name="excitation.horz_p[3]" valueReference="3000182" description="Excitation of exciter &quot;horz_p.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 248 -->
+    <!-- 250 -->
     <ScalarVariable name="excitation.horz_p[4]" valueReference="3000183" description="Excitation of exciter &quot;horz_p.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 249 -->
+    <!-- 251 -->
     <ScalarVariable name="excitation.horz_p[5]" valueReference="3000184" description="Excitation of exciter &quot;horz_p.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 250 -->
+    <!-- 252 -->
     <ScalarVariable name="excitation.horz_p[6]" valueReference="3000185" description="Excitation of exciter &quot;horz_p.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 251 -->
+    <!-- 253 -->
     <ScalarVariable name="excitation.horz_p[7]" valueReference="3000186" description="Excitation of exciter &quot;horz_p.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 252 -->
+    <!-- 254 -->
     <ScalarVariable name="excitation.horz_p[8]" valueReference="3000187" description="Excitation of exciter &quot;horz_p.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 253 -->
+    <!-- 255 -->
     <ScalarVariable name="excitation.horz_p[9]" valueReference="3000188" description="Excitation of exciter &quot;horz_p.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 254 -->
+    <!-- 256 -->
     <ScalarVariable name="excitation.horz_p[10]" valueReference="3000189" description="Excitation of exciter &quot;horz_p.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 255 -->
+    <!-- 257 -->
     <ScalarVariable name="excitation.horz_p[11]" valueReference="3000190" description="Excitation of exciter &quot;horz_p.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 256 -->
+    <!-- 258 -->
     <ScalarVariable name="excitation.horz_p[12]" valueReference="3000191" description="Excitation of exciter &quot;horz_p.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 257 -->
+    <!-- 259 -->
     <ScalarVariable name="excitation.vert_p[1]" valueReference="3000192" description="Excitation of exciter &quot;vert_p.0&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 258 -->
+    <!-- 260 -->
     <ScalarVariable name="excitation.vert_p[2]" valueReference="3000193" description="Excitation of exciter &quot;vert_p.1&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 259 -->
+    <!-- 261 -->
     <ScalarVariable name="excitation.vert_p[3]" valueReference="3000194" description="Excitation of exciter &quot;vert_p.2&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 260 -->
+    <!-- 262 -->
     <ScalarVariable name="excitation.vert_p[4]" valueReference="3000195" description="Excitation of exciter &quot;vert_p.3&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 261 -->
+    <!-- 263 -->
     <ScalarVariable name="excitation.vert_p[5]" valueReference="3000196" description="Excitation of exciter &quot;vert_p.4&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 262 -->
+    <!-- 264 -->
     <ScalarVariable name="excitation.vert_p[6]" valueReference="3000197" description="Excitation of exciter &quot;vert_p.5&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 263 -->
+    <!-- 265 -->
     <ScalarVariable name="excitation.vert_p[7]" valueReference="3000198" description="Excitation of exciter &quot;vert_p.6&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 264 -->
+    <!-- 266 -->
     <ScalarVariable name="excitation.vert_p[8]" valueReference="3000199" description="Excitation of exciter &quot;vert_p.7&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 265 -->
+    <!-- 267 -->
     <ScalarVariable name="excitation.vert_p[9]" valueReference="3000200" description="Excitation of exciter &quot;vert_p.8&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 266 -->
+    <!-- 268 -->
     <ScalarVariable name="excitation.vert_p[10]" valueReference="3000201" description="Excitation of exciter &quot;vert_p.9&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 267 -->
+    <!-- 269 -->
     <ScalarVariable name="excitation.vert_p[11]" valueReference="3000202" description="Excitation of exciter &quot;vert_p.10&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 268 -->
+    <!-- 270 -->
     <ScalarVariable name="excitation.vert_p[12]" valueReference="3000203" description="Excitation of exciter &quot;vert_p.11&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 269 -->
+    <!-- 271 -->
     <ScalarVariable name="excitation.horz_p[13]" valueReference="3000204" description="Excitation of exciter &quot;horz_p.12&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 270 -->
+    <!-- 272 -->
     <ScalarVariable name="excitation.horz_p[14]" valueReference="3000205" description="Excitation of exciter &quot;horz_p.13&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 271 -->
+    <!-- 273 -->
     <ScalarVariable name="excitation.horz_p[15]" valueReference="3000206" description="Excitation of exciter &quot;horz_p.14&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 272 -->
+    <!-- 274 -->
     <ScalarVariable name="excitation.horz_p[16]" valueReference="3000207" description="Excitation of exciter &quot;horz_p.15&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 273 -->
+    <!-- 275 -->
     <ScalarVariable name="excitation.horz_p[17]" valueReference="3000208" description="Excitation of exciter &quot;horz_p.16&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 274 -->
+    <!-- 276 -->
     <ScalarVariable name="excitation.horz_p[18]" valueReference="3000209" description="Excitation of exciter &quot;horz_p.17&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 275 -->
+    <!-- 277 -->
     <ScalarVariable name="excitation.horz_p[19]" valueReference="3000210" description="Excitation of exciter &quot;horz_p.18&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 276 -->
+    <!-- 278 -->
     <ScalarVariable name="excitation.horz_p[20]" valueReference="3000211" description="Excitation of exciter &quot;horz_p.19&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 277 -->
+    <!-- 279 -->
     <ScalarVariable name="excitation.horz_p[21]" valueReference="3000212" description="Excitation of exciter &quot;horz_p.20&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 278 -->
+    <!-- 280 -->
     <ScalarVariable name="excitation.horz_p[22]" valueReference="3000213" description="Excitation of exciter &quot;horz_p.21&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 279 -->
+    <!-- 281 -->
     <ScalarVariable name="excitation.horz_p[23]" valueReference="3000214" description="Excitation of exciter &quot;horz_p.22&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 280 -->
+    <!-- 282 -->
     <ScalarVariable name="excitation.horz_p[24]" valueReference="3000215" description="Excitation of exciter &quot;horz_p.23&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 281 -->
+    <!-- 283 -->
     <ScalarVariable name="excitation.vert_p[13]" valueReference="3000216" description="Excitation of exciter &quot;vert_p.12&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 282 -->
+    <!-- 284 -->
     <ScalarVariable name="excitation.vert_p[14]" valueReference="3000217" description="Excitation of exciter &quot;vert_p.13&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 283 -->
+    <!-- 285 -->
     <ScalarVariable name="excitation.vert_p[15]" valueReference="3000218" description="Excitation of exciter &quot;vert_p.14&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 284 -->
+    <!-- 286 -->
     <ScalarVariable name="excitation.vert_p[16]" valueReference="3000219" description="Excitation of exciter &quot;vert_p.15&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 285 -->
+    <!-- 287 -->
     <ScalarVariable name="excitation.vert_p[17]" valueReference="3000220" description="Excitation of exciter &quot;vert_p.16&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 286 -->
+    <!-- 288 -->
     <ScalarVariable name="excitation.vert_p[18]" valueReference="3000221" description="Excitation of exciter &quot;vert_p.17&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 287 -->
+    <!-- 289 -->
     <ScalarVariable name="excitation.vert_p[19]" valueReference="3000222" description="Excitation of exciter &quot;vert_p.18&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 288 -->
+    <!-- 290 -->
     <ScalarVariable name="excitation.vert_p[20]" valueReference="3000223" description="Excitation of exciter &quot;vert_p.19&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 289 -->
+    <!-- 291 -->
     <ScalarVariable name="excitation.vert_p[21]" valueReference="3000224" description="Excitation of exciter &quot;vert_p.20&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 290 -->
+    <!-- 292 -->
     <ScalarVariable name="excitation.vert_p[22]" valueReference="3000225" description="Excitation of exciter &quot;vert_p.21&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 291 -->
+    <!-- 293 -->
     <ScalarVariable name="excitation.vert_p[23]" valueReference="3000226" description="Excitation of exciter &quot;vert_p.22&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 292 -->
+    <!-- 294 -->
     <ScalarVariable name="excitation.vert_p[24]" valueReference="3000227" description="Excitation of exciter &quot;vert_p.23&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 293 -->
+    <!-- 295 -->
     <ScalarVariable name="excitation.horz_p[25]" valueReference="3000228" description="Excitation of exciter &quot;horz_p.24&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 294 -->
+    <!-- 296 -->
     <ScalarVariable name="excitation.horz_p[26]" valueReference="3000229" description="Excitation of exciter &quot;horz_p.25&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 295 -->
+    <!-- 297 -->
     <ScalarVariable name="excitation.horz_p[27]" valueReference="3000230" description="Excitation of exciter &quot;horz_p.26&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 296 -->
+    <!-- 298 -->
     <ScalarVariable name="excitation.horz_p[28]" valueReference="3000231" description="Excitation of exciter &quot;horz_p.27&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 297 -->
+    <!-- 299 -->
     <ScalarVariable name="excitation.horz_p[29]" valueReference="3000232" description="Excitation of exciter &quot;horz_p.28&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 298 -->
+    <!-- 300 -->
     <ScalarVariable name="excitation.horz_p[30]" valueReference="3000233" description="Excitation of exciter &quot;horz_p.29&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 299 -->
+    <!-- 301 -->
     <ScalarVariable name="excitation.horz_p[31]" valueReference="3000234" description="Excitation of exciter &quot;horz_p.30&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 300 -->
+    <!-- 302 -->
     <ScalarVariable name="excitation.horz_p[32]" valueReference="3000235" description="Excitation of exciter &quot;horz_p.31&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 301 -->
+    <!-- 303 -->
     <ScalarVariable name="excitation.horz_p[33]" valueReference="3000236" description="Excitation of exciter &quot;horz_p.32&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 302 -->
+    <!-- 304 -->
     <ScalarVariable name="excitation.horz_p[34]" valueReference="3000237" description="Excitation of exciter &quot;horz_p.33&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 303 -->
+    <!-- 305 -->
     <ScalarVariable name="excitation.horz_p[35]" valueReference="3000238" description="Excitation of exciter &quot;horz_p.34&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 304 -->
+    <!-- 306 -->
     <ScalarVariable name="excitation.horz_p[36]" valueReference="3000239" description="Excitation of exciter &quot;horz_p.35&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 305 -->
+    <!-- 307 -->
     <ScalarVariable name="excitation.vert_p[25]" valueReference="3000240" description="Excitation of exciter &quot;vert_p.24&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 306 -->
+    <!-- 308 -->
     <ScalarVariable name="excitation.vert_p[26]" valueReference="3000241" description="Excitation of exciter &quot;vert_p.25&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 307 -->
+    <!-- 309 -->
     <ScalarVariable name="excitation.vert_p[27]" valueReference="3000242" description="Excitation of exciter &quot;vert_p.26&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 308 -->
+    <!-- 310 -->
     <ScalarVariable name="excitation.vert_p[28]" valueReference="3000243" description="Excitation of exciter &quot;vert_p.27&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 309 -->
+    <!-- 311 -->
     <ScalarVariable name="excitation.vert_p[29]" valueReference="3000244" description="Excitation of exciter &quot;vert_p.28&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 310 -->
+    <!-- 312 -->
     <ScalarVariable name="excitation.vert_p[30]" valueReference="3000245" description="Excitation of exciter &quot;vert_p.29&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 311 -->
+    <!-- 313 -->
     <ScalarVariable name="excitation.vert_p[31]" valueReference="3000246" description="Excitation of exciter &quot;vert_p.30&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 312 -->
+    <!-- 314 -->
     <ScalarVariable name="excitation.vert_p[32]" valueReference="3000247" description="Excitation of exciter &quot;vert_p.31&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 313 -->
+    <!-- 315 -->
     <ScalarVariable name="excitation.vert_p[33]" valueReference="3000248" description="Excitation of exciter &quot;vert_p.32&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 314 -->
+    <!-- 316 -->
     <ScalarVariable name="excitation.vert_p[34]" valueReference="3000249" description="Excitation of exciter &quot;vert_p.33&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 315 -->
+    <!-- 317 -->
     <ScalarVariable name="excitation.vert_p[35]" valueReference="3000250" description="Excitation of exciter &quot;vert_p.34&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 316 -->
+    <!-- 318 -->
     <ScalarVariable name="excitation.vert_p[36]" valueReference="3000251" description="Excitation of exciter &quot;vert_p.35&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 317 -->
+    <!-- 319 -->
     <ScalarVariable name="excitation.horz_p[37]" valueReference="3000252" description="Excitation of exciter &quot;horz_p.36&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 318 -->
+    <!-- 320 -->
     <ScalarVariable name="excitation.horz_p[38]" valueReference="3000253" description="Excitation of exciter &quot;horz_p.37&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 319 -->
+    <!-- 321 -->
     <ScalarVariable name="excitation.horz_p[39]" valueReference="3000254" description="Excitation of exciter &quot;horz_p.38&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 320 -->
+    <!-- 322 -->
     <ScalarVariable name="excitation.horz_p[40]" valueReference="3000255" description="Excitation of exciter &quot;horz_p.39&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 321 -->
+    <!-- 323 -->
     <ScalarVariable name="excitation.horz_p[41]" valueReference="3000256" description="Excitation of exciter &quot;horz_p.40&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 322 -->
+    <!-- 324 -->
     <ScalarVariable name="excitation.horz_p[42]" valueReference="3000257" description="Excitation of exciter &quot;horz_p.41&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 323 -->
+    <!-- 325 -->
     <ScalarVariable name="excitation.horz_p[43]" valueReference="3000258" description="Excitation of exciter &quot;horz_p.42&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 324 -->
+    <!-- 326 -->
     <ScalarVariable name="excitation.horz_p[44]" valueReference="3000259" description="Excitation of exciter &quot;horz_p.43&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 325 -->
+    <!-- 327 -->
     <ScalarVariable name="excitation.horz_p[45]" valueReference="3000260" description="Excitation of exciter &quot;horz_p.44&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 326 -->
+    <!-- 328 -->
     <ScalarVariable name="excitation.horz_p[46]" valueReference="3000261" description="Excitation of exciter &quot;horz_p.45&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 327 -->
+    <!-- 329 -->
     <ScalarVariable name="excitation.horz_p[47]" valueReference="3000262" description="Excitation of exciter &quot;horz_p.46&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 328 -->
+    <!-- 330 -->
     <ScalarVariable name="excitation.horz_p[48]" valueReference="3000263" description="Excitation of exciter &quot;horz_p.47&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 329 -->
+    <!-- 331 -->
     <ScalarVariable name="excitation.vert_p[37]" valueReference="3000264" description="Excitation of exciter &quot;vert_p.36&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 330 -->
+    <!-- 332 -->
     <ScalarVariable name="excitation.vert_p[38]" valueReference="3000265" description="Excitation of exciter &quot;vert_p.37&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 331 -->
+    <!-- 333 -->
     <ScalarVariable name="excitation.vert_p[39]" valueReference="3000266" description="Excitation of exciter &quot;vert_p.38&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 332 -->
+    <!-- 334 -->
     <ScalarVariable name="excitation.vert_p[40]" valueReference="3000267" description="Excitation of exciter &quot;vert_p.39&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 333 -->
+    <!-- 335 -->
     <ScalarVariable name="excitation.vert_p[41]" valueReference="3000268" description="Excitation of exciter &quot;vert_p.40&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 334 -->
+    <!-- 336 -->
     <ScalarVariable name="excitation.vert_p[42]" valueReference="3000269" description="Excitation of exciter &quot;vert_p.41&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 335 -->
+    <!-- 337 -->
     <ScalarVariable name="excitation.vert_p[43]" valueReference="3000270" description="Excitation of exciter &quot;vert_p.42&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 336 -->
+    <!-- 338 -->
     <ScalarVariable name="excitation.vert_p[44]" valueReference="3000271" description="Excitation of exciter &quot;vert_p.43&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 337 -->
+    <!-- 339 -->
     <ScalarVariable name="excitation.vert_p[45]" valueReference="3000272" description="Excitation of exciter &quot;vert_p.44&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 338 -->
+    <!-- 340 -->
     <ScalarVariable name="excitation.vert_p[46]" valueReference="3000273" description="Excitation of exciter &quot;vert_p.45&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 339 -->
+    <!-- 341 -->
     <ScalarVariable name="excitation.vert_p[47]" valueReference="3000274" description="Excitation of exciter &quot;vert_p.46&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 340 -->
+    <!-- 342 -->
     <ScalarVariable name="excitation.vert_p[48]" valueReference="3000275" description="Excitation of exciter &quot;vert_p.47&quot; in forward mode (clamped to [0, 1]; ignored in inverse mode)" causality="input" variability="continuous">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- 341 -->
+    <!-- 343 -->
     <ScalarVariable name="activation.long_ia[1]" valueReference="4000000" description="Activation of exciter &quot;long_ia.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 342 -->
+    <!-- 344 -->
     <ScalarVariable name="activation.long_ia[2]" valueReference="4000001" description="Activation of exciter &quot;long_ia.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 343 -->
+    <!-- 345 -->
     <ScalarVariable name="activation.long_im[1]" valueReference="4000002" description="Activation of exciter &quot;long_im.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 344 -->
+    <!-- 346 -->
     <ScalarVariable name="activation.long_im[2]" valueReference="4000003" description="Activation of exciter &quot;long_im.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 345 -->
+    <!-- 347 -->
     <ScalarVariable name="activation.long_im[3]" valueReference="4000004" description="Activation of exciter &quot;long_im.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 346 -->
+    <!-- 348 -->
     <ScalarVariable name="activation.long_ip[1]" valueReference="4000005" description="Activation of exciter &quot;long_ip.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 347 -->
+    <!-- 349 -->
     <ScalarVariable name="activation.long_ip[2]" valueReference="4000006" description="Activation of exciter &quot;long_ip.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 348 -->
+    <!-- 350 -->
     <ScalarVariable name="activation.long_la[1]" valueReference="4000007" description="Activation of exciter &quot;long_la.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 349 -->
+    <!-- 351 -->
     <ScalarVariable name="activation.long_la[2]" valueReference="4000008" description="Activation of exciter &quot;long_la.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 350 -->
+    <!-- 352 -->
     <ScalarVariable name="activation.long_lm[1]" valueReference="4000009" description="Activation of exciter &quot;long_lm.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 351 -->
+    <!-- 353 -->
     <ScalarVariable name="activation.long_lm[2]" valueReference="4000010" description="Activation of exciter &quot;long_lm.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 352 -->
+    <!-- 354 -->
     <ScalarVariable name="activation.long_lm[3]" valueReference="4000011" description="Activation of exciter &quot;long_lm.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 353 -->
+    <!-- 355 -->
     <ScalarVariable name="activation.long_lp[1]" valueReference="4000012" description="Activation of exciter &quot;long_lp.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 354 -->
+    <!-- 356 -->
     <ScalarVariable name="activation.long_lp[2]" valueReference="4000013" description="Activation of exciter &quot;long_lp.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 355 -->
+    <!-- 357 -->
     <ScalarVariable name="activation.long_la[3]" valueReference="4000014" description="Activation of exciter &quot;long_la.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 356 -->
+    <!-- 358 -->
     <ScalarVariable name="activation.long_la[4]" valueReference="4000015" description="Activation of exciter &quot;long_la.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 357 -->
+    <!-- 359 -->
     <ScalarVariable name="activation.long_lm[4]" valueReference="4000016" description="Activation of exciter &quot;long_lm.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 358 -->
+    <!-- 360 -->
     <ScalarVariable name="activation.long_lm[5]" valueReference="4000017" description="Activation of exciter &quot;long_lm.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 359 -->
+    <!-- 361 -->
     <ScalarVariable name="activation.long_lm[6]" valueReference="4000018" description="Activation of exciter &quot;long_lm.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 360 -->
+    <!-- 362 -->
     <ScalarVariable name="activation.long_lp[3]" valueReference="4000019" description="Activation of exciter &quot;long_lp.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 361 -->
+    <!-- 363 -->
     <ScalarVariable name="activation.long_lp[4]" valueReference="4000020" description="Activation of exciter &quot;long_lp.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 362 -->
+    <!-- 364 -->
     <ScalarVariable name="activation.long_sa[1]" valueReference="4000021" description="Activation of exciter &quot;long_sa.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 363 -->
+    <!-- 365 -->
     <ScalarVariable name="activation.long_sa[2]" valueReference="4000022" description="Activation of exciter &quot;long_sa.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 364 -->
+    <!-- 366 -->
     <ScalarVariable name="activation.long_sm[1]" valueReference="4000023" description="Activation of exciter &quot;long_sm.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 365 -->
+    <!-- 367 -->
     <ScalarVariable name="activation.long_sm[2]" valueReference="4000024" description="Activation of exciter &quot;long_sm.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 366 -->
+    <!-- 368 -->
     <ScalarVariable name="activation.long_sm[3]" valueReference="4000025" description="Activation of exciter &quot;long_sm.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 367 -->
+    <!-- 369 -->
     <ScalarVariable name="activation.long_sp[1]" valueReference="4000026" description="Activation of exciter &quot;long_sp.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 368 -->
+    <!-- 370 -->
     <ScalarVariable name="activation.long_sp[2]" valueReference="4000027" description="Activation of exciter &quot;long_sp.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 369 -->
+    <!-- 371 -->
     <ScalarVariable name="activation.long_ia[3]" valueReference="4000028" description="Activation of exciter &quot;long_ia.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 370 -->
+    <!-- 372 -->
     <ScalarVariable name="activation.long_ia[4]" valueReference="4000029" description="Activation of exciter &quot;long_ia.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 371 -->
+    <!-- 373 -->
     <ScalarVariable name="activation.long_im[4]" valueReference="4000030" description="Activation of exciter &quot;long_im.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 372 -->
+    <!-- 374 -->
     <ScalarVariable name="activation.long_im[5]" valueReference="4000031" description="Activation of exciter &quot;long_im.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 373 -->
+    <!-- 375 -->
     <ScalarVariable name="activation.long_im[6]" valueReference="4000032" description="Activation of exciter &quot;long_im.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 374 -->
+    <!-- 376 -->
     <ScalarVariable name="activation.long_ip[3]" valueReference="4000033" description="Activation of exciter &quot;long_ip.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 375 -->
+    <!-- 377 -->
     <ScalarVariable name="activation.long_ip[4]" valueReference="4000034" description="Activation of exciter &quot;long_ip.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 376 -->
+    <!-- 378 -->
     <ScalarVariable name="activation.long_sa[3]" valueReference="4000035" description="Activation of exciter &quot;long_sa.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 377 -->
+    <!-- 379 -->
     <ScalarVariable name="activation.long_sa[4]" valueReference="4000036" description="Activation of exciter &quot;long_sa.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 378 -->
+    <!-- 380 -->
     <ScalarVariable name="activation.long_sm[4]" valueReference="4000037" description="Activation of exciter &quot;long_sm.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 379 -->
+    <!-- 381 -->
     <ScalarVariable name="activation.long_sm[5]" valueReference="4000038" description="Activation of exciter &quot;long_sm.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 380 -->
+    <!-- 382 -->
     <ScalarVariable name="activation.long_sm[6]" valueReference="4000039" description="Activation of exciter &quot;long_sm.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 381 -->
+    <!-- 383 -->
     <ScalarVariable name="activation.long_sp[3]" valueReference="4000040" description="Activation of exciter &quot;long_sp.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 382 -->
+    <!-- 384 -->
     <ScalarVariable name="activation.long_sp[4]" valueReference="4000041" description="Activation of exciter &quot;long_sp.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 383 -->
+    <!-- 385 -->
     <ScalarVariable name="activation.long_ia[5]" valueReference="4000042" description="Activation of exciter &quot;long_ia.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 384 -->
+    <!-- 386 -->
     <ScalarVariable name="activation.long_ia[6]" valueReference="4000043" description="Activation of exciter &quot;long_ia.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 385 -->
+    <!-- 387 -->
     <ScalarVariable name="activation.long_im[7]" valueReference="4000044" description="Activation of exciter &quot;long_im.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 386 -->
+    <!-- 388 -->
     <ScalarVariable name="activation.long_im[8]" valueReference="4000045" description="Activation of exciter &quot;long_im.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 387 -->
+    <!-- 389 -->
     <ScalarVariable name="activation.long_im[9]" valueReference="4000046" description="Activation of exciter &quot;long_im.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 388 -->
+    <!-- 390 -->
     <ScalarVariable name="activation.long_ip[5]" valueReference="4000047" description="Activation of exciter &quot;long_ip.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 389 -->
+    <!-- 391 -->
     <ScalarVariable name="activation.long_ip[6]" valueReference="4000048" description="Activation of exciter &quot;long_ip.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 390 -->
+    <!-- 392 -->
     <ScalarVariable name="activation.long_sa[5]" valueReference="4000049" description="Activation of exciter &quot;long_sa.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 391 -->
+    <!-- 393 -->
     <ScalarVariable name="activation.long_sa[6]" valueReference="4000050" description="Activation of exciter &quot;long_sa.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 392 -->
+    <!-- 394 -->
     <ScalarVariable name="activation.long_sm[7]" valueReference="4000051" description="Activation of exciter &quot;long_sm.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 393 -->
+    <!-- 395 -->
     <ScalarVariable name="activation.long_sm[8]" valueReference="4000052" description="Activation of exciter &quot;long_sm.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 394 -->
+    <!-- 396 -->
     <ScalarVariable name="activation.long_sm[9]" valueReference="4000053" description="Activation of exciter &quot;long_sm.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 395 -->
+    <!-- 397 -->
     <ScalarVariable name="activation.long_sp[5]" valueReference="4000054" description="Activation of exciter &quot;long_sp.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 396 -->
+    <!-- 398 -->
     <ScalarVariable name="activation.long_sp[6]" valueReference="4000055" description="Activation of exciter &quot;long_sp.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 397 -->
+    <!-- 399 -->
     <ScalarVariable name="activation.long_ia[7]" valueReference="4000056" description="Activation of exciter &quot;long_ia.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 398 -->
+    <!-- 400 -->
     <ScalarVariable name="activation.long_ia[8]" valueReference="4000057" description="Activation of exciter &quot;long_ia.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 399 -->
+    <!-- 401 -->
     <ScalarVariable name="activation.long_im[10]" valueReference="4000058" description="Activation of exciter &quot;long_im.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 400 -->
+    <!-- 402 -->
     <ScalarVariable name="activation.long_im[11]" valueReference="4000059" description="Activation of exciter &quot;long_im.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 401 -->
+    <!-- 403 -->
     <ScalarVariable name="activation.long_im[12]" valueReference="4000060" description="Activation of exciter &quot;long_im.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 402 -->
+    <!-- 404 -->
     <ScalarVariable name="activation.long_ip[7]" valueReference="4000061" description="Activation of exciter &quot;long_ip.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 403 -->
+    <!-- 405 -->
     <ScalarVariable name="activation.long_ip[8]" valueReference="4000062" description="Activation of exciter &quot;long_ip.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 404 -->
+    <!-- 406 -->
     <ScalarVariable name="activation.long_ra[1]" valueReference="4000063" description="Activation of exciter &quot;long_ra.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 405 -->
+    <!-- 407 -->
     <ScalarVariable name="activation.long_ra[2]" valueReference="4000064" description="Activation of exciter &quot;long_ra.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 406 -->
+    <!-- 408 -->
     <ScalarVariable name="activation.long_rm[1]" valueReference="4000065" description="Activation of exciter &quot;long_rm.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 407 -->
+    <!-- 409 -->
     <ScalarVariable name="activation.long_rm[2]" valueReference="4000066" description="Activation of exciter &quot;long_rm.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 408 -->
+    <!-- 410 -->
     <ScalarVariable name="activation.long_rm[3]" valueReference="4000067" description="Activation of exciter &quot;long_rm.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 409 -->
+    <!-- 411 -->
     <ScalarVariable name="activation.long_rp[1]" valueReference="4000068" description="Activation of exciter &quot;long_rp.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 410 -->
+    <!-- 412 -->
     <ScalarVariable name="activation.long_rp[2]" valueReference="4000069" description="Activation of exciter &quot;long_rp.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 411 -->
+    <!-- 413 -->
     <ScalarVariable name="activation.long_ra[3]" valueReference="4000070" description="Activation of exciter &quot;long_ra.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 412 -->
+    <!-- 414 -->
     <ScalarVariable name="activation.long_ra[4]" valueReference="4000071" description="Activation of exciter &quot;long_ra.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 413 -->
+    <!-- 415 -->
     <ScalarVariable name="activation.long_rm[4]" valueReference="4000072" description="Activation of exciter &quot;long_rm.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 414 -->
+    <!-- 416 -->
     <ScalarVariable name="activation.long_rm[5]" valueReference="4000073" description="Activation of exciter &quot;long_rm.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 415 -->
+    <!-- 417 -->
     <ScalarVariable name="activation.long_rm[6]" valueReference="4000074" description="Activation of exciter &quot;long_rm.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 416 -->
+    <!-- 418 -->
     <ScalarVariable name="activation.long_rp[3]" valueReference="4000075" description="Activation of exciter &quot;long_rp.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 417 -->
+    <!-- 419 -->
     <ScalarVariable name="activation.long_rp[4]" valueReference="4000076" description="Activation of exciter &quot;long_rp.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 418 -->
+    <!-- 420 -->
     <ScalarVariable name="activation.long_sa[7]" valueReference="4000077" description="Activation of exciter &quot;long_sa.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 419 -->
+    <!-- 421 -->
     <ScalarVariable name="activation.long_sa[8]" valueReference="4000078" description="Activation of exciter &quot;long_sa.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 420 -->
+    <!-- 422 -->
     <ScalarVariable name="activation.long_sm[10]" valueReference="4000079" description="Activation of exciter &quot;long_sm.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 421 -->
+    <!-- 423 -->
     <ScalarVariable name="activation.long_sm[11]" valueReference="4000080" description="Activation of exciter &quot;long_sm.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 422 -->
+    <!-- 424 -->
     <ScalarVariable name="activation.long_sm[12]" valueReference="4000081" description="Activation of exciter &quot;long_sm.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 423 -->
+    <!-- 425 -->
     <ScalarVariable name="activation.long_sp[7]" valueReference="4000082" description="Activation of exciter &quot;long_sp.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 424 -->
+    <!-- 426 -->
     <ScalarVariable name="activation.long_sp[8]" valueReference="4000083" description="Activation of exciter &quot;long_sp.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 425 -->
+    <!-- 427 -->
     <ScalarVariable name="activation.horz_a[1]" valueReference="4000084" description="Activation of exciter &quot;horz_a.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 426 -->
+    <!-- 428 -->
     <ScalarVariable name="activation.horz_a[2]" valueReference="4000085" description="Activation of exciter &quot;horz_a.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 427 -->
+    <!-- 429 -->
     <ScalarVariable name="activation.horz_a[3]" valueReference="4000086" description="Activation of exciter &quot;horz_a.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 428 -->
+    <!-- 430 -->
     <ScalarVariable name="activation.horz_a[4]" valueReference="4000087" description="Activation of exciter &quot;horz_a.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 429 -->
+    <!-- 431 -->
     <ScalarVariable name="activation.horz_a[5]" valueReference="4000088" description="Activation of exciter &quot;horz_a.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 430 -->
+    <!-- 432 -->
     <ScalarVariable name="activation.horz_a[6]" valueReference="4000089" description="Activation of exciter &quot;horz_a.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 431 -->
+    <!-- 433 -->
     <ScalarVariable name="activation.horz_a[7]" valueReference="4000090" description="Activation of exciter &quot;horz_a.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 432 -->
+    <!-- 434 -->
     <ScalarVariable name="activation.horz_a[8]" valueReference="4000091" description="Activation of exciter &quot;horz_a.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 433 -->
+    <!-- 435 -->
     <ScalarVariable name="activation.horz_a[9]" valueReference="4000092" description="Activation of exciter &quot;horz_a.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 434 -->
+    <!-- 436 -->
     <ScalarVariable name="activation.horz_a[10]" valueReference="4000093" description="Activation of exciter &quot;horz_a.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 435 -->
+    <!-- 437 -->
     <ScalarVariable name="activation.horz_a[11]" valueReference="4000094" description="Activation of exciter &quot;horz_a.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 436 -->
+    <!-- 438 -->
     <ScalarVariable name="activation.horz_a[12]" valueReference="4000095" description="Activation of exciter &quot;horz_a.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 437 -->
+    <!-- 439 -->
     <ScalarVariable name="activation.vert_a[1]" valueReference="4000096" description="Activation of exciter &quot;vert_a.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 438 -->
+    <!-- 440 -->
     <ScalarVariable name="activation.vert_a[2]" valueReference="4000097" description="Activation of exciter &quot;vert_a.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 439 -->
+    <!-- 441 -->
     <ScalarVariable name="activation.vert_a[3]" valueReference="4000098" description="Activation of exciter &quot;vert_a.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 440 -->
+    <!-- 442 -->
     <ScalarVariable name="activation.vert_a[4]" valueReference="4000099" description="Activation of exciter &quot;vert_a.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 441 -->
+    <!-- 443 -->
     <ScalarVariable name="activation.vert_a[5]" valueReference="4000100" description="Activation of exciter &quot;vert_a.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 442 -->
+    <!-- 444 -->
     <ScalarVariable name="activation.vert_a[6]" valueReference="4000101" description="Activation of exciter &quot;vert_a.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 443 -->
+    <!-- 445 -->
     <ScalarVariable name="activation.vert_a[7]" valueReference="4000102" description="Activation of exciter &quot;vert_a.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 444 -->
+    <!-- 446 -->
     <ScalarVariable name="activation.vert_a[8]" valueReference="4000103" description="Activation of exciter &quot;vert_a.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 445 -->
+    <!-- 447 -->
     <ScalarVariable name="activation.vert_a[9]" valueReference="4000104" description="Activation of exciter &quot;vert_a.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 446 -->
+    <!-- 448 -->
     <ScalarVariable name="activation.vert_a[10]" valueReference="4000105" description="Activation of exciter &quot;vert_a.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 447 -->
+    <!-- 449 -->
     <ScalarVariable name="activation.vert_a[11]" valueReference="4000106" description="Activation of exciter &quot;vert_a.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 448 -->
+    <!-- 450 -->
     <ScalarVariable name="activation.vert_a[12]" valueReference="4000107" description="Activation of exciter &quot;vert_a.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 449 -->
+    <!-- 451 -->
     <ScalarVariable name="activation.horz_a[13]" valueReference="4000108" description="Activation of exciter &quot;horz_a.12&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 450 -->
+    <!-- 452 -->
     <ScalarVariable name="activation.horz_a[14]" valueReference="4000109" description="Activation of exciter &quot;horz_a.13&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 451 -->
+    <!-- 453 -->
     <ScalarVariable name="activation.horz_a[15]" valueReference="4000110" description="Activation of exciter &quot;horz_a.14&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 452 -->
+    <!-- 454 -->
     <ScalarVariable name="activation.horz_a[16]" valueReference="4000111" description="Activation of exciter &quot;horz_a.15&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 453 -->
+    <!-- 455 -->
     <ScalarVariable name="activation.horz_a[17]" valueReference="4000112" description="Activation of exciter &quot;horz_a.16&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 454 -->
+    <!-- 456 -->
     <ScalarVariable name="activation.horz_a[18]" valueReference="4000113" description="Activation of exciter &quot;horz_a.17&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 455 -->
+    <!-- 457 -->
     <ScalarVariable name="activation.horz_a[19]" valueReference="4000114" description="Activation of exciter &quot;horz_a.18&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 456 -->
+    <!-- 458 -->
     <ScalarVariable name="activation.horz_a[20]" valueReference="4000115" description="Activation of exciter &quot;horz_a.19&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 457 -->
+    <!-- 459 -->
     <ScalarVariable name="activation.horz_a[21]" valueReference="4000116" description="Activation of exciter &quot;horz_a.20&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 458 -->
+    <!-- 460 -->
     <ScalarVariable name="activation.horz_a[22]" valueReference="4000117" description="Activation of exciter &quot;horz_a.21&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 459 -->
+    <!-- 461 -->
     <ScalarVariable name="activation.horz_a[23]" valueReference="4000118" description="Activation of exciter &quot;horz_a.22&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 460 -->
+    <!-- 462 -->
     <ScalarVariable name="activation.horz_a[24]" valueReference="4000119" description="Activation of exciter &quot;horz_a.23&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 461 -->
+    <!-- 463 -->
     <ScalarVariable name="activation.vert_a[13]" valueReference="4000120" description="Activation of exciter &quot;vert_a.12&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 462 -->
+    <!-- 464 -->
     <ScalarVariable name="activation.vert_a[14]" valueReference="4000121" description="Activation of exciter &quot;vert_a.13&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 463 -->
+    <!-- 465 -->
     <ScalarVariable name="activation.vert_a[15]" valueReference="4000122" description="Activation of exciter &quot;vert_a.14&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 464 -->
+    <!-- 466 -->
     <ScalarVariable name="activation.vert_a[16]" valueReference="4000123" description="Activation of exciter &quot;vert_a.15&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 465 -->
+    <!-- 467 -->
     <ScalarVariable name="activation.vert_a[17]" valueReference="4000124" description="Activation of exciter &quot;vert_a.16&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 466 -->
+    <!-- 468 -->
     <ScalarVariable name="activation.vert_a[18]" valueReference="4000125" description="Activation of exciter &quot;vert_a.17&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 467 -->
+    <!-- 469 -->
     <ScalarVariable name="activation.vert_a[19]" valueReference="4000126" description="Activation of exciter &quot;vert_a.18&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 468 -->
+    <!-- 470 -->
     <ScalarVariable name="activation.vert_a[20]" valueReference="4000127" description="Activation of exciter &quot;vert_a.19&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 469 -->
+    <!-- 471 -->
     <ScalarVariable name="activation.vert_a[21]" valueReference="4000128" description="Activation of exciter &quot;vert_a.20&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 470 -->
+    <!-- 472 -->
     <ScalarVariable name="activation.vert_a[22]" valueReference="4000129" description="Activation of exciter &quot;vert_a.21&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 471 -->
+    <!-- 473 -->
     <ScalarVariable name="activation.vert_a[23]" valueReference="4000130" description="Activation of exciter &quot;vert_a.22&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 472 -->
+    <!-- 474 -->
     <ScalarVariable name="activation.vert_a[24]" valueReference="4000131" description="Activation of exciter &quot;vert_a.23&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 473 -->
+    <!-- 475 -->
     <ScalarVariable name="activation.horz_a[25]" valueReference="4000132" description="Activation of exciter &quot;horz_a.24&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 474 -->
+    <!-- 476 -->
     <ScalarVariable name="activation.horz_a[26]" valueReference="4000133" description="Activation of exciter &quot;horz_a.25&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 475 -->
+    <!-- 477 -->
     <ScalarVariable name="activation.horz_a[27]" valueReference="4000134" description="Activation of exciter &quot;horz_a.26&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 476 -->
+    <!-- 478 -->
     <ScalarVariable name="activation.horz_a[28]" valueReference="4000135" description="Activation of exciter &quot;horz_a.27&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 477 -->
+    <!-- 479 -->
     <ScalarVariable name="activation.horz_a[29]" valueReference="4000136" description="Activation of exciter &quot;horz_a.28&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 478 -->
+    <!-- 480 -->
     <ScalarVariable name="activation.horz_a[30]" valueReference="4000137" description="Activation of exciter &quot;horz_a.29&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 479 -->
+    <!-- 481 -->
     <ScalarVariable name="activation.horz_a[31]" valueReference="4000138" description="Activation of exciter &quot;horz_a.30&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 480 -->
+    <!-- 482 -->
     <ScalarVariable name="activation.horz_a[32]" valueReference="4000139" description="Activation of exciter &quot;horz_a.31&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 481 -->
+    <!-- 483 -->
     <ScalarVariable name="activation.horz_a[33]" valueReference="4000140" description="Activation of exciter &quot;horz_a.32&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 482 -->
+    <!-- 484 -->
     <ScalarVariable name="activation.horz_a[34]" valueReference="4000141" description="Activation of exciter &quot;horz_a.33&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 483 -->
+    <!-- 485 -->
     <ScalarVariable name="activation.horz_a[35]" valueReference="4000142" description="Activation of exciter &quot;horz_a.34&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 484 -->
+    <!-- 486 -->
     <ScalarVariable name="activation.horz_a[36]" valueReference="4000143" description="Activation of exciter &quot;horz_a.35&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 485 -->
+    <!-- 487 -->
     <ScalarVariable name="activation.vert_a[25]" valueReference="4000144" description="Activation of exciter &quot;vert_a.24&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 486 -->
+    <!-- 488 -->
     <ScalarVariable name="activation.vert_a[26]" valueReference="4000145" description="Activation of exciter &quot;vert_a.25&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 487 -->
+    <!-- 489 -->
     <ScalarVariable name="activation.vert_a[27]" valueReference="4000146" description="Activation of exciter &quot;vert_a.26&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 488 -->
+    <!-- 490 -->
     <ScalarVariable name="activation.vert_a[28]" valueReference="4000147" description="Activation of exciter &quot;vert_a.27&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 489 -->
+    <!-- 491 -->
     <ScalarVariable name="activation.vert_a[29]" valueReference="4000148" description="Activation of exciter &quot;vert_a.28&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 490 -->
+    <!-- 492 -->
     <ScalarVariable name="activation.vert_a[30]" valueReference="4000149" description="Activation of exciter &quot;vert_a.29&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 491 -->
+    <!-- 493 -->
     <ScalarVariable name="activation.vert_a[31]" valueReference="4000150" description="Activation of exciter &quot;vert_a.30&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 492 -->
+    <!-- 494 -->
     <ScalarVariable name="activation.vert_a[32]" valueReference="4000151" description="Activation of exciter &quot;vert_a.31&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 493 -->
+    <!-- 495 -->
     <ScalarVariable name="activation.vert_a[33]" valueReference="4000152" description="Activation of exciter &quot;vert_a.32&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 494 -->
+    <!-- 496 -->
     <ScalarVariable name="activation.vert_a[34]" valueReference="4000153" description="Activation of exciter &quot;vert_a.33&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 495 -->
+    <!-- 497 -->
     <ScalarVariable name="activation.vert_a[35]" valueReference="4000154" description="Activation of exciter &quot;vert_a.34&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 496 -->
+    <!-- 498 -->
     <ScalarVariable name="activation.vert_a[36]" valueReference="4000155" description="Activation of exciter &quot;vert_a.35&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 497 -->
+    <!-- 499 -->
     <ScalarVariable name="activation.horz_a[37]" valueReference="4000156" description="Activation of exciter &quot;horz_a.36&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 498 -->
+    <!-- 500 -->
     <ScalarVariable name="activation.horz_a[38]" valueReference="4000157" description="Activation of exciter &quot;horz_a.37&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 499 -->
+    <!-- 501 -->
     <ScalarVariable name="activation.horz_a[39]" valueReference="4000158" description="Activation of exciter &quot;horz_a.38&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 500 -->
+    <!-- 502 -->
     <ScalarVariable name="activation.horz_a[40]" valueReference="4000159" description="Activation of exciter &quot;horz_a.39&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 501 -->
+    <!-- 503 -->
     <ScalarVariable name="activation.horz_a[41]" valueReference="4000160" description="Activation of exciter &quot;horz_a.40&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 502 -->
+    <!-- 504 -->
     <ScalarVariable name="activation.horz_a[42]" valueReference="4000161" description="Activation of exciter &quot;horz_a.41&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 503 -->
+    <!-- 505 -->
     <ScalarVariable name="activation.horz_a[43]" valueReference="4000162" description="Activation of exciter &quot;horz_a.42&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 504 -->
+    <!-- 506 -->
     <ScalarVariable name="activation.horz_a[44]" valueReference="4000163" description="Activation of exciter &quot;horz_a.43&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 505 -->
+    <!-- 507 -->
     <ScalarVariable name="activation.horz_a[45]" valueReference="4000164" description="Activation of exciter &quot;horz_a.44&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 506 -->
+    <!-- 508 -->
     <ScalarVariable name="activation.horz_a[46]" valueReference="4000165" description="Activation of exciter &quot;horz_a.45&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 507 -->
+    <!-- 509 -->
     <ScalarVariable name="activation.horz_a[47]" valueReference="4000166" description="Activation of exciter &quot;horz_a.46&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 508 -->
+    <!-- 510 -->
     <ScalarVariable name="activation.horz_a[48]" valueReference="4000167" description="Activation of exciter &quot;horz_a.47&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 509 -->
+    <!-- 511 -->
     <ScalarVariable name="activation.vert_a[37]" valueReference="4000168" description="Activation of exciter &quot;vert_a.36&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 510 -->
+    <!-- 512 -->
     <ScalarVariable name="activation.vert_a[38]" valueReference="4000169" description="Activation of exciter &quot;vert_a.37&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 511 -->
+    <!-- 513 -->
     <ScalarVariable name="activation.vert_a[39]" valueReference="4000170" description="Activation of exciter &quot;vert_a.38&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 512 -->
+    <!-- 514 -->
     <ScalarVariable name="activation.vert_a[40]" valueReference="4000171" description="Activation of exciter &quot;vert_a.39&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 513 -->
+    <!-- 515 -->
     <ScalarVariable name="activation.vert_a[41]" valueReference="4000172" description="Activation of exciter &quot;vert_a.40&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 514 -->
+    <!-- 516 -->
     <ScalarVariable name="activation.vert_a[42]" valueReference="4000173" description="Activation of exciter &quot;vert_a.41&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 515 -->
+    <!-- 517 -->
     <ScalarVariable name="activation.vert_a[43]" valueReference="4000174" description="Activation of exciter &quot;vert_a.42&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 516 -->
+    <!-- 518 -->
     <ScalarVariable name="activation.vert_a[44]" valueReference="4000175" description="Activation of exciter &quot;vert_a.43&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 517 -->
+    <!-- 519 -->
     <ScalarVariable name="activation.vert_a[45]" valueReference="4000176" description="Activation of exciter &quot;vert_a.44&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 518 -->
+    <!-- 520 -->
     <ScalarVariable name="activation.vert_a[46]" valueReference="4000177" description="Activation of exciter &quot;vert_a.45&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 519 -->
+    <!-- 521 -->
     <ScalarVariable name="activation.vert_a[47]" valueReference="4000178" description="Activation of exciter &quot;vert_a.46&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 520 -->
+    <!-- 522 -->
     <ScalarVariable name="activation.vert_a[48]" valueReference="4000179" description="Activation of exciter &quot;vert_a.47&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 521 -->
+    <!-- 523 -->
     <ScalarVariable name="activation.horz_p[1]" valueReference="4000180" description="Activation of exciter &quot;horz_p.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 522 -->
+    <!-- 524 -->
     <ScalarVariable name="activation.horz_p[2]" valueReference="4000181" description="Activation of exciter &quot;horz_p.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 523 -->
+    <!-- 525 -->
     <ScalarVariable name="activation.horz_p[3]" valueReference="4000182" description="Activation of exciter &quot;horz_p.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 524 -->
+    <!-- 526 -->
     <ScalarVariable name="activation.horz_p[4]" valueReference="4000183" description="Activation of exciter &quot;horz_p.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 525 -->
+    <!-- 527 -->
     <ScalarVariable name="activation.horz_p[5]" valueReference="4000184" description="Activation of exciter &quot;horz_p.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 526 -->
+    <!-- 528 -->
     <ScalarVariable name="activation.horz_p[6]" valueReference="4000185" description="Activation of exciter &quot;horz_p.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 527 -->
+    <!-- 529 -->
     <ScalarVariable name="activation.horz_p[7]" valueReference="4000186" description="Activation of exciter &quot;horz_p.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 528 -->
+    <!-- 530 -->
     <ScalarVariable name="activation.horz_p[8]" valueReference="4000187" description="Activation of exciter &quot;horz_p.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 529 -->
+    <!-- 531 -->
     <ScalarVariable name="activation.horz_p[9]" valueReference="4000188" description="Activation of exciter &quot;horz_p.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 530 -->
+    <!-- 532 -->
     <ScalarVariable name="activation.horz_p[10]" valueReference="4000189" description="Activation of exciter &quot;horz_p.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 531 -->
+    <!-- 533 -->
     <ScalarVariable name="activation.horz_p[11]" valueReference="4000190" description="Activation of exciter &quot;horz_p.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 532 -->
+    <!-- 534 -->
     <ScalarVariable name="activation.horz_p[12]" valueReference="4000191" description="Activation of exciter &quot;horz_p.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 533 -->
+    <!-- 535 -->
     <ScalarVariable name="activation.vert_p[1]" valueReference="4000192" description="Activation of exciter &quot;vert_p.0&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 534 -->
+    <!-- 536 -->
     <ScalarVariable name="activation.vert_p[2]" valueReference="4000193" description="Activation of exciter &quot;vert_p.1&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 535 -->
+    <!-- 537 -->
     <ScalarVariable name="activation.vert_p[3]" valueReference="4000194" description="Activation of exciter &quot;vert_p.2&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 536 -->
+    <!-- 538 -->
     <ScalarVariable name="activation.vert_p[4]" valueReference="4000195" description="Activation of exciter &quot;vert_p.3&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 537 -->
+    <!-- 539 -->
     <ScalarVariable name="activation.vert_p[5]" valueReference="4000196" description="Activation of exciter &quot;vert_p.4&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 538 -->
+    <!-- 540 -->
     <ScalarVariable name="activation.vert_p[6]" valueReference="4000197" description="Activation of exciter &quot;vert_p.5&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 539 -->
+    <!-- 541 -->
     <ScalarVariable name="activation.vert_p[7]" valueReference="4000198" description="Activation of exciter &quot;vert_p.6&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 540 -->
+    <!-- 542 -->
     <ScalarVariable name="activation.vert_p[8]" valueReference="4000199" description="Activation of exciter &quot;vert_p.7&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 541 -->
+    <!-- 543 -->
     <ScalarVariable name="activation.vert_p[9]" valueReference="4000200" description="Activation of exciter &quot;vert_p.8&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 542 -->
+    <!-- 544 -->
     <ScalarVariable name="activation.vert_p[10]" valueReference="4000201" description="Activation of exciter &quot;vert_p.9&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 543 -->
+    <!-- 545 -->
     <ScalarVariable name="activation.vert_p[11]" valueReference="4000202" description="Activation of exciter &quot;vert_p.10&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 544 -->
+    <!-- 546 -->
     <ScalarVariable name="activation.vert_p[12]" valueReference="4000203" description="Activation of exciter &quot;vert_p.11&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 545 -->
+    <!-- 547 -->
     <ScalarVariable name="activation.horz_p[13]" valueReference="4000204" description="Activation of exciter &quot;horz_p.12&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 546 -->
+    <!-- 548 -->
     <ScalarVariable name="activation.horz_p[14]" valueReference="4000205" description="Activation of exciter &quot;horz_p.13&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 547 -->
+    <!-- 549 -->
     <ScalarVariable name="activation.horz_p[15]" valueReference="4000206" description="Activation of exciter &quot;horz_p.14&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 548 -->
+    <!-- 550 -->
     <ScalarVariable name="activation.horz_p[16]" valueReference="4000207" description="Activation of exciter &quot;horz_p.15&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 549 -->
+    <!-- 551 -->
     <ScalarVariable name="activation.horz_p[17]" valueReference="4000208" description="Activation of exciter &quot;horz_p.16&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 550 -->
+    <!-- 552 -->
     <ScalarVariable name="activation.horz_p[18]" valueReference="4000209" description="Activation of exciter &quot;horz_p.17&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 551 -->
+    <!-- 553 -->
     <ScalarVariable name="activation.horz_p[19]" valueReference="4000210" description="Activation of exciter &quot;horz_p.18&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 552 -->
+    <!-- 554 -->
     <ScalarVariable name="activation.horz_p[20]" valueReference="4000211" description="Activation of exciter &quot;horz_p.19&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 553 -->
+    <!-- 555 -->
     <ScalarVariable name="activation.horz_p[21]" valueReference="4000212" description="Activation of exciter &quot;horz_p.20&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 554 -->
+    <!-- 556 -->
     <ScalarVariable name="activation.horz_p[22]" valueReference="4000213" description="Activation of exciter &quot;horz_p.21&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 555 -->
+    <!-- 557 -->
     <ScalarVariable name="activation.horz_p[23]" valueReference="4000214" description="Activation of exciter &quot;horz_p.22&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 556 -->
+    <!-- 558 -->
     <ScalarVariable name="activation.horz_p[24]" valueReference="4000215" description="Activation of exciter &quot;horz_p.23&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 557 -->
+    <!-- 559 -->
     <ScalarVariable name="activation.vert_p[13]" valueReference="4000216" description="Activation of exciter &quot;vert_p.12&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 558 -->
+    <!-- 560 -->
     <ScalarVariable name="activation.vert_p[14]" valueReference="4000217" description="Activation of exciter &quot;vert_p.13&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 559 -->
+    <!-- 561 -->
     <ScalarVariable name="activation.vert_p[15]" valueReference="4000218" description="Activation of exciter &quot;vert_p.14&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 560 -->
+    <!-- 562 -->
     <ScalarVariable name="activation.vert_p[16]" valueReference="4000219" description="Activation of exciter &quot;vert_p.15&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 561 -->
+    <!-- 563 -->
     <ScalarVariable name="activation.vert_p[17]" valueReference="4000220" description="Activation of exciter &quot;vert_p.16&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 562 -->
+    <!-- 564 -->
     <ScalarVariable name="activation.vert_p[18]" valueReference="4000221" description="Activation of exciter &quot;vert_p.17&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 563 -->
+    <!-- 565 -->
     <ScalarVariable name="activation.vert_p[19]" valueReference="4000222" description="Activation of exciter &quot;vert_p.18&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 564 -->
+    <!-- 566 -->
     <ScalarVariable name="activation.vert_p[20]" valueReference="4000223" description="Activation of exciter &quot;vert_p.19&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 565 -->
+    <!-- 567 -->
     <ScalarVariable name="activation.vert_p[21]" valueReference="4000224" description="Activation of exciter &quot;vert_p.20&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 566 -->
+    <!-- 568 -->
     <ScalarVariable name="activation.vert_p[22]" valueReference="4000225" description="Activation of exciter &quot;vert_p.21&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 567 -->
+    <!-- 569 -->
     <ScalarVariable name="activation.vert_p[23]" valueReference="4000226" description="Activation of exciter &quot;vert_p.22&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 568 -->
+    <!-- 570 -->
     <ScalarVariable name="activation.vert_p[24]" valueReference="4000227" description="Activation of exciter &quot;vert_p.23&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 569 -->
+    <!-- 571 -->
     <ScalarVariable name="activation.horz_p[25]" valueReference="4000228" description="Activation of exciter &quot;horz_p.24&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 570 -->
+    <!-- 572 -->
     <ScalarVariable name="activation.horz_p[26]" valueReference="4000229" description="Activation of exciter &quot;horz_p.25&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 571 -->
+    <!-- 573 -->
     <ScalarVariable name="activation.horz_p[27]" valueReference="4000230" description="Activation of exciter &quot;horz_p.26&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 572 -->
+    <!-- 574 -->
     <ScalarVariable name="activation.horz_p[28]" valueReference="4000231" description="Activation of exciter &quot;horz_p.27&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 573 -->
+    <!-- 575 -->
     <ScalarVariable name="activation.horz_p[29]" valueReference="4000232" description="Activation of exciter &quot;horz_p.28&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 574 -->
+    <!-- 576 -->
     <ScalarVariable name="activation.horz_p[30]" valueReference="4000233" description="Activation of exciter &quot;horz_p.29&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 575 -->
+    <!-- 577 -->
     <ScalarVariable name="activation.horz_p[31]" valueReference="4000234" description="Activation of exciter &quot;horz_p.30&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 576 -->
+    <!-- 578 -->
     <ScalarVariable name="activation.horz_p[32]" valueReference="4000235" description="Activation of exciter &quot;horz_p.31&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 577 -->
+    <!-- 579 -->
     <ScalarVariable name="activation.horz_p[33]" valueReference="4000236" description="Activation of exciter &quot;horz_p.32&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 578 -->
+    <!-- 580 -->
     <ScalarVariable name="activation.horz_p[34]" valueReference="4000237" description="Activation of exciter &quot;horz_p.33&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 579 -->
+    <!-- 581 -->
     <ScalarVariable name="activation.horz_p[35]" valueReference="4000238" description="Activation of exciter &quot;horz_p.34&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 580 -->
+    <!-- 582 -->
     <ScalarVariable name="activation.horz_p[36]" valueReference="4000239" description="Activation of exciter &quot;horz_p.35&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 581 -->
+    <!-- 583 -->
     <ScalarVariable name="activation.vert_p[25]" valueReference="4000240" description="Activation of exciter &quot;vert_p.24&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 582 -->
+    <!-- 584 -->
     <ScalarVariable name="activation.vert_p[26]" valueReference="4000241" description="Activation of exciter &quot;vert_p.25&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 583 -->
+    <!-- 585 -->
     <ScalarVariable name="activation.vert_p[27]" valueReference="4000242" description="Activation of exciter &quot;vert_p.26&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 584 -->
+    <!-- 586 -->
     <ScalarVariable name="activation.vert_p[28]" valueReference="4000243" description="Activation of exciter &quot;vert_p.27&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 585 -->
+    <!-- 587 -->
     <ScalarVariable name="activation.vert_p[29]" valueReference="4000244" description="Activation of exciter &quot;vert_p.28&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 586 -->
+    <!-- 588 -->
     <ScalarVariable name="activation.vert_p[30]" valueReference="4000245" description="Activation of exciter &quot;vert_p.29&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 587 -->
+    <!-- 589 -->
     <ScalarVariable name="activation.vert_p[31]" valueReference="4000246" description="Activation of exciter &quot;vert_p.30&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 588 -->
+    <!-- 590 -->
     <ScalarVariable name="activation.vert_p[32]" valueReference="4000247" description="Activation of exciter &quot;vert_p.31&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 589 -->
+    <!-- 591 -->
     <ScalarVariable name="activation.vert_p[33]" valueReference="4000248" description="Activation of exciter &quot;vert_p.32&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 590 -->
+    <!-- 592 -->
     <ScalarVariable name="activation.vert_p[34]" valueReference="4000249" description="Activation of exciter &quot;vert_p.33&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 591 -->
+    <!-- 593 -->
     <ScalarVariable name="activation.vert_p[35]" valueReference="4000250" description="Activation of exciter &quot;vert_p.34&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 592 -->
+    <!-- 594 -->
     <ScalarVariable name="activation.vert_p[36]" valueReference="4000251" description="Activation of exciter &quot;vert_p.35&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 593 -->
+    <!-- 595 -->
     <ScalarVariable name="activation.horz_p[37]" valueReference="4000252" description="Activation of exciter &quot;horz_p.36&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 594 -->
+    <!-- 596 -->
     <ScalarVariable name="activation.horz_p[38]" valueReference="4000253" description="Activation of exciter &quot;horz_p.37&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 595 -->
+    <!-- 597 -->
     <ScalarVariable name="activation.horz_p[39]" valueReference="4000254" description="Activation of exciter &quot;horz_p.38&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 596 -->
+    <!-- 598 -->
     <ScalarVariable name="activation.horz_p[40]" valueReference="4000255" description="Activation of exciter &quot;horz_p.39&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 597 -->
+    <!-- 599 -->
     <ScalarVariable name="activation.horz_p[41]" valueReference="4000256" description="Activation of exciter &quot;horz_p.40&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 598 -->
+    <!-- 600 -->
     <ScalarVariable name="activation.horz_p[42]" valueReference="4000257" description="Activation of exciter &quot;horz_p.41&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 599 -->
+    <!-- 601 -->
     <ScalarVariable name="activation.horz_p[43]" valueReference="4000258" description="Activation of exciter &quot;horz_p.42&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 600 -->
+    <!-- 602 -->
     <ScalarVariable name="activation.horz_p[44]" valueReference="4000259" description="Activation of exciter &quot;horz_p.43&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 601 -->
+    <!-- 603 -->
     <ScalarVariable name="activation.horz_p[45]" valueReference="4000260" description="Activation of exciter &quot;horz_p.44&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 602 -->
+    <!-- 604 -->
     <ScalarVariable name="activation.horz_p[46]" valueReference="4000261" description="Activation of exciter &quot;horz_p.45&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 603 -->
+    <!-- 605 -->
     <ScalarVariable name="activation.horz_p[47]" valueReference="4000262" description="Activation of exciter &quot;horz_p.46&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 604 -->
+    <!-- 606 -->
     <ScalarVariable name="activation.horz_p[48]" valueReference="4000263" description="Activation of exciter &quot;horz_p.47&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 605 -->
+    <!-- 607 -->
     <ScalarVariable name="activation.vert_p[37]" valueReference="4000264" description="Activation of exciter &quot;vert_p.36&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 606 -->
+    <!-- 608 -->
     <ScalarVariable name="activation.vert_p[38]" valueReference="4000265" description="Activation of exciter &quot;vert_p.37&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 607 -->
+    <!-- 609 -->
     <ScalarVariable name="activation.vert_p[39]" valueReference="4000266" description="Activation of exciter &quot;vert_p.38&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 608 -->
+    <!-- 610 -->
     <ScalarVariable name="activation.vert_p[40]" valueReference="4000267" description="Activation of exciter &quot;vert_p.39&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 609 -->
+    <!-- 611 -->
     <ScalarVariable name="activation.vert_p[41]" valueReference="4000268" description="Activation of exciter &quot;vert_p.40&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 610 -->
+    <!-- 612 -->
     <ScalarVariable name="activation.vert_p[42]" valueReference="4000269" description="Activation of exciter &quot;vert_p.41&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 611 -->
+    <!-- 613 -->
     <ScalarVariable name="activation.vert_p[43]" valueReference="4000270" description="Activation of exciter &quot;vert_p.42&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 612 -->
+    <!-- 614 -->
     <ScalarVariable name="activation.vert_p[44]" valueReference="4000271" description="Activation of exciter &quot;vert_p.43&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 613 -->
+    <!-- 615 -->
     <ScalarVariable name="activation.vert_p[45]" valueReference="4000272" description="Activation of exciter &quot;vert_p.44&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 614 -->
+    <!-- 616 -->
     <ScalarVariable name="activation.vert_p[46]" valueReference="4000273" description="Activation of exciter &quot;vert_p.45&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 615 -->
+    <!-- 617 -->
     <ScalarVariable name="activation.vert_p[47]" valueReference="4000274" description="Activation of exciter &quot;vert_p.46&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 616 -->
+    <!-- 618 -->
     <ScalarVariable name="activation.vert_p[48]" valueReference="4000275" description="Activation of exciter &quot;vert_p.47&quot; applied in the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 617 -->
+    <!-- 619 -->
     <ScalarVariable name="marker[1].x" valueReference="2000000" description="Actual x position of point 1 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 618 -->
+    <!-- 620 -->
     <ScalarVariable name="marker[1].y" valueReference="2000001" description="Actual y position of point 1 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 619 -->
+    <!-- 621 -->
     <ScalarVariable name="marker[1].z" valueReference="2000002" description="Actual z position of point 1 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 620 -->
+    <!-- 622 -->
     <ScalarVariable name="marker[2].x" valueReference="2000003" description="Actual x position of point 2 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 621 -->
+    <!-- 623 -->
     <ScalarVariable name="marker[2].y" valueReference="2000004" description="Actual y position of point 2 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 622 -->
+    <!-- 624 -->
     <ScalarVariable name="marker[2].z" valueReference="2000005" description="Actual z position of point 2 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 623 -->
+    <!-- 625 -->
     <ScalarVariable name="marker[3].x" valueReference="2000006" description="Actual x position of point 3 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 624 -->
+    <!-- 626 -->
     <ScalarVariable name="marker[3].y" valueReference="2000007" description="Actual y position of point 3 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 625 -->
+    <!-- 627 -->
     <ScalarVariable name="marker[3].z" valueReference="2000008" description="Actual z position of point 3 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 626 -->
+    <!-- 628 -->
     <ScalarVariable name="marker[4].x" valueReference="2000009" description="Actual x position of point 4 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 627 -->
+    <!-- 629 -->
     <ScalarVariable name="marker[4].y" valueReference="2000010" description="Actual y position of point 4 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 628 -->
+    <!-- 630 -->
     <ScalarVariable name="marker[4].z" valueReference="2000011" description="Actual z position of point 4 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 629 -->
+    <!-- 631 -->
     <ScalarVariable name="marker[5].x" valueReference="2000012" description="Actual x position of point 5 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 630 -->
+    <!-- 632 -->
     <ScalarVariable name="marker[5].y" valueReference="2000013" description="Actual y position of point 5 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 631 -->
+    <!-- 633 -->
     <ScalarVariable name="marker[5].z" valueReference="2000014" description="Actual z position of point 5 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 632 -->
+    <!-- 634 -->
     <ScalarVariable name="marker[6].x" valueReference="2000015" description="Actual x position of point 6 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 633 -->
+    <!-- 635 -->
     <ScalarVariable name="marker[6].y" valueReference="2000016" description="Actual y position of point 6 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 634 -->
+    <!-- 636 -->
     <ScalarVariable name="marker[6].z" valueReference="2000017" description="Actual z position of point 6 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 635 -->
+    <!-- 637 -->
     <ScalarVariable name="marker[7].x" valueReference="2000018" description="Actual x position of point 7 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 636 -->
+    <!-- 638 -->
     <ScalarVariable name="marker[7].y" valueReference="2000019" description="Actual y position of point 7 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 637 -->
+    <!-- 639 -->
     <ScalarVariable name="marker[7].z" valueReference="2000020" description="Actual z position of point 7 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 638 -->
+    <!-- 640 -->
     <ScalarVariable name="marker[8].x" valueReference="2000021" description="Actual x position of point 8 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 639 -->
+    <!-- 641 -->
     <ScalarVariable name="marker[8].y" valueReference="2000022" description="Actual y position of point 8 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 640 -->
+    <!-- 642 -->
     <ScalarVariable name="marker[8].z" valueReference="2000023" description="Actual z position of point 8 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 641 -->
+    <!-- 643 -->
     <ScalarVariable name="marker[9].x" valueReference="2000024" description="Actual x position of point 9 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 642 -->
+    <!-- 644 -->
     <ScalarVariable name="marker[9].y" valueReference="2000025" description="Actual y position of point 9 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 643 -->
+    <!-- 645 -->
     <ScalarVariable name="marker[9].z" valueReference="2000026" description="Actual z position of point 9 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 644 -->
+    <!-- 646 -->
     <ScalarVariable name="marker[10].x" valueReference="2000027" description="Actual x position of point 10 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 645 -->
+    <!-- 647 -->
     <ScalarVariable name="marker[10].y" valueReference="2000028" description="Actual y position of point 10 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 646 -->
+    <!-- 648 -->
     <ScalarVariable name="marker[10].z" valueReference="2000029" description="Actual z position of point 10 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 647 -->
+    <!-- 649 -->
     <ScalarVariable name="marker[11].x" valueReference="2000030" description="Actual x position of point 11 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 648 -->
+    <!-- 650 -->
     <ScalarVariable name="marker[11].y" valueReference="2000031" description="Actual y position of point 11 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 649 -->
+    <!-- 651 -->
     <ScalarVariable name="marker[11].z" valueReference="2000032" description="Actual z position of point 11 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 650 -->
+    <!-- 652 -->
     <ScalarVariable name="marker[12].x" valueReference="2000033" description="Actual x position of point 12 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 651 -->
+    <!-- 653 -->
     <ScalarVariable name="marker[12].y" valueReference="2000034" description="Actual y position of point 12 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 652 -->
+    <!-- 654 -->
     <ScalarVariable name="marker[12].z" valueReference="2000035" description="Actual z position of point 12 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 653 -->
+    <!-- 655 -->
     <ScalarVariable name="marker[13].x" valueReference="2000036" description="Actual x position of point 13 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 654 -->
+    <!-- 656 -->
     <ScalarVariable name="marker[13].y" valueReference="2000037" description="Actual y position of point 13 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 655 -->
+    <!-- 657 -->
     <ScalarVariable name="marker[13].z" valueReference="2000038" description="Actual z position of point 13 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 656 -->
+    <!-- 658 -->
     <ScalarVariable name="marker[14].x" valueReference="2000039" description="Actual x position of point 14 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 657 -->
+    <!-- 659 -->
     <ScalarVariable name="marker[14].y" valueReference="2000040" description="Actual y position of point 14 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 658 -->
+    <!-- 660 -->
     <ScalarVariable name="marker[14].z" valueReference="2000041" description="Actual z position of point 14 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 659 -->
+    <!-- 661 -->
     <ScalarVariable name="marker[15].x" valueReference="2000042" description="Actual x position of point 15 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 660 -->
+    <!-- 662 -->
     <ScalarVariable name="marker[15].y" valueReference="2000043" description="Actual y position of point 15 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 661 -->
+    <!-- 663 -->
     <ScalarVariable name="marker[15].z" valueReference="2000044" description="Actual z position of point 15 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 662 -->
+    <!-- 664 -->
     <ScalarVariable name="marker[16].x" valueReference="2000045" description="Actual x position of point 16 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 663 -->
+    <!-- 665 -->
     <ScalarVariable name="marker[16].y" valueReference="2000046" description="Actual y position of point 16 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 664 -->
+    <!-- 666 -->
     <ScalarVariable name="marker[16].z" valueReference="2000047" description="Actual z position of point 16 of target set &quot;tip&quot;" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 665 -->
+    <!-- 667 -->
     <ScalarVariable name="tracking_error" valueReference="100" description="RMS over the target points of |marker - target| at the end of the last internal step" causality="output" variability="continuous" initial="calculated">
       <Real unit="m" min="0.0"/>
     </ScalarVariable>
-    <!-- 666 -->
+    <!-- 668 -->
     <ScalarVariable name="qp_status" valueReference="101" description="Status of the last QP: 0 optimal, 1 iteration limit, 2 numerical failure, -1 forward mode or no step yet" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <!-- 667 -->
+    <!-- 669 -->
     <ScalarVariable name="base.position.x" valueReference="5000000" description="Position x of the origin of frame &quot;base&quot; (at rest (0.05000000000000001, 0.0000000000000000004336808689942018, 0.0000000000000000002168404344971009) m; its 16 attached nodes follow the frame rigidly)" causality="input" variability="continuous">
       <Real start="0.05000000000000001" unit="m"/>
     </ScalarVariable>
-    <!-- 668 -->
+    <!-- 670 -->
     <ScalarVariable name="base.position.y" valueReference="5000001" description="Position y of the origin of frame &quot;base&quot; (at rest (0.05000000000000001, 0.0000000000000000004336808689942018, 0.0000000000000000002168404344971009) m; its 16 attached nodes follow the frame rigidly)" causality="input" variability="continuous">
       <Real start="4.336808689942018e-19" unit="m"/>
     </ScalarVariable>
-    <!-- 669 -->
+    <!-- 671 -->
     <ScalarVariable name="base.position.z" valueReference="5000002" description="Position z of the origin of frame &quot;base&quot; (at rest (0.05000000000000001, 0.0000000000000000004336808689942018, 0.0000000000000000002168404344971009) m; its 16 attached nodes follow the frame rigidly)" causality="input" variability="continuous">
       <Real start="2.168404344971009e-19" unit="m"/>
     </ScalarVariable>
-    <!-- 670 -->
+    <!-- 672 -->
     <ScalarVariable name="base.rotation.x" valueReference="5000003" description="Rotation vector x of frame &quot;base&quot; about its origin, world axes (rest 0)" causality="input" variability="continuous">
       <Real start="0.0" unit="rad"/>
     </ScalarVariable>
-    <!-- 671 -->
+    <!-- 673 -->
     <ScalarVariable name="base.rotation.y" valueReference="5000004" description="Rotation vector y of frame &quot;base&quot; about its origin, world axes (rest 0)" causality="input" variability="continuous">
       <Real start="0.0" unit="rad"/>
     </ScalarVariable>
-    <!-- 672 -->
+    <!-- 674 -->
     <ScalarVariable name="base.rotation.z" valueReference="5000005" description="Rotation vector z of frame &quot;base&quot; about its origin, world axes (rest 0)" causality="input" variability="continuous">
       <Real start="0.0" unit="rad"/>
     </ScalarVariable>
-    <!-- 673 -->
+    <!-- 675 -->
     <ScalarVariable name="base.force.x" valueReference="5000006" description="Force x that the tissue exerts on frame &quot;base&quot;, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 674 -->
+    <!-- 676 -->
     <ScalarVariable name="base.force.y" valueReference="5000007" description="Force y that the tissue exerts on frame &quot;base&quot;, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 675 -->
+    <!-- 677 -->
     <ScalarVariable name="base.force.z" valueReference="5000008" description="Force z that the tissue exerts on frame &quot;base&quot;, mean over the last communication step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 676 -->
+    <!-- 678 -->
     <ScalarVariable name="base.moment.x" valueReference="5000009" description="Moment x of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 677 -->
+    <!-- 679 -->
     <ScalarVariable name="base.moment.y" valueReference="5000010" description="Moment y of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- 678 -->
+    <!-- 680 -->
     <ScalarVariable name="base.moment.z" valueReference="5000011" description="Moment z of the tissue&apos;s action on frame &quot;base&quot; about the frame&apos;s origin at the end of the last communication step (world axes), mean over that step" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="341" dependencies=""/>
-      <Unknown index="342" dependencies=""/>
       <Unknown index="343" dependencies=""/>
       <Unknown index="344" dependencies=""/>
       <Unknown index="345" dependencies=""/>
@@ -3071,18 +3077,18 @@
       <Unknown index="662" dependencies=""/>
       <Unknown index="663" dependencies=""/>
       <Unknown index="664" dependencies=""/>
-      <Unknown index="665" dependencies="17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64"/>
+      <Unknown index="665" dependencies=""/>
       <Unknown index="666" dependencies=""/>
-      <Unknown index="673" dependencies=""/>
-      <Unknown index="674" dependencies=""/>
+      <Unknown index="667" dependencies="19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66"/>
+      <Unknown index="668" dependencies=""/>
       <Unknown index="675" dependencies=""/>
       <Unknown index="676" dependencies=""/>
       <Unknown index="677" dependencies=""/>
       <Unknown index="678" dependencies=""/>
+      <Unknown index="679" dependencies=""/>
+      <Unknown index="680" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="341" dependencies=""/>
-      <Unknown index="342" dependencies=""/>
       <Unknown index="343" dependencies=""/>
       <Unknown index="344" dependencies=""/>
       <Unknown index="345" dependencies=""/>
@@ -3405,14 +3411,16 @@
       <Unknown index="662" dependencies=""/>
       <Unknown index="663" dependencies=""/>
       <Unknown index="664" dependencies=""/>
-      <Unknown index="665" dependencies="14 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64"/>
+      <Unknown index="665" dependencies=""/>
       <Unknown index="666" dependencies=""/>
-      <Unknown index="673" dependencies=""/>
-      <Unknown index="674" dependencies=""/>
+      <Unknown index="667" dependencies="14 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66"/>
+      <Unknown index="668" dependencies=""/>
       <Unknown index="675" dependencies=""/>
       <Unknown index="676" dependencies=""/>
       <Unknown index="677" dependencies=""/>
       <Unknown index="678" dependencies=""/>
+      <Unknown index="679" dependencies=""/>
+      <Unknown index="680" dependencies=""/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

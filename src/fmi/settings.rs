@@ -32,6 +32,8 @@ pub enum Param {
     TargetFrame,
     MatrixReuse,
     Threads,
+    ActivationTime,
+    DeactivationTime,
 }
 
 /// Static facts about a parameter.
@@ -47,7 +49,7 @@ pub struct ParamInfo {
 }
 
 impl Param {
-    pub const ALL: [Param; 16] = [
+    pub const ALL: [Param; 18] = [
         Param::Mode,
         Param::H,
         Param::WMotion,
@@ -64,6 +66,8 @@ impl Param {
         Param::TargetFrame,
         Param::MatrixReuse,
         Param::Threads,
+        Param::ActivationTime,
+        Param::DeactivationTime,
     ];
 
     pub fn info(self) -> ParamInfo {
@@ -141,6 +145,8 @@ impl Param {
                 None,
                 "Threads the element loop of assembly runs on: 1 = the calling thread only; T > 1 = up to T, one per 128 elements at least (a model with fewer than 256 elements stays on one; the tongue's 740 make up to 5 shares). Restoring an FMU state restores this parameter too",
             ),
+            Param::ActivationTime => ("activation_time", 17, Real, Tunable, Some("s"), zero, None, "Activation time constant tau_act of the controller (inverse mode): in a step of h an activation rises at most to a + (1 - a)(1 - exp(-h/tau_act)), as first-order activation dynamics would; 0 = no bound"),
+            Param::DeactivationTime => ("deactivation_time", 18, Real, Tunable, Some("s"), zero, None, "Deactivation time constant tau_deact of the controller (inverse mode): in a step of h an activation falls at most to a exp(-h/tau_deact); 0 = no bound"),
         };
         ParamInfo {
             name,
@@ -181,6 +187,10 @@ pub struct Settings {
     pub matrix_reuse: i32,
     /// threads of the element loop (see [`StepParams::threads`])
     pub threads: i32,
+    /// s (see [`InverseParams::activation_time`])
+    pub activation_time: f64,
+    /// s (see [`InverseParams::deactivation_time`])
+    pub deactivation_time: f64,
 }
 
 impl Settings {
@@ -209,6 +219,8 @@ impl Settings {
             target_frame: 0,
             matrix_reuse: i32::try_from(s.matrix_reuse).unwrap_or(i32::MAX).max(1),
             threads: 1,
+            activation_time: c.activation_time,
+            deactivation_time: c.deactivation_time,
         }
     }
 
@@ -233,6 +245,8 @@ impl Settings {
             Param::TargetFrame => Value::Integer(self.target_frame),
             Param::MatrixReuse => Value::Integer(self.matrix_reuse),
             Param::Threads => Value::Integer(self.threads),
+            Param::ActivationTime => Value::Real(self.activation_time),
+            Param::DeactivationTime => Value::Real(self.deactivation_time),
         }
     }
 
@@ -298,6 +312,8 @@ impl Settings {
             (Param::TargetFrame, Value::Integer(f)) => self.target_frame = f,
             (Param::MatrixReuse, Value::Integer(n)) => self.matrix_reuse = n,
             (Param::Threads, Value::Integer(n)) => self.threads = n,
+            (Param::ActivationTime, Value::Real(x)) => self.activation_time = x,
+            (Param::DeactivationTime, Value::Real(x)) => self.deactivation_time = x,
             _ => unreachable!("types checked"),
         }
         Ok(())
@@ -334,6 +350,8 @@ impl Settings {
         };
         c.normalise = self.normalise_motion;
         c.backend = self.qp_backend;
+        c.activation_time = self.activation_time;
+        c.deactivation_time = self.deactivation_time;
         Ok(())
     }
 

@@ -40,6 +40,16 @@
 //!   s.t.   lb ≤ a ≤ ub                        (default 0 ≤ a ≤ 1)
 //! ```
 //!
+//! with lb and ub the exciters' bounds narrowed around a_prev by
+//! first-order activation dynamics over the step (rise time constant
+//! τ_act = 15 ms, no bound on the fall by default: [`activation_bounds`]),
+//! so a target that jumps asks the muscles for what they can do within a
+//! step, not for a jump from rest to full activation (measured on the
+//! tongue, targets held a step away from rest: 5.9 mm failed at the first
+//! step and 30 mm at the second; now 30 mm runs (tip14; tip40: 14.7 mm),
+//! and steps of up to 6 mm track as before, to the bit of the printed
+//! figures).
+//!
 //! This is the published controller's normalisation (the motion rows scaled
 //! by 1/‖H_v‖_F, the L2 and damping weights divided by the sum of the
 //! exciter weights); it is solved by a [`qp::QpSolver`] backend.
@@ -89,6 +99,38 @@ pub(crate) fn check_reach(
     Ok(())
 }
 
+/// The step's bounds on the activations: the exciters' `lower` and
+/// `upper`, narrowed around the previous activations `a_prev` by how far
+/// first-order activation dynamics move in `h` s (the time constants of
+/// `p`; a time constant of 0 leaves its side as it is):
+///
+/// ```text
+///   a ≤ a_prev + (u − a_prev)(1 − e^(−h/τ_act)),   a ≥ l + (a_prev − l) e^(−h/τ_deact)
+/// ```
+///
+/// with `a_prev` first clamped into [l, u], so the bounds stay ordered and
+/// contain it (the QP's warm start) even after the exciters' bounds
+/// changed.
+fn activation_bounds(
+    lower: &[f64],
+    upper: &[f64],
+    a_prev: &[f64],
+    h: f64,
+    p: &InverseParams,
+) -> (Vec<f64>, Vec<f64>) {
+    let rise = 1.0 - (-h / p.activation_time).exp();
+    let keep = (-h / p.deactivation_time).exp();
+    lower
+        .iter()
+        .zip(upper)
+        .zip(a_prev)
+        .map(|((&l, &u), &a)| {
+            let a = a.clamp(l, u);
+            (l + (a - l) * keep, a + (u - a) * rise)
+        })
+        .unzip()
+}
+
 /// How the desired velocity v* is formed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum TrackingLaw {
@@ -130,6 +172,21 @@ pub struct InverseParams {
     pub upper: Vec<f64>,
     /// Per-target-point weights; empty = 1 for every point.
     pub target_weights: Vec<f64>,
+    /// Activation time constant τ_act, s: in one step of h an activation
+    /// rises at most to a + (u − a)(1 − e^(−h/τ_act)) (u its upper bound),
+    /// as first-order activation dynamics driven by full excitation would.
+    /// 0.015 s: OpenSim's `Thelen2003Muscle` default. Without it a target
+    /// a few mm off asked for a jump from rest to full activation in one
+    /// step, which crushed the tongue (review, session 20). 0: no bound.
+    pub activation_time: f64,
+    /// Deactivation time constant τ_deact, s: an activation falls at most
+    /// to l + (a − l) e^(−h/τ_deact) (l its lower bound) in one step; 0 (the
+    /// default): no bound. Measured on the tongue with targets held a step
+    /// away, OpenSim's 0.05 s made tracking worse (1.5 mm away: 0.20 mm
+    /// off after three steps against 0.06) and the step no more robust (a
+    /// 30 mm step failed with it and runs without): the muscles that must
+    /// let go to stop a motion cannot.
+    pub deactivation_time: f64,
     /// Refine the sensitivity solves like the velocity solve. false: they
     /// are single back-substitutions (half the cost), whose relative error
     /// (≈ 1e-9, from the condensed constraints' compliance, see
@@ -152,6 +209,8 @@ impl Default for InverseParams {
             lower: Vec::new(),
             upper: Vec::new(),
             target_weights: Vec::new(),
+            activation_time: 0.015,
+            deactivation_time: 0.0,
             refine_sensitivities: false,
         }
     }
@@ -286,7 +345,7 @@ impl Controller {
         // QP
         let t1 = Instant::now();
         let vstar = self.desired_velocity(&x, &v, xt, vt, h);
-        let a = self.solve_qp(model, &hv, &v0, &vstar, &state.activation);
+        let a = self.solve_qp(model, &hv, &v0, &vstar, &state.activation, h);
         let (a, qp_report) = a;
         integrator.timings.qp = t1.elapsed().as_secs_f64();
 
@@ -326,6 +385,7 @@ impl Controller {
         v0: &[f64],
         vstar: &[Vector3<f64>],
         a_prev: &[f64],
+        h: f64,
     ) -> (Vec<f64>, QpReport) {
         let p = &self.params;
         let n = model.n_exciters();
@@ -365,6 +425,7 @@ impl Controller {
         } else {
             vec![1.0; n]
         };
+        let (lower, upper) = activation_bounds(&lower, &upper, a_prev, h, p);
         let problem = LsqBoxProblem {
             a: a_mat.as_ref(),
             b: &b,
@@ -563,6 +624,8 @@ mod tests {
             w_motion: 0.0,
             w_l2: 0.3,
             w_damping: 0.7,
+            activation_time: 0.0,
+            deactivation_time: 0.0,
             ..InverseParams::default()
         };
         let (w_a, w_d) = (params.w_l2, params.w_damping);
@@ -571,7 +634,7 @@ mod tests {
         let hv = Mat::from_fn(m, n, |i, j| ((3 * i + 5 * j) % 7) as f64 - 3.0);
         let vstar = vec![Vector3::new(0.1, -0.2, 0.3); m / 3];
         let a_prev: Vec<f64> = (0..n).map(|j| (j as f64 + 0.5) / n as f64).collect();
-        let (a, report) = controller.solve_qp(&model, &hv, &vec![0.0; m], &vstar, &a_prev);
+        let (a, report) = controller.solve_qp(&model, &hv, &vec![0.0; m], &vstar, &a_prev, 0.01);
         assert_eq!(report.status, QpStatus::Optimal);
         for (j, e) in model.exciters.iter().enumerate() {
             let expected = w_d * a_prev[j] / (w_a * e.weight + w_d);
@@ -581,6 +644,43 @@ mod tests {
                 a[j]
             );
         }
+    }
+
+    /// The step's activation bounds against first-order activation
+    /// dynamics: full excitation for h from a_prev reaches
+    /// u − (u − a_prev) e^(−h/τ_act), none reaches l + (a_prev − l)
+    /// e^(−h/τ_deact); a time constant of 0 leaves the bound; an a_prev
+    /// outside the exciter's bounds is clamped first.
+    #[test]
+    fn activation_bounds_follow_first_order_activation_dynamics() {
+        let h = 0.01;
+        let p = InverseParams {
+            activation_time: 0.015,
+            deactivation_time: 0.05,
+            ..InverseParams::default()
+        };
+        let (lower, upper) = ([0.0, 0.0, 0.2, 0.0], [1.0, 1.0, 0.6, 0.5]);
+        let a_prev = [0.0, 1.0, 0.4, 0.9];
+        let (lo, hi) = activation_bounds(&lower, &upper, &a_prev, h, &p);
+        let (rise, keep) = (1.0 - (-h / 0.015f64).exp(), (-h / 0.05f64).exp());
+        let expected_hi = [rise, 1.0, 0.4 + 0.2 * rise, 0.5];
+        let expected_lo = [0.0, keep, 0.2 + 0.2 * keep, 0.5 * keep];
+        for j in 0..4 {
+            assert!((hi[j] - expected_hi[j]).abs() < 1e-15, "{j}: {hi:?}");
+            assert!((lo[j] - expected_lo[j]).abs() < 1e-15, "{j}: {lo:?}");
+            assert!(lo[j] <= a_prev[j].clamp(lower[j], upper[j]));
+        }
+        let free = InverseParams {
+            activation_time: 0.0,
+            deactivation_time: 0.0,
+            ..p
+        };
+        let (lo, hi) = activation_bounds(&lower, &upper, &a_prev, h, &free);
+        assert_eq!((lo.as_slice(), hi.as_slice()), (&lower[..], &upper[..]));
+        // the defaults bound the rise only
+        let (lo, hi) = activation_bounds(&lower, &upper, &a_prev, h, &InverseParams::default());
+        assert_eq!(lo.as_slice(), &lower[..]);
+        assert!((hi[0] - rise).abs() < 1e-15);
     }
 
     /// The desired velocity of both laws, against their documented
