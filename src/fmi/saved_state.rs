@@ -204,12 +204,20 @@ impl<'a> Reader<'a> {
         Ok(m)
     }
 
-    /// The experiment's times ([`put_times`]) and the state they go with.
+    /// The experiment's times ([`put_times`]) and the state they go with;
+    /// refused unless finite (the stop time where it is defined: FMI review,
+    /// session 20, the jaw took a re-sealed state whose stop time was NaN).
     pub fn times(&mut self, machine: MachineState) -> Result<Clock, String> {
         let start_time = self.f64()?;
         let stop = self.f64()?;
         let last_successful_time = self.f64()?;
         let stop_defined = self.flag()?;
+        if !(start_time.is_finite()
+            && last_successful_time.is_finite()
+            && (!stop_defined || stop.is_finite()))
+        {
+            return Err("the saved clock is not finite".into());
+        }
         Ok(Clock {
             machine,
             start_time,

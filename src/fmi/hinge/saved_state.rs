@@ -88,13 +88,7 @@ impl HingeSavedState {
                 *x = r.f64()?;
             }
             let clock = r.times(machine)?;
-            let finite = [
-                state.t,
-                state.q,
-                state.qd,
-                clock.start_time,
-                clock.last_successful_time,
-            ];
+            let finite = [state.t, state.q, state.qd];
             if !finite.iter().chain(&w).all(|x| x.is_finite()) {
                 return Err("non-finite values".into());
             }

@@ -72,11 +72,6 @@ impl Instance {
         s.settings
             .target_frame_index(model.frames.len())
             .map_err(|e| FmiError::rejected(format!("saved parameter: {e}")))?;
-        let clock = &s.clock;
-        let times = [clock.start_time, clock.last_successful_time];
-        if !(times.iter().all(|t| t.is_finite()) && clock.stop_time.is_none_or(f64::is_finite)) {
-            return Err(FmiError::rejected("the saved clock is not finite"));
-        }
         if let Some(field) = snap.non_finite_field() {
             return Err(FmiError::rejected(format!(
                 "the saved state is not finite in its {field}"

@@ -213,8 +213,10 @@ fn serialised_states_with_impossible_fields_are_refused() {
 fn serialised_states_with_non_finite_fields_are_refused() {
     let (inst, good) = saved_after_a_step();
     type Edit = fn(&mut SavedState);
-    let edits: [(&str, Edit); 6] = [
+    let edits: [(&str, Edit); 7] = [
         ("clock", |s| s.clock.last_successful_time = f64::NAN),
+        // (the jaw's took this one: FMI review, session 20)
+        ("clock", |s| s.clock.stop_time = Some(f64::NAN)),
         ("time", |s| s.snapshot.state.time = f64::NAN),
         ("positions", |s| s.snapshot.state.q[7].y = f64::INFINITY),
         ("activations", |s| s.snapshot.state.activation[2] = f64::NAN),
