@@ -47,7 +47,9 @@ target set <code>{}</code> with {} points. GUID <code>{}</code>.</p>",
         "<h2>How to drive it</h2>\n<ul>\n\
 <li><b>Inverse mode</b> (<code>mode = 0</code>, the default): set <code>target[i].x|y|z</code> (m) at every communication point \
 to where the target points should be; the controller computes the muscle activations (<code>activation.*</code>, 0…1) \
-that make the points (<code>marker[i].*</code>) follow. <code>tracking_error</code> is the RMS distance (m). In a step of <code>h</code> an activation rises at most as first-order activation dynamics allow (<code>activation_time</code>, default 15 ms: 0.49 of the way to full in 10 ms) and, with <code>deactivation_time</code> &gt; 0 (default 0), falls at most as they allow.</li>\n\
+that make the points (<code>marker[i].*</code>) follow. <code>tracking_error</code> is the RMS distance (m). In a step of <code>h</code> an activation rises at most as first-order activation dynamics allow (<code>activation_time</code>, default 15 ms: 0.49 of the way to full in 10 ms) and, with <code>deactivation_time</code> &gt; 0 (default 0), falls at most as they allow. \
+A target the muscles cannot reach is tracked as well as they allow; the step in which an exciter reaches full activation \
+(0.99 of its range or more) returns fmi2Warning with a message naming the exciters at full activation and the tracking error.</li>\n\
 <li><b>Input derivatives</b>: the FMU declares <code>canInterpolateInputs</code>. When the master sets first derivatives of the \
 target inputs (<code>fmi2SetRealInputDerivatives</code>, order 1, m/s; fmpy: <code>set_input_derivatives=True</code>), the controller \
 uses them as the target velocity and extrapolates the target linearly within the step. An input set without a derivative is held \

@@ -30,6 +30,12 @@ use crate::state::{Linearisation, ProjectionBasis, State};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
+/// The share of an exciter's range above which [`Simulation::at_full_activation`]
+/// counts it as fully active: 0.99. First-order activation dynamics
+/// (τ_act = 15 ms, h = 10 ms) bring a muscle driven from rest to 0.99 in
+/// seven steps, and never to 1.
+pub const FULL_ACTIVATION: f64 = 0.99;
+
 /// What the simulation computes the activations from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -163,6 +169,27 @@ impl Simulation {
             self.integrator.params = params;
         }
         Ok(())
+    }
+
+    /// The exciters whose activation is at least [`FULL_ACTIVATION`] of
+    /// the way from their lower to their upper bound: muscles giving all
+    /// they have (with first-order activation dynamics an activation
+    /// approaches its bound without reaching it).
+    pub fn at_full_activation(&self) -> Vec<usize> {
+        let p = &self.controller.params;
+        self.state
+            .activation
+            .iter()
+            .enumerate()
+            .filter(|&(j, &a)| {
+                let (l, u) = (
+                    p.lower.get(j).copied().unwrap_or(0.0),
+                    p.upper.get(j).copied().unwrap_or(1.0),
+                );
+                a >= l + FULL_ACTIVATION * (u - l)
+            })
+            .map(|(j, _)| j)
+            .collect()
     }
 
     /// Target-point positions now, m.

@@ -352,6 +352,50 @@ fn a_step_needing_too_many_internal_steps_is_refused_and_changes_nothing() {
     assert!(f.do_step(0.01, 0.01) <= WARNING, "{:?}", f.messages());
 }
 
+/// An unreachable target is tracked as well as the muscles allow, and
+/// said so: the step in which an exciter reaches full activation returns
+/// fmi2Warning with a message naming it; steps that add none return
+/// fmi2OK. Before session 20 such a run returned fmi2OK throughout. The
+/// elongation, which the muscles reach, warns of nothing.
+#[test]
+fn muscles_reaching_full_activation_for_an_unreachable_target_are_reported() {
+    let f = Fmu::initialised(&tentacle());
+    // every tip target 0.3 m toward −x: three beam lengths
+    let x: Vec<f64> = f
+        .rest
+        .iter()
+        .flat_map(|p| [p[0] - 0.3, p[1], p[2]])
+        .collect();
+    f.ok(f.set_real(&f.target_vrs(), &x));
+    let statuses: Vec<i32> = (0..30).map(|k| f.do_step(0.01 * k as f64, 0.01)).collect();
+    let full: Vec<String> = f
+        .messages()
+        .into_iter()
+        .filter(|m| m.3.contains("full activation"))
+        .map(|m| m.3)
+        .collect();
+    let warned = statuses.iter().filter(|&&s| s == WARNING).count();
+    assert!(
+        statuses.iter().all(|&s| s == OK || s == WARNING),
+        "{statuses:?}"
+    );
+    assert!(
+        !full.is_empty() && warned == full.len(),
+        "{statuses:?} {full:?}"
+    );
+    assert!(
+        full[0].contains("horz_") || full[0].contains("vert_"),
+        "{full:?}"
+    );
+    assert!(statuses[25..].iter().all(|&s| s == OK), "{statuses:?}");
+    let g = Fmu::initialised(&tentacle());
+    for k in 0..20 {
+        let t = 0.01 * k as f64;
+        g.set_targets(t, true);
+        assert_eq!(g.do_step(t, 0.01), OK, "{:?}", g.messages());
+    }
+}
+
 #[test]
 fn null_pointers_are_refused() {
     let a = api();

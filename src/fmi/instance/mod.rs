@@ -246,6 +246,7 @@ impl Component for Instance {
         let before = self.save();
         self.take_step_inputs(t, step)?;
         let steps0 = self.sim.state.steps;
+        let full_before = self.sim.at_full_activation();
         let wall = std::time::Instant::now();
         let result = self.sim.advance(step);
         self.session.last_successful_time = self.sim.state.time;
@@ -263,9 +264,14 @@ impl Component for Instance {
                         wall.elapsed().as_secs_f64() * 1e3
                     ),
                 );
-                if self.sim.mode == Mode::Inverse && summary.qp_status > 0 {
+                if self.sim.mode != Mode::Inverse {
+                    return Ok(Status::Ok);
+                }
+                let mut status = Status::Ok;
+                if summary.qp_status > 0 {
+                    status = Status::Warning;
                     self.session.logger.status(
-                        Status::Warning,
+                        status,
                         &format!(
                             "fmi2DoStep: the QP of the last internal step before t = {} s ended with status {} ({}); the activations are the best effort",
                             self.sim.state.time,
@@ -273,9 +279,29 @@ impl Component for Instance {
                             if summary.qp_status == 1 { "iteration limit" } else { "numerical failure" }
                         ),
                     );
-                    return Ok(Status::Warning);
                 }
-                Ok(Status::Ok)
+                // muscles that reached full activation in this step: the
+                // targets ask for more than they give (said once, when it
+                // happens)
+                let full = self.sim.at_full_activation();
+                if full.iter().any(|j| !full_before.contains(j)) {
+                    status = Status::Warning;
+                    let names: Vec<&str> = full
+                        .iter()
+                        .map(|&j| self.sim.model.exciters[j].name.as_str())
+                        .collect();
+                    self.session.logger.status(
+                        status,
+                        &format!(
+                            "fmi2DoStep: at t = {} s {} at full activation ({} of the range or more): the targets ask for more than the muscles give, the activations are the most they can do; tracking error {:.3e} m",
+                            self.sim.state.time,
+                            names.join(", "),
+                            crate::sim::FULL_ACTIVATION,
+                            summary.tracking_error
+                        ),
+                    );
+                }
+                Ok(status)
             }
             // refused before any internal step: the inputs as they were
             Err(e @ (StepError::BadInput(_) | StepError::TooLong(_)))
