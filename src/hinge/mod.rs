@@ -366,7 +366,7 @@ impl HingeSim {
             .iter()
             .map(|&c| self.substeps(c - std::mem::replace(&mut start, c)))
             .sum();
-        if !(steps <= MAX_SUBSTEPS) {
+        if steps.is_nan() || steps > MAX_SUBSTEPS {
             return Err(AdvanceError::Refused(format!(
                 "{dt:e} s would take {steps:.3e} internal steps of {:e} s (at most {MAX_SUBSTEPS:e})",
                 self.h
