@@ -53,7 +53,8 @@ A target the muscles cannot reach is tracked as well as they allow; the step in 
 <li><b>Input derivatives</b>: the FMU declares <code>canInterpolateInputs</code>. When the master sets first derivatives of the \
 target inputs (<code>fmi2SetRealInputDerivatives</code>, order 1, m/s; fmpy: <code>set_input_derivatives=True</code>), the controller \
 uses them as the target velocity and extrapolates the target linearly within the step. An input set without a derivative is held \
-over the step. Higher orders are ignored (fmi2Warning).</li>\n\
+over the step. First derivatives of the excitations are accepted and not needed (they are held over the step); \
+higher orders are ignored (fmi2Warning).</li>\n\
 <li><b>Forward mode</b> (<code>mode = 1</code>): the activations are the <code>excitation.*</code> inputs, clamped to [0, 1]; \
 replaying recorded activations reproduces the motion.</li>\n\
 <li><b>Bones</b>: every attachment frame <code>F</code> of the model has inputs <code>F.position.x|y|z</code> (m, the frame origin) \
@@ -80,11 +81,11 @@ and bytes of another model, version or corrupted bytes (also with a recomputed c
 Calls with an instance or FMU state pointer already freed (or never made by this FMU) return fmi2Error (a second fmi2FreeInstance does nothing); \
 fmi2FreeInstance also frees the states of the instance that were not freed.</li>\n\
 <li>Invalid inputs (NaN, infinite; in inverse mode also targets that the target frame's pose takes out of range at \
-fmi2DoStep, and targets more than 10<sup>6</sup> body sizes from their points, at the step's start or extrapolated to its end, \
+fmi2DoStep, and targets more than 10<sup>6</sup> body sizes from their points, at the step's start or extrapolated to its last internal step, \
 or moving faster than 10<sup>6</sup> body sizes per internal step), a communication point off the FMU's time by more than \
-10<sup>-3</sup> of the step (or 10<sup>-9</sup> of the time), a step too short to move the clock or needing more than \
-10<sup>6</sup> internal steps, unknown value references and calls in the wrong state return fmi2Error with a log message \
-and change nothing. Messages of every status other than fmi2OK are logged even with <code>loggingOn = false</code>.</li>\n</ul>\n",
+10<sup>-3</sup> of the step (or 10<sup>-9</sup> of the time), a step too short to move the clock, unknown value references \
+and calls in the wrong state return fmi2Error with a log message and change nothing. A step needing more than 10<sup>6</sup> \
+internal steps is discarded (fmi2Discard) without computing anything. Messages of every status other than fmi2OK are logged even with <code>loggingOn = false</code>.</li>\n</ul>\n",
     );
     h.push_str("<h2>Log categories</h2>\n<table>\n<tr><th>category</th><th>what</th></tr>\n");
     for c in Category::ALL {
@@ -171,7 +172,7 @@ q_ref(t)    = A s^2 (3 - 2 s),  s = clamp((t - start)/duration, 0, 1)</pre>\n\
 and its moment about <code>{name}.position</code> (the hinge point, so p = o), as the tongue FMU's <code>jaw</code> frame outputs them; \
 they are held over each communication step. Outputs: the pose (<code>{name}.position</code> constant, <code>{name}.rotation</code> = q·axis, \
 <code>{name}.rotation_rate</code> = q'·axis) at the end of the step. Integration: RK4 with equal internal steps no longer than <code>h</code> \
-(≤ 1 ms); a step needing more than 10<sup>6</sup> of them is refused with fmi2Error and changes nothing. FMU states can be saved, restored and serialised (magic <code>HSTATHNG</code>, version, model hash, checksum).</p>\n",
+(≤ 1 ms); a step needing more than 10<sup>6</sup> of them is discarded (fmi2Discard) without computing anything. FMU states can be saved, restored and serialised (magic <code>HSTATHNG</code>, version, model hash, checksum).</p>\n",
         esc(&h.name),
         h.mass,
         h.axis.x,

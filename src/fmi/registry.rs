@@ -78,7 +78,7 @@ impl<I, S> Registry<I, S> {
         } else {
             self.last
                 .checked_add(HANDLE_STEP)
-                .expect("2^58 handles given out")
+                .expect("the handle range given out")
         };
         self.last
     }

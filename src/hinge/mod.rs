@@ -291,25 +291,6 @@ pub struct HingeSim {
 /// (FMI review, session 20: h = 5e-324 s, a 10 ms step never returned).
 pub const MAX_SUBSTEPS: f64 = 1e6;
 
-/// Why [`HingeSim::advance`] did not advance.
-#[derive(Clone, Debug, PartialEq)]
-pub enum AdvanceError {
-    /// Refused before anything changed: a step that is not positive, or
-    /// one of more than [`MAX_SUBSTEPS`] internal steps.
-    Refused(String),
-    /// The state became non-finite (the hinge state is then partly
-    /// advanced: the caller restores it).
-    Failed(String),
-}
-
-impl std::fmt::Display for AdvanceError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            AdvanceError::Refused(m) | AdvanceError::Failed(m) => f.write_str(m),
-        }
-    }
-}
-
 /// The default and largest internal step (s): 1 ms keeps the RK4 error
 /// near 1e-6 relative for the 30 rad/s drive loop, at 10 steps per 10 ms
 /// communication step.
@@ -344,13 +325,12 @@ impl HingeSim {
     /// Advances by `dt` (s) with τ_ext held: in ⌈·/h⌉ equal RK4 steps per
     /// piece, the pieces split at the drive's kinks (t₀ and t₀ + T, where
     /// q̈_r jumps and RK4 would drop to first order). A call that would take
-    /// more than [`MAX_SUBSTEPS`] steps is refused before anything changes
-    /// ([`AdvanceError::Refused`]).
-    pub fn advance(&mut self, dt: f64, tau_ext: f64) -> Result<(), AdvanceError> {
+    /// more than [`MAX_SUBSTEPS`] steps is refused before anything changes;
+    /// after an error in a later piece the state is partly advanced (the
+    /// caller restores it).
+    pub fn advance(&mut self, dt: f64, tau_ext: f64) -> Result<(), String> {
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(AdvanceError::Refused(format!(
-                "step {dt} s must be positive"
-            )));
+            return Err(format!("step {dt} s must be positive"));
         }
         let (t0, t1) = (self.state.t, self.state.t + dt);
         let mut cuts: Vec<f64> = match &self.drive {
@@ -367,15 +347,14 @@ impl HingeSim {
             .map(|&c| self.substeps(c - std::mem::replace(&mut start, c)))
             .sum();
         if steps.is_nan() || steps > MAX_SUBSTEPS {
-            return Err(AdvanceError::Refused(format!(
-                "{dt:e} s would take {steps:.3e} internal steps of {:e} s (at most {MAX_SUBSTEPS:e})",
+            return Err(format!(
+                "{dt:e} s would take {steps:.3e} internal steps of {:e} s (at most {MAX_SUBSTEPS:e}): nothing was computed",
                 self.h
-            )));
+            ));
         }
         for c in cuts {
             let piece = c - self.state.t;
-            self.advance_piece(piece, tau_ext)
-                .map_err(AdvanceError::Failed)?;
+            self.advance_piece(piece, tau_ext)?;
         }
         self.state.t = t1;
         Ok(())

@@ -82,17 +82,17 @@ pub(crate) fn check_reach(
     xt: &[Vector3<f64>],
     vt: &[Vector3<f64>],
     x: &[Vector3<f64>],
-    integrator: &Integrator,
+    body_size: f64,
+    h: f64,
 ) -> Result<(), StepError> {
-    let far = TARGET_REACH * integrator.body_size();
-    let fast = far / integrator.params.h;
+    let far = TARGET_REACH * body_size;
+    let fast = far / h;
     for (i, ((t, v), p)) in xt.iter().zip(vt).zip(x).enumerate() {
         let (d, s) = ((t - p).amax(), v.amax());
         if d > far || s > fast {
             return Err(StepError::BadInput(format!(
-                "target {} is {d:.3e} m from its point and moves at {s:.3e} m/s (largest components): the limits are {TARGET_REACH:e} body sizes away ({far:.3e} m) and {TARGET_REACH:e} body sizes per step of {} s ({fast:.3e} m/s)",
+                "target {} is {d:.3e} m from its point and moves at {s:.3e} m/s (largest components): the limits are {TARGET_REACH:e} body sizes away ({far:.3e} m) and {TARGET_REACH:e} body sizes per step of {h} s ({fast:.3e} m/s)",
                 i + 1,
-                integrator.params.h
             )));
         }
     }
@@ -125,7 +125,9 @@ fn activation_bounds(
         .zip(upper)
         .zip(a_prev)
         .map(|((&l, &u), &a)| {
-            let a = a.clamp(l, u);
+            // (not `clamp`, which panics on bounds out of order: those are
+            // the QP's to refuse)
+            let a = a.max(l).min(u);
             (l + (a - l) * keep, a + (u - a) * rise)
         })
         .unzip()
@@ -316,7 +318,7 @@ impl Controller {
         // check's and the desired velocity's)
         let x = Controller::points(model, set, &state.q);
         let v = Controller::points(model, set, &state.u);
-        check_reach(xt, vt, &x, integrator)?;
+        check_reach(xt, vt, &x, integrator.body_size(), integrator.params.h)?;
         if self.backend != self.params.backend {
             self.backend = self.params.backend;
             self.solver = self.backend.solver();

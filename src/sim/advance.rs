@@ -84,7 +84,7 @@ impl Simulation {
                 "{duration:e} s would take {n:.3e} internal steps of {h:e} s (at most {MAX_SUBSTEPS:e})"
             )));
         }
-        self.check_world_targets(duration)?;
+        self.check_world_targets(duration, n as usize)?;
         let mut sum = WrenchSum {
             sum: vec![Wrench::default(); self.model.frames.len()],
             origins: self.state.frames.iter().map(|p| p.position).collect(),

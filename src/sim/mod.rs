@@ -271,14 +271,16 @@ impl Simulation {
     /// range of f64 through the target frame's pose (a base position of
     /// 1e308 is finite, its rate over 10 ms is not); and targets that would
     /// be beyond [`inverse::TARGET_REACH`] of their points (as they are now)
-    /// by the interval's end, which the controller would otherwise refuse
-    /// at a later internal step, after the steps before it had changed the
-    /// state (FMI review, session 20: a target moving at 5e6 m/s failed at
-    /// the fourth of ten internal steps). With a rotating frame the later
+    /// at the start of the last of the interval's `n` internal steps, or
+    /// move faster than the limit for that step's length, which the
+    /// controller would otherwise refuse at a later internal step, after
+    /// the steps before it had changed the state (FMI review, session 20: a
+    /// target moving at 5e6 m/s failed at the fourth of ten internal
+    /// steps). With a rotating frame the later
     /// internal steps' velocities (chords of an arc) differ a little from
     /// the mean; such a step is still refused by the controller, after the
     /// steps before it.
-    fn check_world_targets(&self, duration: f64) -> Result<(), StepError> {
+    fn check_world_targets(&self, duration: f64, n: usize) -> Result<(), StepError> {
         if self.mode != Mode::Inverse {
             return Ok(());
         }
@@ -299,17 +301,21 @@ impl Simulation {
                 show(&v[i])
             )));
         }
-        // where the targets will be at the interval's end, against where
-        // their points are now
-        let end: Vec<_> = start
+        // where the targets will be at the start of the last of the n
+        // internal steps (the farthest the controller sees them), against
+        // where their points are now, with the internal steps' length
+        let h = duration / n as f64;
+        let last = t_end - h;
+        let seen: Vec<_> = start
             .iter()
             .zip(&v)
-            .map(|(a, v)| a + v * duration)
+            .map(|(a, v)| a + v * (duration - h))
             .collect();
-        inverse::check_reach(&end, &v, &self.markers(), &self.integrator).map_err(|e| match e {
-            StepError::BadInput(m) => {
-                StepError::BadInput(format!("at the interval's end, t = {t_end} s: {m}"))
-            }
+        let body = self.integrator.body_size();
+        inverse::check_reach(&seen, &v, &self.markers(), body, h).map_err(|e| match e {
+            StepError::BadInput(m) => StepError::BadInput(format!(
+                "at the start of the interval's last internal step, t = {last} s: {m}"
+            )),
             other => other,
         })
     }

@@ -321,7 +321,9 @@ fn a_target_that_leaves_the_reach_during_the_step_is_refused_before_it() {
     assert_eq!(f.do_step(0.01, 0.1), ERROR, "{:?}", f.messages());
     let m = f.last_message();
     assert!(
-        m.contains("nothing changed") && m.contains("interval's end") && m.contains("body sizes"),
+        m.contains("nothing changed")
+            && m.contains("last internal step")
+            && m.contains("body sizes"),
         "{m}"
     );
     assert_eq!(
@@ -334,22 +336,29 @@ fn a_target_that_leaves_the_reach_during_the_step_is_refused_before_it() {
     assert!(f.do_step(0.01, 0.01) <= WARNING, "{:?}", f.messages());
 }
 
-/// Regression (FMI review, session 20): a step needing more internal steps
-/// than allowed computed nothing but returned fmi2Discard and left the
-/// instance in stepFailed, which only a saved state or a reset leaves.
+/// A step needing more internal steps than allowed computes nothing: it
+/// is discarded (the standard's answer to a step the master should take
+/// shorter) with the last good state, the step's start; from a state
+/// saved before it the master goes on with a shorter one.
 #[test]
-fn a_step_needing_too_many_internal_steps_is_refused_and_changes_nothing() {
+fn a_step_needing_too_many_internal_steps_is_discarded_without_computing() {
     let f = Fmu::initialised(&tentacle());
     f.run(0.0, 1, 0.01, false);
     let before = f.reals(&f.output_vrs());
-    assert_eq!(f.do_step(0.01, 1e300), ERROR, "{:?}", f.messages());
+    let saved = f.get_state();
+    assert_eq!(f.do_step(0.01, 1e300), DISCARD, "{:?}", f.messages());
     let m = f.last_message();
     assert!(
-        m.contains("nothing changed") && m.contains("internal steps"),
+        m.contains("internal steps") && m.contains("shorter communication step"),
         "{m}"
     );
+    let mut t = 0.0;
+    f.ok(unsafe { (api().get_real_status)(f.c, 2, &mut t) });
+    assert_eq!(t, 0.01);
     assert_eq!(f.reals(&f.output_vrs()), before);
+    f.ok(unsafe { (api().set_fmu_state)(f.c, saved) });
     assert!(f.do_step(0.01, 0.01) <= WARNING, "{:?}", f.messages());
+    f.free_state(saved);
 }
 
 /// An unreachable target is tracked as well as the muscles allow, and
@@ -618,7 +627,8 @@ fn unsupported_functions_say_so() {
     assert_eq!(call(&f, Function::GetStatus), Some(DISCARD));
     assert_eq!(call(&f, Function::GetIntegerStatus), Some(DISCARD));
     assert_eq!(call(&f, Function::GetStringStatus), Some(DISCARD));
-    // input derivatives of order 2 and of excitations are ignored with a warning
+    // input derivatives of order 2 are ignored with a warning; the first
+    // derivative of an excitation (held over the step) is taken silently
     let vr = [VR_TARGET_BASE, VR_EXCITATION_BASE];
     let order = [2, 1];
     let v = [1.0, 1.0];
@@ -628,6 +638,13 @@ fn unsupported_functions_say_so() {
         },
         WARNING
     );
+    assert!(
+        f.last_message()
+            .ends_with("held over the step): target[1].x (order 2)"),
+        "{}",
+        f.last_message()
+    );
+    assert_eq!(f.set_derivative(VR_EXCITATION_BASE, 1.0), OK);
     // of an output: refused
     let vr = [VR_TRACKING_ERROR];
     assert_eq!(

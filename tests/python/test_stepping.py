@@ -132,9 +132,9 @@ def test_another_fmus_instance_and_state_are_refused(slave, tentacle_fibres_fmu)
     mine = slave.fmu.getFMUstate()
     other = Slave(tentacle_fibres_fmu, "fibres")
     try:
-        assert other.fmu.component != slave.fmu.component
+        assert other.fmu.component != slave.fmu.component  # (ints: the handles)
         theirs = other.fmu.getFMUstate()
-        assert theirs != mine
+        assert theirs.value != mine.value
         with pytest.raises(FMICallException):
             slave.fmu.setFMUstate(theirs)
         with pytest.raises(FMICallException):

@@ -14,7 +14,7 @@ use crate::fmi::session::{self, FmiError, FmiResult, Session};
 use crate::fmi::state_machine::Function;
 use crate::fmi::types::Status;
 use crate::fmi::variables::{Value, VarType};
-use crate::hinge::{AdvanceError, HingeSim};
+use crate::hinge::HingeSim;
 use nalgebra::Vector3;
 use std::sync::Arc;
 
@@ -241,13 +241,7 @@ impl Component for HingeInstance {
                 );
                 Ok(Status::Ok)
             }
-            Err(AdvanceError::Refused(e)) => {
-                self.sim = before;
-                Err(FmiError::rejected(format!(
-                    "fmi2DoStep from {t} s refused, nothing changed: {e}"
-                )))
-            }
-            Err(AdvanceError::Failed(e)) => {
+            Err(e) => {
                 self.sim = before;
                 Err(FmiError::step_failed(format!(
                     "the step from {t} s to {} s was not completed ({e}); the outputs show the state at t = {t} s (fmi2LastSuccessfulTime); restore a saved FMU state or call fmi2Reset",
@@ -440,25 +434,30 @@ mod tests {
 
     /// Regression (FMI review, session 20): h may be any positive number,
     /// and with h = 5e-324 s a step of 10 ms never returned (⌈0.01/h⌉ RK4
-    /// steps). Such a step is refused at once and changes nothing.
+    /// steps). Such a step is discarded at once, computing nothing; from
+    /// a state saved before it (with a longer h) the jaw goes on.
     #[test]
-    fn a_step_of_too_many_internal_steps_is_refused_at_once() {
+    fn a_step_of_too_many_internal_steps_is_discarded_at_once() {
         let mut i = ready();
+        let saved = i.save();
         assert_eq!(
             i.call(Function::SetReal, &mut |c| c.set_real(&[1], &[5e-324])),
             Status::Ok
         );
-        let before = i.save();
         let wall = std::time::Instant::now();
         assert_eq!(
             i.call(Function::DoStep, &mut |c| c.do_step(0.0, 0.01)),
-            Status::Error
+            Status::Discard
         );
         assert!(wall.elapsed().as_secs_f64() < 1.0, "{:?}", wall.elapsed());
-        assert_eq!(i.save(), before);
-        assert_eq!(i.machine_state(), MachineState::StepComplete);
+        assert_eq!(i.machine_state(), MachineState::StepFailed);
+        let mut angle = [1.0];
+        i.call(Function::GetReal, &mut |c| {
+            c.get_real(&[VR_ANGLE], &mut angle)
+        });
+        assert_eq!(angle, [0.0]);
         assert_eq!(
-            i.call(Function::SetReal, &mut |c| c.set_real(&[1], &[1e-3])),
+            i.call(Function::SetFmuState, &mut |c| c.restore(&saved)),
             Status::Ok
         );
         assert_eq!(

@@ -121,6 +121,11 @@ impl Instance {
             }
             match (v.binding, order) {
                 (b @ (Binding::Target { .. } | Binding::FramePose { .. }), 1) => plan.push((b, x)),
+                // an excitation is held over the step, which its rate does
+                // not change: taken without a word (fmpy's
+                // set_input_derivatives gives every continuous input one,
+                // and a warning a step filled the main job's log)
+                (Binding::Excitation(_), 1) => {}
                 _ => ignored.push(format!("{} (order {order})", v.name)),
             }
         }
@@ -146,7 +151,7 @@ impl Instance {
             Ok(Status::Ok)
         } else {
             let msg = format!(
-                "fmi2SetRealInputDerivatives: ignored (only first derivatives of the target and frame pose inputs are used): {}",
+                "fmi2SetRealInputDerivatives: ignored (only first derivatives of the target and frame pose inputs are used, and of the excitations, which are held over the step): {}",
                 ignored.join(", ")
             );
             self.session.logger.status(Status::Warning, &msg);

@@ -304,20 +304,26 @@ impl Component for Instance {
                 Ok(status)
             }
             // refused before any internal step: the inputs as they were
-            Err(e @ (StepError::BadInput(_) | StepError::TooLong(_)))
-                if self.sim.state.steps == steps0 =>
-            {
+            Err(e @ StepError::BadInput(_)) if self.sim.state.steps == steps0 => {
                 self.restore(&before)?;
                 Err(FmiError::rejected(format!(
                     "fmi2DoStep from {t} s refused, nothing changed: {e}"
                 )))
             }
-            // (after the internal steps that were taken, if any)
-            Err(e) => Err(FmiError::step_failed(format!(
-                "the step from {t} s to {} s was not completed ({e}); the outputs show the last good state at t = {} s (fmi2LastSuccessfulTime); restore a saved FMU state (e.g. to retry with a smaller h) or call fmi2Reset",
-                t + step,
-                self.sim.state.time
-            ))),
+            // after the internal steps that were taken, if any; a step of
+            // too many internal steps computes none and is discarded, the
+            // standard's answer to a step the master should take shorter
+            Err(e) => {
+                let retry = match e {
+                    StepError::TooLong(_) => "with a shorter communication step or a longer h",
+                    _ => "with a smaller h",
+                };
+                Err(FmiError::step_failed(format!(
+                    "the step from {t} s to {} s was not completed ({e}); the outputs show the last good state at t = {} s (fmi2LastSuccessfulTime); restore a saved FMU state (e.g. to retry {retry}) or call fmi2Reset",
+                    t + step,
+                    self.sim.state.time
+                )))
+            }
         }
     }
 
