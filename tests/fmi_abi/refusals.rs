@@ -640,7 +640,7 @@ fn unsupported_functions_say_so() {
     );
     assert!(
         f.last_message()
-            .ends_with("held over the step): target[1].x (order 2)"),
+            .ends_with("over the step): target[1].x (order 2)"),
         "{}",
         f.last_message()
     );

@@ -151,7 +151,7 @@ impl Instance {
             Ok(Status::Ok)
         } else {
             let msg = format!(
-                "fmi2SetRealInputDerivatives: ignored (only first derivatives of the target and frame pose inputs are used, and of the excitations, which are held over the step): {}",
+                "fmi2SetRealInputDerivatives: ignored (the FMU takes first derivatives of the target, frame pose and excitation inputs only, and an excitation is held over the step): {}",
                 ignored.join(", ")
             );
             self.session.logger.status(Status::Warning, &msg);
