@@ -48,8 +48,9 @@ target set <code>{}</code> with {} points. GUID <code>{}</code>.</p>",
 <li><b>Inverse mode</b> (<code>mode = 0</code>, the default): set <code>target[i].x|y|z</code> (m) at every communication point \
 to where the target points should be; the controller computes the muscle activations (<code>activation.*</code>, 0…1) \
 that make the points (<code>marker[i].*</code>) follow. <code>tracking_error</code> is the RMS distance (m). In a step of <code>h</code> an activation rises at most as first-order activation dynamics allow (<code>activation_time</code>, default 15 ms: 0.49 of the way to full in 10 ms) and, with <code>deactivation_time</code> &gt; 0 (default 0), falls at most as they allow. \
-A target the muscles cannot reach is tracked as well as they allow; the step in which an exciter reaches full activation \
-(0.99 of its range or more) returns fmi2Warning with a message naming the exciters at full activation and the tracking error.</li>\n\
+A target is followed as well as the muscles allow; the step in which an exciter reaches full activation \
+(0.99 of its range or more: the targets ask more of it than it gives, lastingly if they are out of reach) returns fmi2Warning \
+with a message naming the exciters at full activation and the tracking error.</li>\n\
 <li><b>Input derivatives</b>: the FMU declares <code>canInterpolateInputs</code>. When the master sets first derivatives of the \
 target inputs (<code>fmi2SetRealInputDerivatives</code>, order 1, m/s; fmpy: <code>set_input_derivatives=True</code>), the controller \
 uses them as the target velocity and extrapolates the target linearly within the step. An input set without a derivative is held \
@@ -81,7 +82,7 @@ and bytes of another model, version or corrupted bytes (also with a recomputed c
 Calls with an instance or FMU state pointer already freed (or never made by this FMU) return fmi2Error (a second fmi2FreeInstance does nothing); \
 fmi2FreeInstance also frees the states of the instance that were not freed.</li>\n\
 <li>Invalid inputs (NaN, infinite; in inverse mode also targets that the target frame's pose takes out of range at \
-fmi2DoStep, and targets more than 10<sup>6</sup> body sizes from their points, at the step's start or extrapolated to its last internal step, \
+fmi2DoStep, and targets more than 10<sup>6</sup> body sizes from their points, at the step's start or extrapolated to the start of its last internal step, \
 or moving faster than 10<sup>6</sup> body sizes per internal step), a communication point off the FMU's time by more than \
 10<sup>-3</sup> of the step (or 10<sup>-9</sup> of the time), a step too short to move the clock, unknown value references \
 and calls in the wrong state return fmi2Error with a log message and change nothing. A step needing more than 10<sup>6</sup> \

@@ -675,7 +675,7 @@ mod tests {
         let free = InverseParams {
             activation_time: 0.0,
             deactivation_time: 0.0,
-            ..p
+            ..p.clone()
         };
         let (lo, hi) = activation_bounds(&lower, &upper, &a_prev, h, &free);
         assert_eq!((lo.as_slice(), hi.as_slice()), (&lower[..], &upper[..]));
@@ -683,6 +683,9 @@ mod tests {
         let (lo, hi) = activation_bounds(&lower, &upper, &a_prev, h, &InverseParams::default());
         assert_eq!(lo.as_slice(), &lower[..]);
         assert!((hi[0] - rise).abs() < 1e-15);
+        // bounds out of order (the QP refuses them) do not panic here
+        let (lo, hi) = activation_bounds(&[0.6], &[0.2], &[0.4], h, &p);
+        assert!(lo[0].is_finite() && hi[0].is_finite());
     }
 
     /// The desired velocity of both laws, against their documented

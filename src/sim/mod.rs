@@ -33,7 +33,7 @@ use std::sync::Arc;
 /// The share of an exciter's range above which [`Simulation::at_full_activation`]
 /// counts it as fully active: 0.99. First-order activation dynamics
 /// (τ_act = 15 ms, h = 10 ms) bring a muscle driven from rest to 0.99 in
-/// seven steps, and never to 1.
+/// seven steps, and with τ_act > 0 never to 1.
 pub const FULL_ACTIVATION: f64 = 0.99;
 
 /// What the simulation computes the activations from.
@@ -302,7 +302,8 @@ impl Simulation {
             )));
         }
         // where the targets will be at the start of the last of the n
-        // internal steps (the farthest the controller sees them), against
+        // internal steps (the farthest the controller sees them, unless
+        // that step is halved), against
         // where their points are now, with the internal steps' length
         let h = duration / n as f64;
         let last = t_end - h;

@@ -334,6 +334,12 @@ fn a_target_that_leaves_the_reach_during_the_step_is_refused_before_it() {
     // still usable: the same target over a step it stays within reach in
     f.ok(f.set_derivative(VR_TARGET_BASE, 5e6));
     assert!(f.do_step(0.01, 0.01) <= WARNING, "{:?}", f.messages());
+    // judged by the internal step the controller will take: a step of 1 ms
+    // with h = 10 ms takes one of 1 ms, whose speed limit is 1.1e8 m/s (the
+    // first version of the check held it to the 10 ms limit, 1.1e7 m/s)
+    f.set_targets(0.02, false);
+    f.ok(f.set_derivative(VR_TARGET_BASE, 5e7));
+    assert!(f.do_step(0.02, 0.001) <= WARNING, "{:?}", f.messages());
 }
 
 /// A step needing more internal steps than allowed computes nothing: it

@@ -89,7 +89,8 @@ impl Instance {
 
     /// `fmi2SetRealInputDerivatives`: order 1 on a target input is its
     /// velocity (m/s), on a frame pose input its rate (m/s, rad/s).
-    /// Derivatives of the excitation inputs and orders above 1 are ignored
+    /// First derivatives of the excitation inputs are taken and not needed
+    /// (an excitation is held over the step); orders above 1 are ignored
     /// (fmi2Warning).
     pub(super) fn set_input_derivatives(
         &mut self,

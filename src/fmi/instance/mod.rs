@@ -281,8 +281,8 @@ impl Component for Instance {
                     );
                 }
                 // muscles that reached full activation in this step: the
-                // targets ask for more than they give (said once, when it
-                // happens)
+                // targets ask more of them than they give (said when it
+                // happens, and again if one falls below and comes back)
                 let full = self.sim.at_full_activation();
                 if full.iter().any(|j| !full_before.contains(j)) {
                     status = Status::Warning;
@@ -293,7 +293,7 @@ impl Component for Instance {
                     self.session.logger.status(
                         status,
                         &format!(
-                            "fmi2DoStep: at t = {} s {} at full activation ({} of the range or more): the targets ask for more than the muscles give, the activations are the most they can do; tracking error {:.3e} m",
+                            "fmi2DoStep: at t = {} s {} at full activation ({} of the range or more): the targets ask more of these muscles than they give and are followed as well as they allow (a target out of reach keeps them there); tracking error {:.3e} m",
                             self.sim.state.time,
                             names.join(", "),
                             crate::sim::FULL_ACTIVATION,
