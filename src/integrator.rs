@@ -87,7 +87,7 @@ use crate::frame::{Pose, Wrench};
 use crate::kkt::KktError;
 use crate::model::{Incompressibility, Model};
 use crate::projection::VolumeProjection;
-use crate::state::{Linearisation, State};
+use crate::state::{finite_vectors, Linearisation, State};
 use faer::Mat;
 use nalgebra::Vector3;
 use std::time::Instant;
@@ -535,8 +535,7 @@ impl Integrator {
         {
             projection.project(model, &mut q, &mut basis);
         }
-        let finite = |v: &[Vector3<f64>]| v.iter().all(|x| x.iter().all(|c| c.is_finite()));
-        if !finite(&q) || !finite(&u) {
+        if !finite_vectors(&q) || !finite_vectors(&u) {
             return Err(StepError::Diverged(format!(
                 "non-finite positions or velocities at t = {:.6} s",
                 state.time + h

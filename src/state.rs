@@ -106,11 +106,14 @@ impl State {
 
     /// true when every position, velocity and activation is finite.
     pub fn is_finite(&self) -> bool {
-        self.q
-            .iter()
-            .chain(&self.u)
-            .all(|v| v.iter().all(|c| c.is_finite()))
+        finite_vectors(&self.q)
+            && finite_vectors(&self.u)
             && self.activation.iter().all(|a| a.is_finite())
             && self.frames.iter().all(Pose::is_finite)
     }
+}
+
+/// Whether every component of every vector is finite.
+pub fn finite_vectors(v: &[Vector3<f64>]) -> bool {
+    v.iter().all(|p| p.iter().all(|c| c.is_finite()))
 }

@@ -198,6 +198,22 @@ pub struct InverseParams {
     pub refine_sensitivities: bool,
 }
 
+impl InverseParams {
+    /// The bounds of `n` exciters: [`InverseParams::lower`] and
+    /// [`InverseParams::upper`] where they have one value per exciter,
+    /// else 0 and 1.
+    pub fn exciter_bounds(&self, n: usize) -> (Vec<f64>, Vec<f64>) {
+        let or = |v: &Vec<f64>, default: f64| {
+            if v.len() == n {
+                v.clone()
+            } else {
+                vec![default; n]
+            }
+        };
+        (or(&self.lower, 0.0), or(&self.upper, 1.0))
+    }
+}
+
 impl Default for InverseParams {
     fn default() -> Self {
         InverseParams {
@@ -417,16 +433,7 @@ impl Controller {
             .iter()
             .map(|ap| -2.0 * p.w_damping / wsum * ap)
             .collect();
-        let lower = if p.lower.len() == n {
-            p.lower.clone()
-        } else {
-            vec![0.0; n]
-        };
-        let upper = if p.upper.len() == n {
-            p.upper.clone()
-        } else {
-            vec![1.0; n]
-        };
+        let (lower, upper) = p.exciter_bounds(n);
         let (lower, upper) = activation_bounds(&lower, &upper, a_prev, h, p);
         let problem = LsqBoxProblem {
             a: a_mat.as_ref(),

@@ -26,7 +26,7 @@ use crate::frame::{Pose, Wrench};
 use crate::integrator::{Integrator, StepError, StepTimings};
 use crate::inverse::{self, qp::QpStatus, Controller, InverseParams};
 use crate::model::Model;
-use crate::state::{Linearisation, ProjectionBasis, State};
+use crate::state::{finite_vectors, Linearisation, ProjectionBasis, State};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
@@ -90,7 +90,7 @@ impl Snapshot {
     /// a snapshot with one was edited, e.g. serialised bytes whose
     /// checksum was recomputed).
     pub fn non_finite_field(&self) -> Option<&'static str> {
-        let vectors = |v: &[Vector3<f64>]| v.iter().all(|p| p.iter().all(|c| c.is_finite()));
+        let vectors = finite_vectors;
         let numbers = crate::lanes::all_finite;
         let poses = |v: &[Pose]| v.iter().all(|p| numbers(&p.to_array()));
         let st = &self.state;
@@ -176,19 +176,10 @@ impl Simulation {
     /// they have (with first-order activation dynamics an activation
     /// approaches its bound without reaching it).
     pub fn at_full_activation(&self) -> Vec<usize> {
-        let p = &self.controller.params;
-        self.state
-            .activation
-            .iter()
-            .enumerate()
-            .filter(|&(j, &a)| {
-                let (l, u) = (
-                    p.lower.get(j).copied().unwrap_or(0.0),
-                    p.upper.get(j).copied().unwrap_or(1.0),
-                );
-                a >= l + FULL_ACTIVATION * (u - l)
-            })
-            .map(|(j, _)| j)
+        let a = &self.state.activation;
+        let (lower, upper) = self.controller.params.exciter_bounds(a.len());
+        (0..a.len())
+            .filter(|&j| a[j] >= lower[j] + FULL_ACTIVATION * (upper[j] - lower[j]))
             .collect()
     }
 
