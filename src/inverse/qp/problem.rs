@@ -106,18 +106,16 @@ pub fn objective(p: &LsqBoxProblem<'_>, x: &[f64]) -> f64 {
 }
 
 /// Scaled projected-gradient violation at `x` (see the
-/// [module documentation](super)): `max |projected gradient| / S`,
-/// dimensionless, `0` at an exact minimiser. Points outside the box are
-/// treated as sitting on the bound they violate. Returns `+∞` if anything
-/// is not finite.
+/// [module documentation](super)): `maxⱼ sⱼ |projected gradientⱼ| / S`,
+/// dimensionless, `0` at an exact minimiser, the same for every rescaling
+/// of single variables. Points outside the box are treated as sitting on
+/// the bound they violate. Returns `+∞` if anything is not finite.
 pub fn kkt_error(p: &LsqBoxProblem<'_>, x: &[f64]) -> f64 {
     let (m, n) = (p.nrows(), p.nvars());
     let r = residual(p, x);
     let ax: Vec<f64> = (0..m).map(|i| r[i] + p.b[i]).collect();
-    let mut qx = vec![0.0; n];
-    let mut q = vec![0.0; n];
-    let mut curvature: f64 = 0.0;
-    for j in 0..n {
+    let mut measure = KktMeasure::default();
+    for (j, &xj) in x.iter().enumerate().take(n) {
         let col = p.a.col(j);
         let (mut atax, mut atb, mut norm2) = (0.0, 0.0, 0.0);
         for i in 0..m {
@@ -126,15 +124,46 @@ pub fn kkt_error(p: &LsqBoxProblem<'_>, x: &[f64]) -> f64 {
             atb += aij * p.b[i];
             norm2 += aij * aij;
         }
-        qx[j] = 2.0 * (atax + p.diag[j] * x[j]);
-        q[j] = p.linear[j] - 2.0 * atb;
-        curvature = curvature.max(2.0 * (norm2 + p.diag[j]));
+        let qx = 2.0 * (atax + p.diag[j] * xj);
+        let q = p.linear[j] - 2.0 * atb;
+        let (lo, hi) = (p.lower[j], p.upper[j]);
+        measure.add(
+            projected_gradient(qx + q, xj, lo, hi),
+            qx,
+            q,
+            2.0 * (norm2 + p.diag[j]),
+            hi - lo,
+        );
     }
-    let width = max_width(&p.lower[..n], &p.upper[..n]);
-    let scale = inf_norm(&qx).max(inf_norm(&q)).max(curvature * width);
-    let viol =
-        max_abs((0..n).map(|j| projected_gradient(qx[j] + q[j], x[j], p.lower[j], p.upper[j])));
-    scaled_violation(viol, scale)
+    measure.value()
+}
+
+/// [`kkt_error`] summed up variable by variable (the dense backend's
+/// workspace gives it its own, rescaled, copy of the problem: the measure
+/// is invariant under that, and under halving the gradient and curvature).
+#[derive(Default)]
+pub(crate) struct KktMeasure {
+    violation: f64,
+    scale: f64,
+}
+
+impl KktMeasure {
+    /// Adds a variable: its projected gradient, the two parts `(Qx)ⱼ` and
+    /// `(c − 2Aᵀb)ⱼ` of its gradient, its curvature `Qⱼⱼ ≥ 0` and its box
+    /// width, all in the variable's own units, weighed by
+    /// `sⱼ = Qⱼⱼ^{-1/2}` (1 where `Qⱼⱼ = 0`).
+    #[inline]
+    pub(crate) fn add(&mut self, projected: f64, qx: f64, q: f64, curvature: f64, width: f64) {
+        let root = curvature.sqrt();
+        let s = if root > 0.0 { 1.0 / root } else { 1.0 };
+        self.violation = max_abs([self.violation, s * projected]);
+        self.scale = max_abs([self.scale, s * qx, s * q, root * width]);
+    }
+
+    /// The measure of the variables added.
+    pub(crate) fn value(&self) -> f64 {
+        scaled_violation(self.violation, self.scale)
+    }
 }
 
 /// Projected gradient of one coordinate (see the

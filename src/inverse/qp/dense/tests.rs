@@ -296,3 +296,74 @@ fn a_reused_workspace_gives_the_bits_of_a_fresh_one() {
         }
     }
 }
+
+/// Regression (session 21): with the columns of A scaled over 10⁻³…10³
+/// (an exciter's units, or muscles a thousand times weaker than others),
+/// the unweighed KKT measure let the short columns' gradients, 10¹² below
+/// the long ones', pass every tolerance, and the solver reported `Optimal`
+/// up to 8.2 times the minimum. The minimum is that of the same problem
+/// with its columns unscaled (the variables' units changed back).
+#[test]
+fn columns_scaled_over_six_decades() {
+    let mut rng = Rng::new(77);
+    let mut solver = DenseSolver::new();
+    for &(m, n) in &[(16, 48), (30, 30), (5, 60), (42, 300), (60, 59), (48, 16)] {
+        for zero_d in [0.0, 0.3, 1.0] {
+            for kind in [BoxKind::Unit, BoxKind::Tight, BoxKind::Loose] {
+                let plain = random_problem(&mut rng, m, n, zero_d, kind);
+                let s: Vec<f64> = (0..n).map(|_| 10f64.powf(rng.range(-3.0, 3.0))).collect();
+                let mut scaled = plain.clone();
+                for (j, &sj) in s.iter().enumerate() {
+                    for i in 0..m {
+                        scaled.a[(i, j)] *= sj;
+                    }
+                    scaled.diag[j] *= sj * sj;
+                    scaled.linear[j] *= sj;
+                    scaled.lower[j] /= sj;
+                    scaled.upper[j] /= sj;
+                }
+                let tag = format!("m={m} n={n} zero_d={zero_d} {kind:?}");
+                let mut x = vec![0.0; n];
+                let reference = solver.solve(&plain.view(), &mut x);
+                assert_eq!(reference.status, QpStatus::Optimal, "{tag}");
+                let mut y = vec![0.0; n];
+                let r = solver.solve(&scaled.view(), &mut y);
+                assert_eq!(r.status, QpStatus::Optimal, "{tag}: {r:?}");
+                assert!(in_box(&scaled.view(), &y), "{tag}");
+                let gap = (r.objective - reference.objective) / reference.objective.abs().max(1.0);
+                assert!(gap.abs() <= 1e-9, "{tag}: gap {gap:e}, {r:?}");
+                // the measure is the same in either units (at the box's
+                // middle, where it is far from round-off)
+                let mid: Vec<f64> = (0..n)
+                    .map(|j| 0.5 * (plain.lower[j] + plain.upper[j]))
+                    .collect();
+                let k = kkt_error(&plain.view(), &mid);
+                let mid_s: Vec<f64> = mid.iter().zip(&s).map(|(v, sj)| v / sj).collect();
+                let ks = kkt_error(&scaled.view(), &mid_s);
+                assert!(
+                    k > 1e-6 && (k - ks).abs() <= 1e-9 * k,
+                    "{tag}: {k:e} vs {ks:e}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn unit_curvature_scales_are_powers_of_two_that_normalise() {
+    for h in [
+        1e-300, 3e-20, 0.7, 1.0, 1.5, 2.0, 3.9, 4.0, 48.0, 1e12, 1e300,
+    ] {
+        let s = super::workspace::unit_curvature(h);
+        assert_eq!(
+            s.to_bits() & ((1 << 52) - 1),
+            0,
+            "{h}: {s} is not a power of two"
+        );
+        let unit = h * s * s;
+        assert!((0.5..2.0).contains(&unit), "{h}: h s² = {unit}");
+    }
+    for h in [0.0, 1e-310, f64::INFINITY, f64::NAN] {
+        assert_eq!(super::workspace::unit_curvature(h), 1.0, "{h}");
+    }
+}

@@ -1,7 +1,8 @@
-//! The solver's workspace: the problem copied into owned buffers, the
-//! iterate and its per-variable state, and the evaluations every stage
-//! needs (half gradient, gradient scale, KKT error, objective), plus small
-//! vector helpers.
+//! The solver's workspace: the problem copied into owned buffers (its
+//! variables rescaled to about unit curvature, stage 1 of the
+//! [module documentation](super)), the iterate and its per-variable
+//! state, and the evaluations every stage needs (half gradient, gradient
+//! scale, KKT error, objective), plus small vector helpers.
 
 use faer::dyn_stack::MemBuffer;
 use faer::linalg::matmul::matmul;
@@ -10,7 +11,7 @@ use faer::{Accum, MatMut, MatRef, Par};
 use super::capacitance::Capacitance;
 use super::interior::Ipm;
 use crate::inverse::qp::problem::{
-    inf_norm, max_abs, max_width, projected_gradient, sanitize_into_box, scaled_violation,
+    inf_norm, max_abs, max_width, projected_gradient, sanitize_into_box, KktMeasure,
 };
 use crate::inverse::qp::{LsqBoxProblem, QpStatus};
 
@@ -35,6 +36,11 @@ pub(super) struct Work {
     pub(super) m: usize,
     pub(super) n: usize,
     pub(super) mode: Option<Mode>,
+    /// Per variable, the power of two `sⱼ` the workspace's copy is in
+    /// units of: it holds the problem in `yⱼ = xⱼ / sⱼ` (column `j` of `A`
+    /// times `sⱼ`, `dⱼ` times `sⱼ²`, `cⱼ` times `sⱼ`, the bounds divided
+    /// by `sⱼ`): every field below, the iterate included.
+    pub(super) unit: Vec<f64>,
     /// Column-major copy of `A` (`m × n`).
     pub(super) a: Vec<f64>,
     pub(super) b: Vec<f64>,
@@ -51,7 +57,7 @@ pub(super) struct Work {
     pub(super) gram: Vec<f64>,
     /// Diagonal used by the factorisation: `d` (PDAS) or `d + Σ` (IPM).
     pub(super) dfac: Vec<f64>,
-    /// `S/2` terms of the KKT scale that do not depend on `x`.
+    /// The terms of [`Work::grad_scale`] that do not depend on `x`.
     pub(super) q_norm: f64,
     pub(super) curv_width: f64,
 
@@ -147,8 +153,28 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// A power of two `s` near `h^{-1/2}`, so that `h s²` (a column's
+/// curvature `‖aⱼ‖² + dⱼ` in the units `xⱼ / s`) lies in `[1/2, 2)`; 1 for
+/// a variable outside the quadratic (`h = 0`) and below the normal range.
+/// Powers of two make the rescaling exact: the objective and every product
+/// `aᵢⱼ xⱼ` keep their bits, and a bound comes back as itself. Without it,
+/// a column 10⁶ times shorter than another had a gradient 10¹² times
+/// smaller, under every tolerance of the solver's (tests:
+/// `columns_scaled_over_six_decades`).
+pub(super) fn unit_curvature(h: f64) -> f64 {
+    if !(h >= f64::MIN_POSITIVE && h.is_finite()) {
+        return 1.0;
+    }
+    // h = μ 2^E with μ ∈ [1, 2); s = 2^-e with e = ⌊(E + 1)/2⌋, so that
+    // h s² = μ 2^(E − 2e) with E − 2e ∈ {−1, 0}
+    let exponent = ((h.to_bits() >> 52) & 0x7ff) as i64 - 1023;
+    let e = (exponent + 1).div_euclid(2).clamp(-500, 500);
+    f64::from_bits(((1023 - e) as u64) << 52)
+}
+
 impl Work {
-    /// Copies the problem into the workspace, picks the mode, precomputes
+    /// Copies the problem into the workspace in the units of
+    /// [`unit_curvature`], picks the mode, precomputes
     /// `Aᵀb`, `diag(H)` and (Gram mode) `AᵀA`, and loads the warm start.
     pub(super) fn setup(&mut self, p: &LsqBoxProblem<'_>, x_in: &[f64]) {
         let (m, n) = (p.nrows(), p.nvars());
@@ -158,28 +184,56 @@ impl Work {
         self.mode = Some(mode);
         self.capacitance.invalidate();
 
-        fit(&mut self.a, m * n);
-        for j in 0..n {
-            let col = p.a.col(j);
-            for (i, v) in self.a[j * m..(j + 1) * m].iter_mut().enumerate() {
-                *v = col[i];
-            }
-        }
         assign(&mut self.b, p.b);
-        assign(&mut self.d, p.diag);
-        self.dfac.clone_from(&self.d);
-        self.ch.clear();
-        self.ch.extend(p.linear.iter().map(|c| 0.5 * c));
-        assign(&mut self.lo, p.lower);
-        assign(&mut self.hi, p.upper);
-
+        fit(&mut self.a, m * n);
+        fit(&mut self.unit, n);
+        fit(&mut self.d, n);
+        fit(&mut self.ch, n);
+        fit(&mut self.lo, n);
+        fit(&mut self.hi, n);
         fit(&mut self.q, n);
         fit(&mut self.h, n);
         for j in 0..n {
-            let col = &self.a[j * m..(j + 1) * m];
-            self.q[j] = self.ch[j] - dot(col, &self.b);
-            self.h[j] = dot(col, col) + self.d[j];
+            let col = p.a.col(j);
+            let contiguous = col.try_as_col_major().map(|c| c.as_slice());
+            let norm2 = match contiguous {
+                Some(c) => dot(c, c),
+                None => (0..m).map(|i| col[i] * col[i]).sum(),
+            };
+            let s = unit_curvature(norm2 + p.diag[j]);
+            // (1 where the rescaled data would overflow: bounds or `c` near
+            // the largest float)
+            let s = if [
+                p.lower[j] / s,
+                p.upper[j] / s,
+                p.linear[j] * s,
+                p.diag[j] * s * s,
+            ]
+            .iter()
+            .all(|v| v.is_finite())
+            {
+                s
+            } else {
+                1.0
+            };
+            let copy = &mut self.a[j * m..(j + 1) * m];
+            match contiguous {
+                Some(c) => copy.iter_mut().zip(c).for_each(|(v, &a)| *v = a * s),
+                None => copy
+                    .iter_mut()
+                    .enumerate()
+                    .for_each(|(i, v)| *v = col[i] * s),
+            }
+            self.unit[j] = s;
+            self.d[j] = p.diag[j] * s * s;
+            self.ch[j] = 0.5 * p.linear[j] * s;
+            self.lo[j] = p.lower[j] / s;
+            self.hi[j] = p.upper[j] / s;
+            self.q[j] = self.ch[j] - dot(copy, &self.b);
+            // ‖s aⱼ‖² exactly (s a power of two)
+            self.h[j] = norm2 * s * s + self.d[j];
         }
+        self.dfac.clone_from(&self.d);
         self.q_norm = inf_norm(&self.q);
         let width = max_width(&self.lo, &self.hi);
         self.curv_width = self.h.iter().fold(0.0_f64, |a, &v| a.max(v)) * width;
@@ -199,6 +253,9 @@ impl Work {
         // Warm start, made finite and feasible; pinned variables.
         assign(&mut self.x, x_in);
         sanitize_into_box(p, &mut self.x);
+        for (x, s) in self.x.iter_mut().zip(&self.unit) {
+            *x /= s;
+        }
         self.state.clear();
         self.state.resize(n, FREE);
         for i in 0..n {
@@ -246,18 +303,39 @@ impl Work {
         }
     }
 
-    /// `S/2` of the KKT measure at `self.x` (uses `self.g`).
+    /// The gradient scale of the solver's slack and refinement tests at
+    /// `self.x` (uses `self.g`): `S/2` of the measure with every weight 1,
+    /// on the workspace's data, whose curvatures are all within a factor 2
+    /// of 1 (so within about a factor 2 of the weighed scale of
+    /// [`kkt_error`](crate::inverse::qp::kkt_error), but cheaper: no root
+    /// per variable).
     pub(super) fn grad_scale(&self) -> f64 {
         let hx = max_abs((0..self.n).map(|j| self.g[j] - self.q[j]));
         hx.max(self.q_norm).max(self.curv_width)
     }
 
-    /// [`kkt_error`](crate::inverse::qp::kkt_error) at `self.x` (uses `self.g`).
+    /// [`kkt_error`](crate::inverse::qp::kkt_error) at `self.x` (uses
+    /// `self.g`; the measure is the same in the workspace's units).
     pub(super) fn kkt(&self) -> f64 {
-        let viol = max_abs(
-            (0..self.n).map(|j| projected_gradient(self.g[j], self.x[j], self.lo[j], self.hi[j])),
-        );
-        scaled_violation(viol, self.grad_scale())
+        let mut measure = KktMeasure::default();
+        for j in 0..self.n {
+            let (g, x, lo, hi) = (self.g[j], self.x[j], self.lo[j], self.hi[j]);
+            measure.add(
+                projected_gradient(g, x, lo, hi),
+                g - self.q[j],
+                self.q[j],
+                self.h[j],
+                hi - lo,
+            );
+        }
+        measure.value()
+    }
+
+    /// `self.x` in the problem's own units (exact: powers of two).
+    pub(super) fn solution_into(&self, x: &mut [f64]) {
+        for ((out, y), s) in x.iter_mut().zip(&self.x).zip(&self.unit) {
+            *out = y * s;
+        }
     }
 
     /// `f(self.x)` through the residual.
