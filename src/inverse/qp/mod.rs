@@ -54,7 +54,7 @@
 //! were not weighed, so a variable whose column was 10⁶ times shorter than
 //! another's had a gradient 10¹² times below the scale, which no tolerance
 //! resolved: with columns scaled over 10⁻³…10³ the dense backend reported
-//! `Optimal` up to 7.5 times above the minimum; over 10⁻²…10², within
+//! `Optimal` up to 8.2 times the minimum; over 10⁻²…10², within
 //! 5·10⁻¹² of it, measured.)
 //!
 //! # Backends
