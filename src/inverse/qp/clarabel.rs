@@ -325,13 +325,19 @@ impl QpSolver for ClarabelSolver {
 }
 
 /// The problem times `s` (`A` and `b` times `√s`, `d` and `c` times `s`),
-/// with `s` the reciprocal of the scale [`kkt_error`] judges gradients by
-/// (the largest of `|c − 2Aᵀb|` and the curvature times the box width):
-/// the same minimiser, gradients of about unit size. Clarabel's duality-gap
+/// with `s` the reciprocal of the largest gradient entry over the box (the
+/// largest of `|c − 2Aᵀb|` and the curvature times the box width): the
+/// same minimiser, gradients of about unit size. Clarabel's duality-gap
 /// test is absolute as well as relative (a gap below `tol` passes), so on
 /// the controller's problems as they come (the tentacle's first step has
 /// `‖b‖² = 4.8e-6`) `Solved` had meant a relative accuracy of 1e-4–1e-3,
-/// `kkt_error` 1e-5–3e-4 (review, session 20).
+/// `kkt_error` 1e-5–3e-4 (review, session 20). One scale for the whole
+/// problem: with the columns of `A` spread over 10⁻³…10³ this backend
+/// reports `Optimal` up to 4 times the dense backend's minimum (its
+/// `kkt_error` says so: 0.13–1.2; review, session 21); units per variable
+/// as the dense backend's (tried, session 21) made it worse on the
+/// controller-sized problems of its tests (activations 3.5e-5 from the
+/// dense optimum at 42 × 21).
 struct UnitScaled {
     a: faer::Mat<f64>,
     b: Vec<f64>,

@@ -35,27 +35,31 @@
 //! With the gradient `g = ∇f(x) = 2 Aᵀ(A x − b) + 2 d∘x + c`, the projected
 //! gradient is `gᵢ` for a variable strictly inside its box, `min(gᵢ, 0)` at its
 //! lower bound, `max(gᵢ, 0)` at its upper bound and `0` for a fixed variable
-//! (`lowerᵢ == upperᵢ`). [`kkt_error`] weighs each variable by
-//! `sᵢ = Qᵢᵢ^{-1/2}` (1 where `Qᵢᵢ = 0`), which gives every variable unit
-//! curvature, and returns the largest weighed projected gradient
-//! `sᵢ |pgᵢ|` divided by the gradient scale
+//! (`lowerᵢ == upperᵢ`). [`kkt_error`] measures each variable by what
+//! moving it alone could gain, on the scale of the square root of `f`'s
+//! size over the box:
 //!
 //! ```text
-//! S = max( maxᵢ sᵢ |(Q x)ᵢ|, maxᵢ sᵢ |(c − 2 Aᵀb)ᵢ|, maxᵢ Qᵢᵢ^{1/2} (upperᵢ − lowerᵢ) )
+//! vᵢ = min( |pgᵢ| / √Qᵢᵢ, √(|pgᵢ| wᵢ) )          (wᵢ = upperᵢ − lowerᵢ)
+//! F  = max( ‖b‖², ‖A x‖² + Σ dᵢ xᵢ², maxᵢ |cᵢ| wᵢ, maxᵢ Qᵢᵢ wᵢ² / 2 )
+//! kkt_error = maxᵢ vᵢ / √F
 //! ```
 //!
-//! i.e. the magnitude of the two parts of the weighed gradient at `x` and
-//! the largest change of a weighed gradient entry across its box. The
-//! result is dimensionless and invariant under multiplying `f` by a
-//! positive constant and under rescaling single variables (`xᵢ → xᵢ/σᵢ`
-//! with the `i`-th column of `A` times `σᵢ`, `dᵢ` times `σᵢ²`, `cᵢ` times
-//! `σᵢ`, the bounds divided by `σᵢ`: an exciter measured in other units);
-//! `0` means `x` is exactly optimal. (Until session 21 the gradient entries
-//! were not weighed, so a variable whose column was 10⁶ times shorter than
-//! another's had a gradient 10¹² times below the scale, which no tolerance
-//! resolved: with columns scaled over 10⁻³…10³ the dense backend reported
-//! `Optimal` up to 8.2 times the minimum; over 10⁻²…10², within
-//! 5·10⁻¹² of it, measured.)
+//! (`vᵢ²/2` is the decrease of `f` a step of variable `i` alone reaches, to
+//! within a factor 2, whether the step stops at a bound or not; for
+//! `Qᵢᵢ = 0` the first term is `+∞`.) The result is dimensionless,
+//! invariant under multiplying `f` by a positive constant and under
+//! rescaling single variables (`xᵢ → xᵢ/σᵢ` with the `i`-th column of `A`
+//! times `σᵢ`, `dᵢ` times `σᵢ²`, `cᵢ` times `σᵢ`, the bounds divided by
+//! `σᵢ`: an exciter measured in other units), and `0` exactly at a
+//! minimiser. (Until session 21 it was the largest projected gradient over
+//! the largest gradient entry, `max(‖Qx‖∞, ‖c − 2Aᵀb‖∞, maxᵢ Qᵢᵢ maxᵢ wᵢ)`,
+//! so a variable whose column was 10⁶ times shorter than another's had a
+//! gradient 10¹² times below the scale, which no tolerance resolved: with
+//! columns scaled over 10⁻³…10³ the dense backend reported `Optimal` up to
+//! 8.2 times the minimum; over 10⁻²…10², within 5·10⁻¹² of it, measured.
+//! A gradient scale weighed per variable, tried next, was dominated by a
+//! variable of tiny curvature and a nonzero `cᵢ`: review.)
 //!
 //! # Backends
 //!

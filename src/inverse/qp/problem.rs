@@ -106,15 +106,16 @@ pub fn objective(p: &LsqBoxProblem<'_>, x: &[f64]) -> f64 {
 }
 
 /// Scaled projected-gradient violation at `x` (see the
-/// [module documentation](super)): `maxⱼ sⱼ |projected gradientⱼ| / S`,
-/// dimensionless, `0` at an exact minimiser, the same for every rescaling
-/// of single variables. Points outside the box are treated as sitting on
-/// the bound they violate. Returns `+∞` if anything is not finite.
+/// [module documentation](super)): `maxⱼ vⱼ / √F`, dimensionless, `0` at
+/// an exact minimiser, the same for every rescaling of single variables.
+/// Points outside the box are treated as sitting on the bound they
+/// violate. Returns `+∞` if anything is not finite.
 pub fn kkt_error(p: &LsqBoxProblem<'_>, x: &[f64]) -> f64 {
     let (m, n) = (p.nrows(), p.nvars());
     let r = residual(p, x);
     let ax: Vec<f64> = (0..m).map(|i| r[i] + p.b[i]).collect();
-    let mut measure = KktMeasure::default();
+    let dx2: f64 = (0..n).map(|j| p.diag[j] * x[j] * x[j]).sum();
+    let mut measure = KktMeasure::new(dot_self(p.b), dot_self(&ax) + dx2);
     for (j, &xj) in x.iter().enumerate().take(n) {
         let col = p.a.col(j);
         let (mut atax, mut atb, mut norm2) = (0.0, 0.0, 0.0);
@@ -124,46 +125,95 @@ pub fn kkt_error(p: &LsqBoxProblem<'_>, x: &[f64]) -> f64 {
             atb += aij * p.b[i];
             norm2 += aij * aij;
         }
-        let qx = 2.0 * (atax + p.diag[j] * xj);
-        let q = p.linear[j] - 2.0 * atb;
+        let g = 2.0 * (atax + p.diag[j] * xj) + p.linear[j] - 2.0 * atb;
         let (lo, hi) = (p.lower[j], p.upper[j]);
         measure.add(
-            projected_gradient(qx + q, xj, lo, hi),
-            qx,
-            q,
+            projected_gradient(g, xj, lo, hi),
             2.0 * (norm2 + p.diag[j]),
             hi - lo,
+            p.linear[j].abs(),
         );
     }
     measure.value()
 }
 
+fn dot_self(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum()
+}
+
 /// [`kkt_error`] summed up variable by variable (the dense backend's
 /// workspace gives it its own, rescaled, copy of the problem: the measure
-/// is invariant under that, and under halving the gradient and curvature).
-#[derive(Default)]
+/// is invariant under that).
 pub(crate) struct KktMeasure {
     violation: f64,
-    scale: f64,
+    /// `F` so far
+    size: f64,
 }
 
 impl KktMeasure {
-    /// Adds a variable: its projected gradient, the two parts `(Qx)ⱼ` and
-    /// `(c − 2Aᵀb)ⱼ` of its gradient, its curvature `Qⱼⱼ ≥ 0` and its box
-    /// width, all in the variable's own units, weighed by
-    /// `sⱼ = Qⱼⱼ^{-1/2}` (1 where `Qⱼⱼ = 0`).
+    /// With `‖b‖²` and `‖Ax‖² + Σ dⱼxⱼ²`.
+    pub(crate) fn new(b2: f64, quadratic: f64) -> KktMeasure {
+        KktMeasure {
+            violation: 0.0,
+            size: max_abs([b2, quadratic]),
+        }
+    }
+
+    /// Adds a variable: its projected gradient `pgⱼ`, its curvature
+    /// `Qⱼⱼ ≥ 0`, its box width `wⱼ` and `|cⱼ|`.
     #[inline]
-    pub(crate) fn add(&mut self, projected: f64, qx: f64, q: f64, curvature: f64, width: f64) {
-        let root = curvature.sqrt();
-        let s = if root > 0.0 { 1.0 / root } else { 1.0 };
-        self.violation = max_abs([self.violation, s * projected]);
-        self.scale = max_abs([self.scale, s * qx, s * q, root * width]);
+    pub(crate) fn add(&mut self, projected: f64, curvature: f64, width: f64, c: f64) {
+        let pg = projected.abs();
+        // min(|pg|/√Q, √(|pg| w)); the first is +∞ for Q = 0
+        let v = (pg / curvature.sqrt()).min((pg * width).sqrt());
+        self.violation = max_abs([self.violation, if pg == 0.0 { 0.0 } else { v }]);
+        self.size = max_abs([self.size, c * width, 0.5 * curvature * width * width]);
     }
 
     /// The measure of the variables added.
     pub(crate) fn value(&self) -> f64 {
-        scaled_violation(self.violation, self.scale)
+        scaled_violation(self.violation, self.size.sqrt())
     }
+}
+
+/// The unit `s` (a power of two) of variable `j` in which its gradient
+/// range `γ = (‖aⱼ‖² + dⱼ) wⱼ + |q|` (half units: how far its half
+/// gradient moves across its box of width `wⱼ`, and where it starts,
+/// `q = cⱼ/2 − aⱼᵀb`) is about 1 ([`unit_gradient`]), so that a backend's
+/// tolerances, relative to the largest gradient, resolve each variable;
+/// 1 where the rescaled data would overflow or a bound would not come back
+/// as itself (bounds or `c` near the largest or the smallest float). The
+/// variable in these units is `xⱼ / s`: column `j` of `A` times `s`, `dⱼ`
+/// times `s²`, `cⱼ` times `s`, the bounds divided by `s`. `norm2` is
+/// `‖aⱼ‖²`.
+pub(crate) fn variable_unit(p: &LsqBoxProblem<'_>, j: usize, norm2: f64, q: f64) -> f64 {
+    let (lo, hi) = (p.lower[j], p.upper[j]);
+    let s = unit_gradient((norm2 + p.diag[j]) * (hi - lo) + q.abs());
+    let exact = |v: f64| (v / s).is_finite() && (v / s) * s == v;
+    if exact(lo) && exact(hi) && (p.linear[j] * s).is_finite() && (p.diag[j] * s * s).is_finite() {
+        s
+    } else {
+        1.0
+    }
+}
+
+/// A power of two `s` near `1/γ`, so that `γ s` lies in `[1, 2)`
+/// ([`variable_unit`]); 1 for `γ` 0 or below the normal range. Powers of
+/// two make the rescaling exact: the objective and every product `aᵢⱼ xⱼ`
+/// keep their bits, and a bound comes back as itself. Without it, a column
+/// 10⁶ times shorter than another had a gradient 10¹² times smaller, under
+/// every tolerance (tests: `columns_scaled_over_six_decades`); scaled to
+/// unit curvature instead (`s ≈ (‖aⱼ‖² + dⱼ)^{-1/2}`, tried first), a
+/// variable of tiny curvature and a nonzero `cⱼ` got a gradient 10¹³
+/// times the others', which then went unresolved (tests:
+/// `a_variable_of_tiny_curvature_does_not_hide_the_others`).
+pub(crate) fn unit_gradient(gamma: f64) -> f64 {
+    if !(gamma >= f64::MIN_POSITIVE && gamma.is_finite()) {
+        return 1.0;
+    }
+    // γ = μ 2^E with μ ∈ [1, 2); s = 2^−E (E ≤ 1022: 2^−1023 is subnormal)
+    let exponent = (((gamma.to_bits() >> 52) & 0x7ff) as i64 - 1023).min(1022);
+    f64::from_bits(((1023 - exponent) as u64) << 52)
 }
 
 /// Projected gradient of one coordinate (see the
@@ -303,9 +353,10 @@ mod tests {
         };
         assert!((objective(&p, &[0.5]) - (0.0 + 0.25 + 0.5)).abs() < 1e-15);
         assert_eq!(kkt_error(&p, &[0.3]), 0.0);
-        // At x = 0 the gradient −3 points into the box: violation 3, scale
-        // max(|Qx| = 0, |q| = 3, Q₀₀·width = 10) = 10.
-        assert!((kkt_error(&p, &[0.0]) - 0.3).abs() < 1e-15);
+        // At x = 0 the gradient −3 points into the box: violation
+        // min(3/√Q₀₀, √(3·width)) = 3/√10, F = max(‖b‖² = 1, ‖Ax‖² = 0,
+        // |c|·width = 1, Q₀₀·width²/2 = 5) = 5.
+        assert!((kkt_error(&p, &[0.0]) - 3.0 / 50f64.sqrt()).abs() < 1e-15);
         // With the upper bound 0.2, at x = 0.2 the gradient −1 (descent
         // towards larger x) points out of the box: no violation.
         let p_upper = LsqBoxProblem { upper: &[0.2], ..p };

@@ -18,14 +18,16 @@ const IPM_TOL: f64 = 1e-12;
 const IPM_START_MARGIN: f64 = 0.1;
 /// Fraction of the step to the boundary that is taken (Mehrotra: 0.99–0.995).
 const IPM_STEP_FRACTION: f64 = 0.99;
-/// Iterations without progress after which the interior-point method
-/// gives up (the crossover finishes from its point): 5. Progress is the
-/// dual residual or the gap falling below 0.9 of its smallest value so
-/// far. Near the end, where slacks reach their rounding floor, the
-/// barrier diagonal loses the accuracy the dual residual needs: measured
-/// (session 21), a 30 × 10 problem whose gap had reached 4e-17 stalled at
-/// a dual residual of 9.7e-12 (its tolerance 1e-12) and went on for the
-/// remaining 88 of its 100 iterations, each a factorisation.
+/// Iterations after which the interior-point method gives up (the
+/// crossover finishes from its point) when its gap has met the tolerance
+/// and its dual residual has not: 5 without the residual falling below 0.9
+/// of its smallest value so far. At the end, where slacks reach their
+/// rounding floor, the barrier diagonal loses the accuracy the dual
+/// residual needs: measured (session 21), a 30 × 10 problem whose gap had
+/// reached 4e-17 stalled at a dual residual of 9.7e-12 (its tolerance
+/// 1e-12) for the remaining 88 of its 100 iterations, each a
+/// factorisation. (Counted from the start instead, the rule stopped slow
+/// starts whose gap fell 0.1–1 % an iteration: review.)
 const IPM_STALL_ITER: usize = 5;
 
 /// Interior-point buffers (length `n`; unused entries stay zero).
@@ -99,7 +101,7 @@ impl Work {
         }
         let scale = self.ipm_initial_multipliers();
         let mut iterations = 0;
-        let (mut best_rd, mut best_gap, mut since_progress) = (f64::INFINITY, f64::INFINITY, 0);
+        let (mut best_rd, mut stalled) = (f64::INFINITY, 0);
         while iterations < max_iter {
             self.gradient();
             let (rd, mu) = self.ipm_residuals(nfree);
@@ -112,16 +114,15 @@ impl Work {
             if rd <= IPM_TOL * scale && gap <= IPM_TOL * fscale {
                 return (true, iterations);
             }
-            if rd < 0.9 * best_rd || gap < 0.9 * best_gap {
-                since_progress = 0;
+            if gap > IPM_TOL * fscale || rd < 0.9 * best_rd {
+                stalled = 0;
             } else {
-                since_progress += 1;
-                if since_progress >= IPM_STALL_ITER {
+                stalled += 1;
+                if stalled >= IPM_STALL_ITER {
                     return (false, iterations);
                 }
             }
             best_rd = best_rd.min(rd);
-            best_gap = best_gap.min(gap);
             iterations += 1;
             self.ipm_barrier_diagonal();
             self.collect_free();

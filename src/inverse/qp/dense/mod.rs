@@ -11,11 +11,12 @@
 //! # Algorithm
 //!
 //! 1. **Units and pinned variables.** The problem is copied in units of
-//!    each variable that give it a curvature `‖aᵢ‖² + dᵢ` in `[½, 2]`
-//!    (`xᵢ` divided by a power of two, so exactly: the objective keeps its
-//!    bits and a bound stays itself), so that the tolerances below, all
-//!    relative to a gradient scale, resolve every variable; the result is
-//!    returned in the problem's units. Variables with `lowerᵢ == upperᵢ`, and variables
+//!    each variable that give its gradient range across its box,
+//!    `(‖aᵢ‖² + dᵢ) wᵢ + |cᵢ/2 − aᵢᵀb|`, a size in `[1, 2)` (`xᵢ` divided by
+//!    a power of two, so exactly: the objective keeps its bits and a bound
+//!    stays itself), so that the tolerances below, all relative to the
+//!    largest gradient, resolve the short columns as well as the long
+//!    ones; the result is returned in the problem's units. Variables with `lowerᵢ == upperᵢ`, and variables
 //!    that do not enter the quadratic at all (zero column of `A` and
 //!    `dᵢ = 0`, so `f` is linear in them and coupled to nothing), are set once
 //!    (the latter to the bound that `cᵢ` favours) and never enter a linear
@@ -59,9 +60,10 @@
 //! 4. **Interior-point fallback.** From the better of the clipped PDAS
 //!    iterate and the clipped warm start, a Mehrotra predictor–corrector
 //!    primal–dual interior-point method runs on the box, stopped at a scaled
-//!    dual residual and duality gap of 10⁻¹², or after five iterations
-//!    that improve neither (its end game at the rounding floor of the
-//!    slacks, which the crossover finishes). Its Newton systems
+//!    dual residual and duality gap of 10⁻¹², or once the gap has met
+//!    its tolerance after five iterations that do not improve the dual
+//!    residual (its end game at the rounding floor of the slacks, which
+//!    the crossover finishes). Its Newton systems
 //!    `(H + Σ) Δx = r`, `Σ = z_l/(x − l) + z_u/(u − x) > 0`, are positive
 //!    definite even when `H` is singular, it needs 10–30 iterations whatever
 //!    the structure of the problem, and it cannot cycle.
@@ -264,7 +266,7 @@ impl QpSolver for DenseSolver {
         if !(objective.is_finite() && kkt.is_finite()) {
             return QpReport::failure(p, x, iterations);
         }
-        w.solution_into(x);
+        w.solution_into(p, x);
         QpReport {
             status,
             iterations,

@@ -350,20 +350,106 @@ fn columns_scaled_over_six_decades() {
 }
 
 #[test]
-fn unit_curvature_scales_are_powers_of_two_that_normalise() {
-    for h in [
-        1e-300, 3e-20, 0.7, 1.0, 1.5, 2.0, 3.9, 4.0, 48.0, 1e12, 1e300,
-    ] {
-        let s = super::workspace::unit_curvature(h);
-        assert_eq!(
-            s.to_bits() & ((1 << 52) - 1),
-            0,
-            "{h}: {s} is not a power of two"
-        );
-        let unit = h * s * s;
-        assert!((0.5..2.0).contains(&unit), "{h}: h s² = {unit}");
+fn unit_gradient_scales_are_exact_and_normalise() {
+    let mut rng = Rng::new(12);
+    for k in -1022..=1023 {
+        for mantissa in [1.0, 1.3, 1.999] {
+            let gamma = mantissa * 2f64.powi(k);
+            let s = crate::inverse::qp::problem::unit_gradient(gamma);
+            let unit = gamma * s;
+            let top = if k == 1023 { 4.0 } else { 2.0 };
+            assert!((1.0..top).contains(&unit), "{gamma:e}: γ s = {unit}");
+            // a power of two: dividing and multiplying back is exact
+            let v = rng.range(-1.0, 1.0);
+            assert_eq!((v / s) * s, v, "{gamma:e}: s = {s:e}");
+        }
     }
-    for h in [0.0, 1e-310, f64::INFINITY, f64::NAN] {
-        assert_eq!(super::workspace::unit_curvature(h), 1.0, "{h}");
+    for gamma in [0.0, 1e-310, f64::INFINITY, f64::NAN] {
+        assert_eq!(
+            crate::inverse::qp::problem::unit_gradient(gamma),
+            1.0,
+            "{gamma}"
+        );
+    }
+}
+
+/// Regression (review, session 21): a variable of tiny curvature and a
+/// nonzero `c` (a column of 1e-12, `c = 1`) made the first weighed
+/// measure's scale 1e11 times too large, so that the cold start passed as
+/// optimal, 1.35e-3 above the minimum. Its minimum is the problem's
+/// without it (the variable sits at 0, the bound `c` favours).
+#[test]
+fn a_variable_of_tiny_curvature_does_not_hide_the_others() {
+    for (seed, m, n, column) in [(5, 16, 48, 1e-12), (5, 48, 16, 1e-14), (9, 42, 300, 1e-12)] {
+        let mut rng = Rng::new(seed);
+        let base = random_problem(&mut rng, m, n, 0.0, BoxKind::Unit);
+        let mut with = base.clone();
+        with.a = Mat::from_fn(m, n + 1, |i, j| {
+            if j < n {
+                base.a[(i, j)]
+            } else {
+                column * rng.normal()
+            }
+        });
+        with.diag.push(0.0);
+        with.linear.push(1.0);
+        with.lower.push(0.0);
+        with.upper.push(1.0);
+        let mut solver = DenseSolver::new();
+        let mut x = vec![0.0; n];
+        let reference = solver.solve(&base.view(), &mut x);
+        let mut y = vec![0.0; n + 1];
+        let r = solver.solve(&with.view(), &mut y);
+        assert_eq!(r.status, QpStatus::Optimal, "{m}x{n}: {r:?}");
+        let gap = (r.objective - reference.objective) / reference.objective.abs().max(1.0);
+        assert!(gap.abs() <= 1e-9, "{m}x{n}: gap {gap:e}, {r:?}");
+        // the cold start is far from optimal by the measure
+        assert!(kkt_error(&with.view(), &vec![0.0; n + 1]) > 1e-3);
+    }
+}
+
+/// Regression (review, session 21): bounds near the smallest float, which
+/// the rescaling would round, keep their units; the result stays inside
+/// the box.
+#[test]
+fn bounds_near_the_smallest_float_are_kept() {
+    for (column, upper) in [(1e-12, 1.7e-301), (1e-150, 2.5e-160)] {
+        let a = Mat::from_fn(3, 1, |i, _| column * (i + 1) as f64);
+        let p = LsqBoxProblem {
+            a: a.as_ref(),
+            b: &[1.0, 2.0, 3.0],
+            diag: &[0.0],
+            linear: &[-1.0],
+            lower: &[0.0],
+            upper: &[upper],
+        };
+        let mut x = [0.0];
+        let r = DenseSolver::new().solve(&p, &mut x);
+        assert_eq!(r.status, QpStatus::Optimal, "{r:?}");
+        assert_eq!(x[0], upper);
+    }
+}
+
+/// The measure is the same in any units of a variable outside the
+/// quadratic (zero column, `d = 0`), which the first weighed measure gave
+/// the weight 1 (review, session 21: 0.99 down to 7.8e-12).
+#[test]
+fn the_measure_does_not_depend_on_the_units_of_a_linear_variable() {
+    let mut rng = Rng::new(4);
+    let base = random_problem(&mut rng, 10, 6, 0.0, BoxKind::Unit);
+    let mut values = Vec::new();
+    for sigma in [1.0, 1e3, 1e6, 1e12] {
+        let mut p = base.clone();
+        p.a = Mat::from_fn(10, 7, |i, j| if j < 6 { base.a[(i, j)] } else { 0.0 });
+        p.diag.push(0.0);
+        p.linear.push(0.5 * sigma);
+        p.lower.push(0.0);
+        p.upper.push(1.0 / sigma);
+        let mut x = vec![0.5; 6];
+        x.push(0.5 / sigma);
+        values.push(kkt_error(&p.view(), &x));
+    }
+    for v in &values {
+        assert!((v - values[0]).abs() <= 1e-12 * values[0], "{values:?}");
     }
 }

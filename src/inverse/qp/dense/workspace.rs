@@ -1,5 +1,5 @@
 //! The solver's workspace: the problem copied into owned buffers (its
-//! variables rescaled to about unit curvature, stage 1 of the
+//! variables rescaled to about unit gradient ranges, stage 1 of the
 //! [module documentation](super)), the iterate and its per-variable
 //! state, and the evaluations every stage needs (half gradient, gradient
 //! scale, KKT error, objective), plus small vector helpers.
@@ -11,7 +11,7 @@ use faer::{Accum, MatMut, MatRef, Par};
 use super::capacitance::Capacitance;
 use super::interior::Ipm;
 use crate::inverse::qp::problem::{
-    inf_norm, max_abs, max_width, projected_gradient, sanitize_into_box, KktMeasure,
+    inf_norm, max_abs, max_width, projected_gradient, sanitize_into_box, variable_unit, KktMeasure,
 };
 use crate::inverse::qp::{LsqBoxProblem, QpStatus};
 
@@ -44,6 +44,8 @@ pub(super) struct Work {
     /// Column-major copy of `A` (`m × n`).
     pub(super) a: Vec<f64>,
     pub(super) b: Vec<f64>,
+    /// `‖b‖²`.
+    pub(super) b_norm2: f64,
     pub(super) d: Vec<f64>,
     /// `c / 2`.
     pub(super) ch: Vec<f64>,
@@ -153,28 +155,9 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
-/// A power of two `s` near `h^{-1/2}`, so that `h s²` (a column's
-/// curvature `‖aⱼ‖² + dⱼ` in the units `xⱼ / s`) lies in `[1/2, 2)`; 1 for
-/// a variable outside the quadratic (`h = 0`) and below the normal range.
-/// Powers of two make the rescaling exact: the objective and every product
-/// `aᵢⱼ xⱼ` keep their bits, and a bound comes back as itself. Without it,
-/// a column 10⁶ times shorter than another had a gradient 10¹² times
-/// smaller, under every tolerance of the solver's (tests:
-/// `columns_scaled_over_six_decades`).
-pub(super) fn unit_curvature(h: f64) -> f64 {
-    if !(h >= f64::MIN_POSITIVE && h.is_finite()) {
-        return 1.0;
-    }
-    // h = μ 2^E with μ ∈ [1, 2); s = 2^-e with e = ⌊(E + 1)/2⌋, so that
-    // h s² = μ 2^(E − 2e) with E − 2e ∈ {−1, 0}
-    let exponent = ((h.to_bits() >> 52) & 0x7ff) as i64 - 1023;
-    let e = (exponent + 1).div_euclid(2).clamp(-500, 500);
-    f64::from_bits(((1023 - e) as u64) << 52)
-}
-
 impl Work {
     /// Copies the problem into the workspace in the units of
-    /// [`unit_curvature`], picks the mode, precomputes
+    /// [`variable_unit`], picks the mode, precomputes
     /// `Aᵀb`, `diag(H)` and (Gram mode) `AᵀA`, and loads the warm start.
     pub(super) fn setup(&mut self, p: &LsqBoxProblem<'_>, x_in: &[f64]) {
         let (m, n) = (p.nrows(), p.nvars());
@@ -185,6 +168,7 @@ impl Work {
         self.capacitance.invalidate();
 
         assign(&mut self.b, p.b);
+        self.b_norm2 = dot(&self.b, &self.b);
         fit(&mut self.a, m * n);
         fit(&mut self.unit, n);
         fit(&mut self.d, n);
@@ -196,26 +180,14 @@ impl Work {
         for j in 0..n {
             let col = p.a.col(j);
             let contiguous = col.try_as_col_major().map(|c| c.as_slice());
-            let norm2 = match contiguous {
-                Some(c) => dot(c, c),
-                None => (0..m).map(|i| col[i] * col[i]).sum(),
+            let (norm2, atb) = match contiguous {
+                Some(c) => (dot(c, c), dot(c, p.b)),
+                None => (0..m).fold((0.0, 0.0), |(n2, ab), i| {
+                    (n2 + col[i] * col[i], ab + col[i] * p.b[i])
+                }),
             };
-            let s = unit_curvature(norm2 + p.diag[j]);
-            // (1 where the rescaled data would overflow: bounds or `c` near
-            // the largest float)
-            let s = if [
-                p.lower[j] / s,
-                p.upper[j] / s,
-                p.linear[j] * s,
-                p.diag[j] * s * s,
-            ]
-            .iter()
-            .all(|v| v.is_finite())
-            {
-                s
-            } else {
-                1.0
-            };
+            let q = 0.5 * p.linear[j] - atb;
+            let s = variable_unit(p, j, norm2, q);
             let copy = &mut self.a[j * m..(j + 1) * m];
             match contiguous {
                 Some(c) => copy.iter_mut().zip(c).for_each(|(v, &a)| *v = a * s),
@@ -229,8 +201,8 @@ impl Work {
             self.ch[j] = 0.5 * p.linear[j] * s;
             self.lo[j] = p.lower[j] / s;
             self.hi[j] = p.upper[j] / s;
-            self.q[j] = self.ch[j] - dot(copy, &self.b);
-            // ‖s aⱼ‖² exactly (s a power of two)
+            // ch − (s aⱼ)ᵀb and ‖s aⱼ‖² + d, exactly (s a power of two)
+            self.q[j] = q * s;
             self.h[j] = norm2 * s * s + self.d[j];
         }
         self.dfac.clone_from(&self.d);
@@ -304,11 +276,10 @@ impl Work {
     }
 
     /// The gradient scale of the solver's slack and refinement tests at
-    /// `self.x` (uses `self.g`): `S/2` of the measure with every weight 1,
-    /// on the workspace's data, whose curvatures are all within a factor 2
-    /// of 1 (so within about a factor 2 of the weighed scale of
-    /// [`kkt_error`](crate::inverse::qp::kkt_error), but cheaper: no root
-    /// per variable).
+    /// `self.x` (uses `self.g`): the largest of `|Hx|`, `|q|` and the
+    /// largest curvature times the largest box width, on the workspace's
+    /// data, whose variables' gradient ranges are all within a factor 2
+    /// of 1 ([`variable_unit`]).
     pub(super) fn grad_scale(&self) -> f64 {
         let hx = max_abs((0..self.n).map(|j| self.g[j] - self.q[j]));
         hx.max(self.q_norm).max(self.curv_width)
@@ -317,24 +288,29 @@ impl Work {
     /// [`kkt_error`](crate::inverse::qp::kkt_error) at `self.x` (uses
     /// `self.g`; the measure is the same in the workspace's units).
     pub(super) fn kkt(&self) -> f64 {
-        let mut measure = KktMeasure::default();
+        // in the full units of `kkt_error`: the gradient 2ĝ, the
+        // curvature 2h, c = 2ch; ‖Ax‖² + Σ dⱼxⱼ² = xᵀ(ĝ − q)
+        let quadratic: f64 = (0..self.n)
+            .map(|j| self.x[j] * (self.g[j] - self.q[j]))
+            .sum();
+        let mut measure = KktMeasure::new(self.b_norm2, quadratic);
         for j in 0..self.n {
-            let (g, x, lo, hi) = (self.g[j], self.x[j], self.lo[j], self.hi[j]);
+            let (lo, hi) = (self.lo[j], self.hi[j]);
             measure.add(
-                projected_gradient(g, x, lo, hi),
-                g - self.q[j],
-                self.q[j],
-                self.h[j],
+                2.0 * projected_gradient(self.g[j], self.x[j], lo, hi),
+                2.0 * self.h[j],
                 hi - lo,
+                2.0 * self.ch[j].abs(),
             );
         }
         measure.value()
     }
 
-    /// `self.x` in the problem's own units (exact: powers of two).
-    pub(super) fn solution_into(&self, x: &mut [f64]) {
-        for ((out, y), s) in x.iter_mut().zip(&self.x).zip(&self.unit) {
-            *out = y * s;
+    /// `self.x` in the problem's own units (exact: powers of two; the
+    /// clamp into `p`'s box is a no-op, kept as the contract's guarantee).
+    pub(super) fn solution_into(&self, p: &LsqBoxProblem<'_>, x: &mut [f64]) {
+        for (j, out) in x.iter_mut().enumerate().take(self.n) {
+            *out = (self.x[j] * self.unit[j]).clamp(p.lower[j], p.upper[j]);
         }
     }
 
