@@ -36,30 +36,36 @@
 //! gradient is `gᵢ` for a variable strictly inside its box, `min(gᵢ, 0)` at its
 //! lower bound, `max(gᵢ, 0)` at its upper bound and `0` for a fixed variable
 //! (`lowerᵢ == upperᵢ`). [`kkt_error`] measures each variable by what
-//! moving it alone could gain, on the scale of the square root of `f`'s
-//! size over the box:
+//! moving it alone could gain, on the scale of the square root of the size
+//! of `f` (less its constant `‖b‖²`) over the box:
 //!
 //! ```text
 //! vᵢ = min( |pgᵢ| / √Qᵢᵢ, √(|pgᵢ| wᵢ) )          (wᵢ = upperᵢ − lowerᵢ)
-//! F  = max( ‖b‖², ‖A x‖² + Σ dᵢ xᵢ², maxᵢ |cᵢ| wᵢ, maxᵢ Qᵢᵢ wᵢ² / 2 )
+//! F  = max( ‖A x‖² + Σ dᵢ xᵢ², maxᵢ |qᵢ| wᵢ, maxᵢ Qᵢᵢ wᵢ² / 2 )   (q = c − 2Aᵀb)
 //! kkt_error = maxᵢ vᵢ / √F
 //! ```
 //!
-//! (`vᵢ²/2` is the decrease of `f` a step of variable `i` alone reaches, to
-//! within a factor 2, whether the step stops at a bound or not; for
-//! `Qᵢᵢ = 0` the first term is `+∞`.) The result is dimensionless,
-//! invariant under multiplying `f` by a positive constant and under
-//! rescaling single variables (`xᵢ → xᵢ/σᵢ` with the `i`-th column of `A`
-//! times `σᵢ`, `dᵢ` times `σᵢ²`, `cᵢ` times `σᵢ`, the bounds divided by
-//! `σᵢ`: an exciter measured in other units), and `0` exactly at a
-//! minimiser. (Until session 21 it was the largest projected gradient over
-//! the largest gradient entry, `max(‖Qx‖∞, ‖c − 2Aᵀb‖∞, maxᵢ Qᵢᵢ maxᵢ wᵢ)`,
-//! so a variable whose column was 10⁶ times shorter than another's had a
-//! gradient 10¹² times below the scale, which no tolerance resolved: with
-//! columns scaled over 10⁻³…10³ the dense backend reported `Optimal` up to
-//! 8.2 times the minimum; over 10⁻²…10², within 5·10⁻¹² of it, measured.
-//! A gradient scale weighed per variable, tried next, was dominated by a
-//! variable of tiny curvature and a nonzero `cᵢ`: review.)
+//! (At a bound, and inside the box where the Newton step of variable `i`
+//! alone stays in it, `vᵢ²/2` is the decrease of `f` that step reaches, to
+//! within a factor 2; near a bound it overstates it, since `wᵢ` is the
+//! box's width, not the distance to the bound; for `Qᵢᵢ = 0` the first
+//! term is `+∞`.) The result is dimensionless, invariant under
+//! multiplying `f` by a positive constant and under rescaling single
+//! variables (`xᵢ → xᵢ/σᵢ` with the `i`-th column of `A` times `σᵢ`, `dᵢ`
+//! times `σᵢ²`, `cᵢ` times `σᵢ`, the bounds divided by `σᵢ`: an exciter
+//! measured in other units), and `0` exactly at a minimiser. As any
+//! scale taken as a largest term, `F` can be set by one variable whose
+//! linear term dwarfs the others' (`|qᵢ| wᵢ` 10²⁰⁰ times theirs), which
+//! then look optimal; the part of `b` outside the range of `A`, which
+//! no activation changes, does not enter it. (Until session 21 the
+//! measure was the largest projected gradient over the largest gradient
+//! entry, `max(‖Qx‖∞, ‖q‖∞, maxᵢ Qᵢᵢ maxᵢ wᵢ)`, so a variable whose column
+//! was 10⁶ times shorter than another's had a gradient 10¹² times below
+//! the scale, which no tolerance resolved: with columns scaled over
+//! 10⁻³…10³ the dense backend reported `Optimal` up to 8.2 times the
+//! minimum; over 10⁻²…10², within 5·10⁻¹² of it, measured. A gradient
+//! scale weighed per variable by `Qᵢᵢ^{-1/2}`, tried next, was dominated
+//! by a variable of tiny curvature and a nonzero `cᵢ`: review.)
 //!
 //! # Backends
 //!

@@ -115,7 +115,7 @@ pub fn kkt_error(p: &LsqBoxProblem<'_>, x: &[f64]) -> f64 {
     let r = residual(p, x);
     let ax: Vec<f64> = (0..m).map(|i| r[i] + p.b[i]).collect();
     let dx2: f64 = (0..n).map(|j| p.diag[j] * x[j] * x[j]).sum();
-    let mut measure = KktMeasure::new(dot_self(p.b), dot_self(&ax) + dx2);
+    let mut measure = KktMeasure::new(ax.iter().map(|v| v * v).sum::<f64>() + dx2);
     for (j, &xj) in x.iter().enumerate().take(n) {
         let col = p.a.col(j);
         let (mut atax, mut atb, mut norm2) = (0.0, 0.0, 0.0);
@@ -125,54 +125,57 @@ pub fn kkt_error(p: &LsqBoxProblem<'_>, x: &[f64]) -> f64 {
             atb += aij * p.b[i];
             norm2 += aij * aij;
         }
-        let g = 2.0 * (atax + p.diag[j] * xj) + p.linear[j] - 2.0 * atb;
+        let q = p.linear[j] - 2.0 * atb;
+        let g = 2.0 * (atax + p.diag[j] * xj) + q;
         let (lo, hi) = (p.lower[j], p.upper[j]);
         measure.add(
             projected_gradient(g, xj, lo, hi),
             2.0 * (norm2 + p.diag[j]),
             hi - lo,
-            p.linear[j].abs(),
+            q,
         );
     }
     measure.value()
 }
 
-fn dot_self(v: &[f64]) -> f64 {
-    v.iter().map(|x| x * x).sum()
-}
-
 /// [`kkt_error`] summed up variable by variable (the dense backend's
 /// workspace gives it its own, rescaled, copy of the problem: the measure
-/// is invariant under that).
+/// is invariant under that). `√F` is kept as the largest root of its
+/// terms, so that boxes up to the largest float do not overflow it.
 pub(crate) struct KktMeasure {
     violation: f64,
-    /// `F` so far
-    size: f64,
+    /// `√F` so far
+    root_size: f64,
 }
 
 impl KktMeasure {
-    /// With `‖b‖²` and `‖Ax‖² + Σ dⱼxⱼ²`.
-    pub(crate) fn new(b2: f64, quadratic: f64) -> KktMeasure {
+    /// With `‖Ax‖² + Σ dⱼxⱼ²`.
+    pub(crate) fn new(quadratic: f64) -> KktMeasure {
         KktMeasure {
             violation: 0.0,
-            size: max_abs([b2, quadratic]),
+            root_size: quadratic.abs().sqrt(),
         }
     }
 
     /// Adds a variable: its projected gradient `pgⱼ`, its curvature
-    /// `Qⱼⱼ ≥ 0`, its box width `wⱼ` and `|cⱼ|`.
+    /// `Qⱼⱼ ≥ 0`, its box width `wⱼ` and its linear coefficient
+    /// `qⱼ = cⱼ − 2aⱼᵀb`.
     #[inline]
-    pub(crate) fn add(&mut self, projected: f64, curvature: f64, width: f64, c: f64) {
+    pub(crate) fn add(&mut self, projected: f64, curvature: f64, width: f64, q: f64) {
         let pg = projected.abs();
         // min(|pg|/√Q, √(|pg| w)); the first is +∞ for Q = 0
-        let v = (pg / curvature.sqrt()).min((pg * width).sqrt());
+        let v = (pg / curvature.sqrt()).min(pg.sqrt() * width.sqrt());
         self.violation = max_abs([self.violation, if pg == 0.0 { 0.0 } else { v }]);
-        self.size = max_abs([self.size, c * width, 0.5 * curvature * width * width]);
+        self.root_size = max_abs([
+            self.root_size,
+            q.abs().sqrt() * width.sqrt(),
+            (0.5 * curvature).sqrt() * width,
+        ]);
     }
 
     /// The measure of the variables added.
     pub(crate) fn value(&self) -> f64 {
-        scaled_violation(self.violation, self.size.sqrt())
+        scaled_violation(self.violation, self.root_size)
     }
 }
 
@@ -190,7 +193,11 @@ pub(crate) fn variable_unit(p: &LsqBoxProblem<'_>, j: usize, norm2: f64, q: f64)
     let (lo, hi) = (p.lower[j], p.upper[j]);
     let s = unit_gradient((norm2 + p.diag[j]) * (hi - lo) + q.abs());
     let exact = |v: f64| (v / s).is_finite() && (v / s) * s == v;
-    if exact(lo) && exact(hi) && (p.linear[j] * s).is_finite() && (p.diag[j] * s * s).is_finite() {
+    if exact(lo)
+        && exact(hi)
+        && (p.linear[j] * s).is_finite()
+        && ((norm2 + p.diag[j]) * s * s).is_finite()
+    {
         s
     } else {
         1.0
@@ -354,8 +361,8 @@ mod tests {
         assert!((objective(&p, &[0.5]) - (0.0 + 0.25 + 0.5)).abs() < 1e-15);
         assert_eq!(kkt_error(&p, &[0.3]), 0.0);
         // At x = 0 the gradient −3 points into the box: violation
-        // min(3/√Q₀₀, √(3·width)) = 3/√10, F = max(‖b‖² = 1, ‖Ax‖² = 0,
-        // |c|·width = 1, Q₀₀·width²/2 = 5) = 5.
+        // min(3/√Q₀₀, √(3·width)) = 3/√10, F = max(‖Ax‖² = 0,
+        // |c − 2aᵀb|·width = 3, Q₀₀·width²/2 = 5) = 5.
         assert!((kkt_error(&p, &[0.0]) - 3.0 / 50f64.sqrt()).abs() < 1e-15);
         // With the upper bound 0.2, at x = 0.2 the gradient −1 (descent
         // towards larger x) points out of the box: no violation.

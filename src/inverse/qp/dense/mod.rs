@@ -14,7 +14,8 @@
 //!    each variable that give its gradient range across its box,
 //!    `(‖aᵢ‖² + dᵢ) wᵢ + |cᵢ/2 − aᵢᵀb|`, a size in `[1, 2)` (`xᵢ` divided by
 //!    a power of two, so exactly: the objective keeps its bits and a bound
-//!    stays itself), so that the tolerances below, all relative to the
+//!    stays itself; the unit stays 1 where that would overflow or a bound
+//!    would not come back exactly), so that the tolerances below, all relative to the
 //!    largest gradient, resolve the short columns as well as the long
 //!    ones; the result is returned in the problem's units. Variables with `lowerᵢ == upperᵢ`, and variables
 //!    that do not enter the quadratic at all (zero column of `A` and

@@ -326,12 +326,26 @@ fn columns_scaled_over_six_decades() {
                 let mut x = vec![0.0; n];
                 let reference = solver.solve(&plain.view(), &mut x);
                 assert_eq!(reference.status, QpStatus::Optimal, "{tag}");
-                let mut y = vec![0.0; n];
-                let r = solver.solve(&scaled.view(), &mut y);
-                assert_eq!(r.status, QpStatus::Optimal, "{tag}: {r:?}");
-                assert!(in_box(&scaled.view(), &y), "{tag}");
-                let gap = (r.objective - reference.objective) / reference.objective.abs().max(1.0);
-                assert!(gap.abs() <= 1e-9, "{tag}: gap {gap:e}, {r:?}");
+                // cold, and warm from the middle of the box (the review's
+                // iteration limits came from such starts)
+                for middle in [false, true] {
+                    let mut y: Vec<f64> = (0..n)
+                        .map(|j| {
+                            let (lo, hi) = (scaled.lower[j], scaled.upper[j]);
+                            if middle {
+                                0.5 * (lo + hi)
+                            } else {
+                                0.0
+                            }
+                        })
+                        .collect();
+                    let r = solver.solve(&scaled.view(), &mut y);
+                    assert_eq!(r.status, QpStatus::Optimal, "{tag} {middle}: {r:?}");
+                    assert!(in_box(&scaled.view(), &y), "{tag}");
+                    let gap =
+                        (r.objective - reference.objective) / reference.objective.abs().max(1.0);
+                    assert!(gap.abs() <= 1e-9, "{tag} {middle}: gap {gap:e}, {r:?}");
+                }
                 // the measure is the same in either units (at the box's
                 // middle, where it is far from round-off)
                 let mid: Vec<f64> = (0..n)
@@ -452,4 +466,65 @@ fn the_measure_does_not_depend_on_the_units_of_a_linear_variable() {
     for v in &values {
         assert!((v - values[0]).abs() <= 1e-12 * values[0], "{values:?}");
     }
+}
+
+/// Regression (review, session 21): the gradient scale of the solver's
+/// slack tests took the largest curvature times the widest box, which in
+/// the variables' units belong to different variables: a linear variable
+/// with `c = 1e16` (its box 4.5e15 wide in its units) made it 10¹⁵ times
+/// too large, and PDAS stopped at its iteration limit with one variable
+/// 1e-14 off its bound; a box of 1e300 made the measure overflow; a unit
+/// of 2⁵²⁰ made a curvature overflow.
+#[test]
+fn extreme_units_and_widths_are_solved() {
+    let mut rng = Rng::new(3);
+    let (m, n) = (42, 21);
+    let base = random_problem(&mut rng, m, n, 0.0, BoxKind::Unit);
+    let mut with = base.clone();
+    with.a = Mat::from_fn(m, n + 1, |i, j| if j < n { base.a[(i, j)] } else { 0.0 });
+    with.diag.push(0.0);
+    with.linear.push(1e16);
+    with.lower.push(0.0);
+    with.upper.push(1.0);
+    let mut x = vec![0.5; n];
+    let reference = DenseSolver::new().solve(&base.view(), &mut x);
+    let mut y = vec![0.5; n + 1];
+    let r = DenseSolver::new().solve(&with.view(), &mut y);
+    assert_eq!(r.status, QpStatus::Optimal, "{r:?}");
+    assert_eq!(y[n], 0.0);
+    let gap = (r.objective - reference.objective) / reference.objective.abs().max(1.0);
+    assert!(gap.abs() <= 1e-12, "gap {gap:e}");
+
+    // f = (x − 0.5)² + x² on boxes up to the largest floats: x = 0.25
+    // (from inside the box; from a bound of a box 1e300 wide every gradient
+    // is below the box-relative tolerances, as before session 21)
+    let a = Mat::from_fn(1, 1, |_, _| 1.0);
+    for (lo, hi) in [(-1e300, 1e300), (-1e160, 1e160)] {
+        let p = LsqBoxProblem {
+            a: a.as_ref(),
+            b: &[0.5],
+            diag: &[1.0],
+            linear: &[0.0],
+            lower: &[lo],
+            upper: &[hi],
+        };
+        let mut x = [0.0];
+        let r = DenseSolver::new().solve(&p, &mut x);
+        assert_eq!(r.status, QpStatus::Optimal, "[{lo:e}, {hi:e}]: {r:?}");
+        assert!((x[0] - 0.25).abs() < 1e-15, "[{lo:e}, {hi:e}]: {}", x[0]);
+    }
+
+    // ‖a‖² s² would overflow for the unit 2⁵²⁰ of a box 2⁻⁵²⁰ wide
+    let p = LsqBoxProblem {
+        a: a.as_ref(),
+        b: &[0.0],
+        diag: &[0.0],
+        linear: &[0.0],
+        lower: &[0.0],
+        upper: &[2f64.powi(-520)],
+    };
+    let mut x = [2f64.powi(-521)];
+    let r = DenseSolver::new().solve(&p, &mut x);
+    assert_eq!(r.status, QpStatus::Optimal, "{r:?}");
+    assert_eq!(x[0], 0.0);
 }

@@ -11,7 +11,7 @@ use faer::{Accum, MatMut, MatRef, Par};
 use super::capacitance::Capacitance;
 use super::interior::Ipm;
 use crate::inverse::qp::problem::{
-    inf_norm, max_abs, max_width, projected_gradient, sanitize_into_box, variable_unit, KktMeasure,
+    inf_norm, max_abs, projected_gradient, sanitize_into_box, variable_unit, KktMeasure,
 };
 use crate::inverse::qp::{LsqBoxProblem, QpStatus};
 
@@ -44,8 +44,6 @@ pub(super) struct Work {
     /// Column-major copy of `A` (`m × n`).
     pub(super) a: Vec<f64>,
     pub(super) b: Vec<f64>,
-    /// `‖b‖²`.
-    pub(super) b_norm2: f64,
     pub(super) d: Vec<f64>,
     /// `c / 2`.
     pub(super) ch: Vec<f64>,
@@ -168,7 +166,6 @@ impl Work {
         self.capacitance.invalidate();
 
         assign(&mut self.b, p.b);
-        self.b_norm2 = dot(&self.b, &self.b);
         fit(&mut self.a, m * n);
         fit(&mut self.unit, n);
         fit(&mut self.d, n);
@@ -207,8 +204,10 @@ impl Work {
         }
         self.dfac.clone_from(&self.d);
         self.q_norm = inf_norm(&self.q);
-        let width = max_width(&self.lo, &self.hi);
-        self.curv_width = self.h.iter().fold(0.0_f64, |a, &v| a.max(v)) * width;
+        // each variable's own curvature times its own width (in these
+        // units the largest curvature and the widest box belong to
+        // different variables: review, session 21)
+        self.curv_width = max_abs((0..n).map(|j| self.h[j] * (self.hi[j] - self.lo[j])));
 
         if mode == Mode::Gram {
             fit(&mut self.gram, n * n);
@@ -276,10 +275,10 @@ impl Work {
     }
 
     /// The gradient scale of the solver's slack and refinement tests at
-    /// `self.x` (uses `self.g`): the largest of `|Hx|`, `|q|` and the
-    /// largest curvature times the largest box width, on the workspace's
-    /// data, whose variables' gradient ranges are all within a factor 2
-    /// of 1 ([`variable_unit`]).
+    /// `self.x` (uses `self.g`): the largest of `|Hx|`, `|q|` and a
+    /// variable's curvature times its box width, on the workspace's data,
+    /// in which the variables' gradient ranges are all within a factor 2
+    /// of 1 ([`variable_unit`]; but where a unit falls back to 1).
     pub(super) fn grad_scale(&self) -> f64 {
         let hx = max_abs((0..self.n).map(|j| self.g[j] - self.q[j]));
         hx.max(self.q_norm).max(self.curv_width)
@@ -289,18 +288,18 @@ impl Work {
     /// `self.g`; the measure is the same in the workspace's units).
     pub(super) fn kkt(&self) -> f64 {
         // in the full units of `kkt_error`: the gradient 2ĝ, the
-        // curvature 2h, c = 2ch; ‖Ax‖² + Σ dⱼxⱼ² = xᵀ(ĝ − q)
+        // curvature 2h, c − 2Aᵀb = 2q; ‖Ax‖² + Σ dⱼxⱼ² = xᵀ(ĝ − q)
         let quadratic: f64 = (0..self.n)
             .map(|j| self.x[j] * (self.g[j] - self.q[j]))
             .sum();
-        let mut measure = KktMeasure::new(self.b_norm2, quadratic);
+        let mut measure = KktMeasure::new(quadratic);
         for j in 0..self.n {
             let (lo, hi) = (self.lo[j], self.hi[j]);
             measure.add(
                 2.0 * projected_gradient(self.g[j], self.x[j], lo, hi),
                 2.0 * self.h[j],
                 hi - lo,
-                2.0 * self.ch[j].abs(),
+                2.0 * self.q[j],
             );
         }
         measure.value()
