@@ -12,16 +12,16 @@
 //!
 //! 1. **Units and pinned variables.** The problem is copied in units of
 //!    each variable that give its gradient range across its box,
-//!    `(‖aᵢ‖² + dᵢ) wᵢ + |cᵢ/2 − aᵢᵀb|`, a size in `[1, 2)` (`xᵢ` divided by
-//!    a power of two, so exactly: the objective keeps its bits and a bound
-//!    stays itself; the unit stays 1 where that would overflow or a bound
-//!    would not come back exactly), so that the tolerances below, all relative to the
-//!    largest gradient, resolve the short columns as well as the long
-//!    ones; the result is returned in the problem's units. Variables with `lowerᵢ == upperᵢ`, and variables
-//!    that do not enter the quadratic at all (zero column of `A` and
-//!    `dᵢ = 0`, so `f` is linear in them and coupled to nothing), are set once
-//!    (the latter to the bound that `cᵢ` favours) and never enter a linear
-//!    system.
+//!    `(‖aᵢ‖² + dᵢ) wᵢ + |cᵢ/2 − aᵢᵀb|`, a size in `[1, 2)` (`xᵢ` divided
+//!    by a power of two, so exactly: the objective keeps its bits and a
+//!    bound stays itself; the unit stays 1 where that would overflow or a
+//!    bound would not come back exactly), so that the tolerances below,
+//!    all relative to the largest gradient, resolve the short columns as
+//!    well as the long ones; the result is returned in the problem's
+//!    units. Variables with `lowerᵢ == upperᵢ`, and variables that do not
+//!    enter the quadratic at all (zero column of `A` and `dᵢ = 0`, so `f`
+//!    is linear in them and coupled to nothing), are set once (the latter
+//!    to the bound that `cᵢ` favours) and never enter a linear system.
 //! 2. **Primal–dual active set (PDAS)**, Hintermüller, Ito & Kunisch (SIAM J.
 //!    Optim. 13, 2002), which for box constraints is the block principal
 //!    pivoting method of Júdice & Pires (Comput. Oper. Res. 21, 1994). The
