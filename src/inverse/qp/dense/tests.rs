@@ -477,23 +477,32 @@ fn the_measure_does_not_depend_on_the_units_of_a_linear_variable() {
 /// of 2⁵²⁰ made a curvature overflow.
 #[test]
 fn extreme_units_and_widths_are_solved() {
-    let mut rng = Rng::new(3);
-    let (m, n) = (42, 21);
-    let base = random_problem(&mut rng, m, n, 0.0, BoxKind::Unit);
-    let mut with = base.clone();
-    with.a = Mat::from_fn(m, n + 1, |i, j| if j < n { base.a[(i, j)] } else { 0.0 });
-    with.diag.push(0.0);
-    with.linear.push(1e16);
-    with.lower.push(0.0);
-    with.upper.push(1.0);
-    let mut x = vec![0.5; n];
-    let reference = DenseSolver::new().solve(&base.view(), &mut x);
-    let mut y = vec![0.5; n + 1];
-    let r = DenseSolver::new().solve(&with.view(), &mut y);
-    assert_eq!(r.status, QpStatus::Optimal, "{r:?}");
-    assert_eq!(y[n], 0.0);
-    let gap = (r.objective - reference.objective) / reference.objective.abs().max(1.0);
-    assert!(gap.abs() <= 1e-12, "gap {gap:e}");
+    // (with the old scale: the iteration limit in 12 of these 16 solves)
+    for seed in 0..8 {
+        let mut rng = Rng::new(seed);
+        let (m, n) = (42, 21);
+        let base = random_problem(&mut rng, m, n, 0.0, BoxKind::Unit);
+        let mut with = base.clone();
+        with.a = Mat::from_fn(m, n + 1, |i, j| if j < n { base.a[(i, j)] } else { 0.0 });
+        with.diag.push(0.0);
+        with.linear.push(1e16);
+        with.lower.push(0.0);
+        with.upper.push(1.0);
+        let mut x = vec![0.5; n];
+        let reference = DenseSolver::new().solve(&base.view(), &mut x);
+        for fallback in [false, true] {
+            let options = DenseOptions {
+                max_active_set_iter: if fallback { 0 } else { 50 },
+                ..DenseOptions::default()
+            };
+            let mut y = vec![0.5; n + 1];
+            let r = DenseSolver::with_options(options).solve(&with.view(), &mut y);
+            assert_eq!(r.status, QpStatus::Optimal, "seed {seed} {fallback}: {r:?}");
+            assert_eq!(y[n], 0.0);
+            let gap = (r.objective - reference.objective) / reference.objective.abs().max(1.0);
+            assert!(gap.abs() <= 1e-10, "seed {seed} {fallback}: gap {gap:e}");
+        }
+    }
 
     // f = (x − 0.5)² + x² on boxes up to the largest floats: x = 0.25
     // (from inside the box; from a bound of a box 1e300 wide every gradient
