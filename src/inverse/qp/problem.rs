@@ -128,12 +128,9 @@ pub fn kkt_error(p: &LsqBoxProblem<'_>, x: &[f64]) -> f64 {
         let q = p.linear[j] - 2.0 * atb;
         let g = 2.0 * (atax + p.diag[j] * xj) + q;
         let (lo, hi) = (p.lower[j], p.upper[j]);
-        measure.add(
-            projected_gradient(g, xj, lo, hi),
-            2.0 * (norm2 + p.diag[j]),
-            hi - lo,
-            q,
-        );
+        let curvature = 2.0 * (norm2 + p.diag[j]);
+        measure.add_size(size_root(curvature, hi - lo, q));
+        measure.add(projected_gradient(g, xj, lo, hi), curvature, hi - lo);
     }
     measure.value()
 }
@@ -157,20 +154,21 @@ impl KktMeasure {
         }
     }
 
-    /// Adds a variable: its projected gradient `pgⱼ`, its curvature
-    /// `Qⱼⱼ ≥ 0`, its box width `wⱼ` and its linear coefficient
-    /// `qⱼ = cⱼ − 2aⱼᵀb`.
+    /// Takes the terms of `F` that do not depend on `x`: [`size_root`] of
+    /// a variable, or the largest of several.
     #[inline]
-    pub(crate) fn add(&mut self, projected: f64, curvature: f64, width: f64, q: f64) {
+    pub(crate) fn add_size(&mut self, root: f64) {
+        self.root_size = max_abs([self.root_size, root]);
+    }
+
+    /// Adds a variable's violation: its projected gradient `pgⱼ`, its
+    /// curvature `Qⱼⱼ ≥ 0` and its box width `wⱼ`.
+    #[inline]
+    pub(crate) fn add(&mut self, projected: f64, curvature: f64, width: f64) {
         let pg = projected.abs();
         // min(|pg|/√Q, √(|pg| w)); the first is +∞ for Q = 0
         let v = (pg / curvature.sqrt()).min(pg.sqrt() * width.sqrt());
         self.violation = max_abs([self.violation, if pg == 0.0 { 0.0 } else { v }]);
-        self.root_size = max_abs([
-            self.root_size,
-            q.abs().sqrt() * width.sqrt(),
-            (0.5 * curvature).sqrt() * width,
-        ]);
     }
 
     /// The measure of the variables added.
@@ -179,48 +177,15 @@ impl KktMeasure {
     }
 }
 
-/// The unit `s` (a power of two) of variable `j` in which its gradient
-/// range `γ = (‖aⱼ‖² + dⱼ) wⱼ + |q|` (half units: how far its half
-/// gradient moves across its box of width `wⱼ`, and where it starts,
-/// `q = cⱼ/2 − aⱼᵀb`) is about 1 ([`unit_gradient`]), so that a backend's
-/// tolerances, relative to the largest gradient, resolve each variable;
-/// 1 where the rescaled data would overflow or a bound would not come back
-/// as itself (bounds or `c` near the largest or the smallest float). The
-/// variable in these units is `xⱼ / s`: column `j` of `A` times `s`, `dⱼ`
-/// times `s²`, `cⱼ` times `s`, the bounds divided by `s`. `norm2` is
-/// `‖aⱼ‖²`.
-pub(crate) fn variable_unit(p: &LsqBoxProblem<'_>, j: usize, norm2: f64, q: f64) -> f64 {
-    let (lo, hi) = (p.lower[j], p.upper[j]);
-    let s = unit_gradient((norm2 + p.diag[j]) * (hi - lo) + q.abs());
-    let exact = |v: f64| (v / s).is_finite() && (v / s) * s == v;
-    if exact(lo)
-        && exact(hi)
-        && (p.linear[j] * s).is_finite()
-        && ((norm2 + p.diag[j]) * s * s).is_finite()
-    {
-        s
-    } else {
-        1.0
-    }
-}
-
-/// A power of two `s` near `1/γ`, so that `γ s` lies in `[1, 2)`
-/// ([`variable_unit`]); 1 for `γ` 0 or below the normal range. Powers of
-/// two make the rescaling exact: the objective and every product `aᵢⱼ xⱼ`
-/// keep their bits, and a bound comes back as itself. Without it, a column
-/// 10⁶ times shorter than another had a gradient 10¹² times smaller, under
-/// every tolerance (tests: `columns_scaled_over_six_decades`); scaled to
-/// unit curvature instead (`s ≈ (‖aⱼ‖² + dⱼ)^{-1/2}`, tried first), a
-/// variable of tiny curvature and a nonzero `cⱼ` got a gradient 10¹³
-/// times the others', which then went unresolved (tests:
-/// `a_variable_of_tiny_curvature_does_not_hide_the_others`).
-pub(crate) fn unit_gradient(gamma: f64) -> f64 {
-    if !(gamma >= f64::MIN_POSITIVE && gamma.is_finite()) {
-        return 1.0;
-    }
-    // γ = μ 2^E with μ ∈ [1, 2); s = 2^−E (E ≤ 1022: 2^−1023 is subnormal)
-    let exponent = (((gamma.to_bits() >> 52) & 0x7ff) as i64 - 1023).min(1022);
-    f64::from_bits(((1023 - exponent) as u64) << 52)
+/// The root of a variable's terms of `F` that do not depend on `x`,
+/// `max(√(|qⱼ| wⱼ), √(Qⱼⱼ/2) wⱼ)`, from its curvature `Qⱼⱼ ≥ 0`, its box
+/// width `wⱼ` and its linear coefficient `qⱼ = cⱼ − 2aⱼᵀb`.
+#[inline]
+pub(crate) fn size_root(curvature: f64, width: f64, q: f64) -> f64 {
+    max_abs([
+        q.abs().sqrt() * width.sqrt(),
+        (0.5 * curvature).sqrt() * width,
+    ])
 }
 
 /// Projected gradient of one coordinate (see the

@@ -56,6 +56,30 @@ impl OwnedProblem {
             upper: &self.upper,
         }
     }
+
+    /// The problem with one variable appended: its column of `A`, its
+    /// `d`, `c` and bounds.
+    pub fn with_variable(
+        &self,
+        column: &[f64],
+        diag: f64,
+        linear: f64,
+        (lower, upper): (f64, f64),
+    ) -> OwnedProblem {
+        let (m, n) = (self.a.nrows(), self.a.ncols());
+        assert_eq!(column.len(), m);
+        let mut with = self.clone();
+        with.a = Mat::from_fn(
+            m,
+            n + 1,
+            |i, j| if j < n { self.a[(i, j)] } else { column[i] },
+        );
+        with.diag.push(diag);
+        with.linear.push(linear);
+        with.lower.push(lower);
+        with.upper.push(upper);
+        with
+    }
 }
 
 /// Kind of box for [`random_problem`].

@@ -369,7 +369,7 @@ fn unit_gradient_scales_are_exact_and_normalise() {
     for k in -1022..=1023 {
         for mantissa in [1.0, 1.3, 1.999] {
             let gamma = mantissa * 2f64.powi(k);
-            let s = crate::inverse::qp::problem::unit_gradient(gamma);
+            let s = super::workspace::unit_gradient(gamma);
             let unit = gamma * s;
             let top = if k == 1023 { 4.0 } else { 2.0 };
             assert!((1.0..top).contains(&unit), "{gamma:e}: γ s = {unit}");
@@ -379,11 +379,7 @@ fn unit_gradient_scales_are_exact_and_normalise() {
         }
     }
     for gamma in [0.0, 1e-310, f64::INFINITY, f64::NAN] {
-        assert_eq!(
-            crate::inverse::qp::problem::unit_gradient(gamma),
-            1.0,
-            "{gamma}"
-        );
+        assert_eq!(super::workspace::unit_gradient(gamma), 1.0, "{gamma}");
     }
 }
 
@@ -397,18 +393,8 @@ fn a_variable_of_tiny_curvature_does_not_hide_the_others() {
     for (seed, m, n, column) in [(5, 16, 48, 1e-12), (5, 48, 16, 1e-14), (9, 42, 300, 1e-12)] {
         let mut rng = Rng::new(seed);
         let base = random_problem(&mut rng, m, n, 0.0, BoxKind::Unit);
-        let mut with = base.clone();
-        with.a = Mat::from_fn(m, n + 1, |i, j| {
-            if j < n {
-                base.a[(i, j)]
-            } else {
-                column * rng.normal()
-            }
-        });
-        with.diag.push(0.0);
-        with.linear.push(1.0);
-        with.lower.push(0.0);
-        with.upper.push(1.0);
+        let tiny: Vec<f64> = (0..m).map(|_| column * rng.normal()).collect();
+        let with = base.with_variable(&tiny, 0.0, 1.0, (0.0, 1.0));
         let mut solver = DenseSolver::new();
         let mut x = vec![0.0; n];
         let reference = solver.solve(&base.view(), &mut x);
@@ -482,12 +468,7 @@ fn extreme_units_and_widths_are_solved() {
         let mut rng = Rng::new(seed);
         let (m, n) = (42, 21);
         let base = random_problem(&mut rng, m, n, 0.0, BoxKind::Unit);
-        let mut with = base.clone();
-        with.a = Mat::from_fn(m, n + 1, |i, j| if j < n { base.a[(i, j)] } else { 0.0 });
-        with.diag.push(0.0);
-        with.linear.push(1e16);
-        with.lower.push(0.0);
-        with.upper.push(1.0);
+        let with = base.with_variable(&vec![0.0; m], 0.0, 1e16, (0.0, 1.0));
         let mut x = vec![0.5; n];
         let reference = DenseSolver::new().solve(&base.view(), &mut x);
         for fallback in [false, true] {

@@ -11,7 +11,7 @@ use faer::{Accum, MatMut, MatRef, Par};
 use super::capacitance::Capacitance;
 use super::interior::Ipm;
 use crate::inverse::qp::problem::{
-    inf_norm, max_abs, projected_gradient, sanitize_into_box, variable_unit, KktMeasure,
+    inf_norm, max_abs, projected_gradient, sanitize_into_box, size_root, KktMeasure,
 };
 use crate::inverse::qp::{LsqBoxProblem, QpStatus};
 
@@ -60,6 +60,9 @@ pub(super) struct Work {
     /// The terms of [`Work::grad_scale`] that do not depend on `x`.
     pub(super) q_norm: f64,
     pub(super) curv_width: f64,
+    /// The root of the terms of [`Work::kkt`]'s size that do not depend
+    /// on `x` ([`size_root`], the largest over the variables).
+    pub(super) kkt_root: f64,
 
     /// Current iterate and its half gradient.
     pub(super) x: Vec<f64>,
@@ -153,6 +156,50 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// The unit `s` (a power of two) of variable `j` in which its gradient
+/// range `γ = (‖aⱼ‖² + dⱼ) wⱼ + |q|` (half units: how far its half
+/// gradient moves across its box of width `wⱼ`, and where it starts,
+/// `q = cⱼ/2 − aⱼᵀb`) is about 1 ([`unit_gradient`]), so that a backend's
+/// tolerances, relative to the largest gradient, resolve each variable;
+/// 1 where the rescaled data would overflow or a bound would not come back
+/// as itself (bounds or `c` near the largest or the smallest float). The
+/// variable in these units is `xⱼ / s`: column `j` of `A` times `s`, `dⱼ`
+/// times `s²`, `cⱼ` times `s`, the bounds divided by `s`. `norm2` is
+/// `‖aⱼ‖²`.
+pub(super) fn variable_unit(p: &LsqBoxProblem<'_>, j: usize, norm2: f64, q: f64) -> f64 {
+    let (lo, hi) = (p.lower[j], p.upper[j]);
+    let s = unit_gradient((norm2 + p.diag[j]) * (hi - lo) + q.abs());
+    let exact = |v: f64| (v / s).is_finite() && (v / s) * s == v;
+    if exact(lo)
+        && exact(hi)
+        && (p.linear[j] * s).is_finite()
+        && ((norm2 + p.diag[j]) * s * s).is_finite()
+    {
+        s
+    } else {
+        1.0
+    }
+}
+
+/// A power of two `s` near `1/γ`, so that `γ s` lies in `[1, 2)`
+/// ([`variable_unit`]); 1 for `γ` 0 or below the normal range. Powers of
+/// two make the rescaling exact: the objective and every product `aᵢⱼ xⱼ`
+/// keep their bits, and a bound comes back as itself. Without it, a column
+/// 10⁶ times shorter than another had a gradient 10¹² times smaller, under
+/// every tolerance (tests: `columns_scaled_over_six_decades`); scaled to
+/// unit curvature instead (`s ≈ (‖aⱼ‖² + dⱼ)^{-1/2}`, tried first), a
+/// variable of tiny curvature and a nonzero `cⱼ` got a gradient 10¹³
+/// times the others', which then went unresolved (tests:
+/// `a_variable_of_tiny_curvature_does_not_hide_the_others`).
+pub(super) fn unit_gradient(gamma: f64) -> f64 {
+    if !(gamma >= f64::MIN_POSITIVE && gamma.is_finite()) {
+        return 1.0;
+    }
+    // γ = μ 2^E with μ ∈ [1, 2); s = 2^−E (E ≤ 1022: 2^−1023 is subnormal)
+    let exponent = (((gamma.to_bits() >> 52) & 0x7ff) as i64 - 1023).min(1022);
+    f64::from_bits(((1023 - exponent) as u64) << 52)
+}
+
 impl Work {
     /// Copies the problem into the workspace in the units of
     /// [`variable_unit`], picks the mode, precomputes
@@ -208,6 +255,10 @@ impl Work {
         // units the largest curvature and the widest box belong to
         // different variables: review, session 21)
         self.curv_width = max_abs((0..n).map(|j| self.h[j] * (self.hi[j] - self.lo[j])));
+        // in the full units of `kkt_error` (see `kkt`)
+        self.kkt_root = max_abs(
+            (0..n).map(|j| size_root(2.0 * self.h[j], self.hi[j] - self.lo[j], 2.0 * self.q[j])),
+        );
 
         if mode == Mode::Gram {
             fit(&mut self.gram, n * n);
@@ -293,13 +344,13 @@ impl Work {
             .map(|j| self.x[j] * (self.g[j] - self.q[j]))
             .sum();
         let mut measure = KktMeasure::new(quadratic);
+        measure.add_size(self.kkt_root);
         for j in 0..self.n {
             let (lo, hi) = (self.lo[j], self.hi[j]);
             measure.add(
                 2.0 * projected_gradient(self.g[j], self.x[j], lo, hi),
                 2.0 * self.h[j],
                 hi - lo,
-                2.0 * self.q[j],
             );
         }
         measure.value()
