@@ -121,6 +121,12 @@ impl Compression {
             let mut j0 = std::mem::take(&mut self.jacobians);
             self.jacobians_into(model, q0, &mut j0);
             self.jacobians = j0;
+            // the kept J are q0's now, whether this step passes or not
+            // (review, session 22: left at the last accepted end, a refused
+            // check from elsewhere had a later step from that end judged
+            // against the other start's J)
+            self.at.clear();
+            self.at.extend_from_slice(q0);
         }
         let mut j1 = std::mem::take(&mut self.next);
         self.jacobians_into(model, q1, &mut j1);
@@ -291,6 +297,24 @@ mod tests {
         assert_eq!(check.crushed(&model, &model.rest, &q), None);
         assert_eq!(check.at, q);
         assert_eq!(check.jacobians, fast);
+    }
+
+    /// Regression (review, session 22): a check refused from other
+    /// positions than the last accepted end left that end marked as the
+    /// owner of the other start's J, so a step from it that moves nothing
+    /// was refused (ratio 0.9 / 1.5³).
+    #[test]
+    fn a_refused_check_from_elsewhere_does_not_leave_its_start_jacobians_to_another() {
+        let model = tongue();
+        let c = model.rest.iter().sum::<Vector3<f64>>() / model.rest.len() as f64;
+        let inflated: Vec<_> = model.rest.iter().map(|x| c + (x - c) * 1.5).collect();
+        let squeezed: Vec<_> = (model.rest.iter())
+            .map(|x| Vector3::new(x.x, 0.9 * x.y, x.z))
+            .collect();
+        let mut check = Compression::new(&model).unwrap();
+        assert_eq!(check.crushed(&model, &model.rest, &squeezed), None);
+        assert!(check.crushed(&model, &inflated, &model.rest).is_some());
+        assert_eq!(check.crushed(&model, &squeezed, &squeezed), None);
     }
 
     /// A rigid motion and a mild squeeze pass; one node pushed far into

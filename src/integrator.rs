@@ -54,10 +54,12 @@
 //! the factors (their sensitivities have the factors' G). The attachment's
 //! coupling blocks come from the same system, so the reactions close
 //! Newton's law for the whole tissue to the refinement's residual
-//! ([`LAGGED_REFINEMENT_STEPS`]). (q_w, a_w) and the number of steps taken
-//! with them are part of the [`State`] ([`crate::state::Linearisation`]):
-//! a restored state reassembles the matrix there, and steps
-//! bit-identically.
+//! ([`LAGGED_REFINEMENT_STEPS`]). (q_w, a_w), the step length h they were
+//! assembled for and the number of steps taken with them are part of the
+//! [`State`] ([`crate::state::Linearisation`]): a restored state
+//! reassembles the matrix there, and steps bit-identically; a step of
+//! another length (the halves of a refused step, a communication step
+//! that h does not divide) assembles a fresh one.
 //!
 //! **Divergence.** A step whose new state is not finite, or that moves a
 //! free node farther than the body is large (its rest bounding box's
@@ -272,7 +274,9 @@ pub struct Integrator {
     /// whether the step being taken assembled a fresh matrix at q_k
     fresh: bool,
     /// The next step assembles a fresh matrix whatever the linearisation
-    /// (after a failed step with a reused one).
+    /// (after a failed step with a reused one, and for the halves of a
+    /// refused step); for that one step only ([`Integrator::prepare`]
+    /// clears it, and [`crate::sim::Simulation::step`] after every step).
     pub force_fresh: bool,
     /// m, [`body_size`] of the model
     body_size: f64,
@@ -386,12 +390,17 @@ impl Integrator {
     }
 
     /// The state's linearisation if the coming step may reuse its matrix:
-    /// fewer than `matrix_reuse` steps old, activations within
-    /// [`MAX_ACTIVATION_DRIFT`], no fresh matrix forced.
+    /// fewer than `matrix_reuse` steps old, assembled for this step length,
+    /// activations within [`MAX_ACTIVATION_DRIFT`], no fresh matrix forced.
+    /// (Review, session 22: a linearisation of another h had its matrix
+    /// assembled and factorised again at its stale point, where a fresh
+    /// one costs the same: after the halves of a refused tongue step, the
+    /// next step's solve then missed its tolerance and was taken again.)
     fn reusable<'a>(&self, state: &'a State) -> Option<&'a Linearisation> {
         state.linearisation.as_ref().filter(|l| {
             !self.force_fresh
                 && l.age < self.params.matrix_reuse
+                && l.h == self.params.h
                 && l.q.len() == state.q.len()
                 && l.activation.len() == state.activation.len()
                 && activation_drift(&state.activation, &l.activation) <= MAX_ACTIVATION_DRIFT
@@ -595,6 +604,7 @@ impl Integrator {
             self.matrix_at.as_ref().map(|k| Linearisation {
                 q: k.q.clone(),
                 activation: k.activation.clone(),
+                h: k.params.h,
                 age: 1,
             })
         };
@@ -647,16 +657,24 @@ mod tests {
     /// The ages of the state's linearisation after each of `a.len()`
     /// forward steps with the activations `a[k]` (0 = no linearisation).
     fn ages(reuse: u32, a: &[f64]) -> Vec<u32> {
+        ages_of_steps(reuse, a, &vec![1.0; a.len()])
+    }
+
+    /// [`ages`] with step `k` of `h_factor[k]` times the model's h.
+    fn ages_of_steps(reuse: u32, a: &[f64], h_factor: &[f64]) -> Vec<u32> {
         let model = Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap();
         let params = StepParams {
             matrix_reuse: reuse,
             ..StepParams::from_model(&model)
         };
+        let h = params.h;
         let mut integrator = Integrator::new(&model, params).unwrap();
         let mut state = State::rest(&model);
         a.iter()
-            .map(|&ak| {
+            .zip(h_factor)
+            .map(|(&ak, &factor)| {
                 let a = vec![ak; model.n_exciters()];
+                integrator.params.h = factor * h;
                 integrator.forward_step(&model, &mut state, &a).unwrap();
                 state.linearisation.as_ref().map_or(0, |l| l.age)
             })
@@ -674,6 +692,18 @@ mod tests {
         // 0.25 away are not
         let ramp = [0.2, 0.2, 0.2, 0.3, 0.3, 0.45, 0.45];
         assert_eq!(ages(10, &ramp), [1, 1, 2, 3, 4, 5, 1]);
+    }
+
+    /// Regression (review, session 22): a linearisation assembled for
+    /// another step length was reused, its matrix assembled and factorised
+    /// again at its stale point for the new h (after a refused tongue
+    /// step's halves the next step's solve then missed its tolerance and
+    /// was taken again with a fresh matrix).
+    #[test]
+    fn a_step_of_another_length_assembles_a_fresh_matrix() {
+        let steady = [0.2; 7];
+        let h_factor = [1.0, 1.0, 0.5, 0.5, 0.5, 1.0, 1.0];
+        assert_eq!(ages_of_steps(4, &steady, &h_factor), [1, 1, 1, 2, 3, 1, 2]);
     }
 
     #[test]

@@ -54,6 +54,10 @@ pub struct Linearisation {
     pub q: Vec<Vector3<f64>>,
     /// the activations then (the fibre tangent's and the stiffening's)
     pub activation: Vec<f64>,
+    /// s, the step length it was assembled for: only steps of this length
+    /// reuse it (the halves of a refused step, or a communication step
+    /// that h does not divide, change the internal step)
+    pub h: f64,
     /// steps taken with this matrix so far
     pub age: u32,
 }

@@ -113,6 +113,30 @@ fn a_step_that_would_crush_the_tissue_is_halved() {
     assert!(d < 1.5e-3, "{d} m from the run at h = 5 ms");
 }
 
+/// Regression (review, session 22): with `matrix_reuse` = 4 the step after
+/// a refused step's halves took their linearisation (of h = 5 ms) as
+/// reusable, assembled and factorised its matrix again at the last half's
+/// start for h = 10 ms, missed the solve's tolerance with it and was taken
+/// again with a fresh matrix: two factorisations where one is needed.
+#[test]
+fn the_step_after_halves_assembles_a_fresh_matrix() {
+    let m = Arc::new(tongue_model());
+    let mut sim = Simulation::new(m.clone(), "tip14").unwrap();
+    sim.set_step_params(StepParams {
+        matrix_reuse: 4,
+        ..StepParams::from_model(&m)
+    })
+    .unwrap();
+    sim.mode = Mode::Forward;
+    sim.excitation[m.exciter_index("SL").unwrap()] = 0.4;
+    sim.advance(0.01).unwrap();
+    assert_eq!(sim.state.steps, 2, "the first interval is halved");
+    let l = sim.state.linearisation.as_ref().unwrap();
+    assert_eq!(l.h, 0.005);
+    sim.integrator.prepare(&m, &sim.state).unwrap();
+    assert!(!sim.integrator.reuses_matrix());
+}
+
 /// A step matrix that cannot be factorised names the tissue's most
 /// compressed point and what avoids it: a state with one node pushed
 /// deep into its element (as no step now leaves it).

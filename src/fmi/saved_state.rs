@@ -43,10 +43,11 @@ use crate::model::fnv1a;
 use crate::sim::Snapshot;
 
 pub const MAGIC: &[u8; 8] = b"HSTATFMU";
-/// 5: the activation and deactivation time parameters (4: the threads
-/// parameter and the projection basis, 3: the reused step matrix's
-/// linearisation, 2: coupling ports).
-pub const FORMAT_VERSION: u32 = 5;
+/// 6: the step length of the reused step matrix's linearisation (5: the
+/// activation and deactivation time parameters, 4: the threads parameter
+/// and the projection basis, 3: the reused step matrix's linearisation, 2:
+/// coupling ports).
+pub const FORMAT_VERSION: u32 = 6;
 pub const HEADER: usize = 40;
 
 /// What tells one kind's serialised states from another's.

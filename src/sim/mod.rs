@@ -97,7 +97,7 @@ impl Snapshot {
         let linearisation = st
             .linearisation
             .as_ref()
-            .is_none_or(|l| vectors(&l.q) && numbers(&l.activation));
+            .is_none_or(|l| vectors(&l.q) && numbers(&l.activation) && l.h.is_finite());
         let fields = [
             ("time", st.time.is_finite()),
             ("positions", vectors(&st.q)),
@@ -338,7 +338,7 @@ impl Simulation {
     /// linearisation restarts); one that still would crush it is refused
     /// ([`StepError::Crushing`]: [`Simulation::advance`] halves it).
     pub fn step(&mut self) -> Result<StepSummary, StepError> {
-        match self.step_once() {
+        let result = match self.step_once() {
             Err(StepError::Diverged(_) | StepError::Crushing(..))
                 if self.integrator.reuses_matrix() =>
             {
@@ -346,7 +346,13 @@ impl Simulation {
                 self.step_once()
             }
             result => result,
-        }
+        };
+        // a fresh matrix asked for this step is not carried into the next
+        // one by a step refused before it assembled (the flag is not part
+        // of the state, and a restored state must step the same: review,
+        // session 22)
+        self.integrator.force_fresh = false;
+        result
     }
 
     fn step_once(&mut self) -> Result<StepSummary, StepError> {
@@ -508,7 +514,7 @@ impl Snapshot {
         put(&mut out, self.last.tracking_error);
         put(&mut out, self.last.kkt_residual);
         // what the reused matrices were assembled at: an age (0 = none),
-        // the positions, for the step matrix its activations
+        // the positions, for the step matrix its h and activations
         let aged = |out: &mut Vec<u8>, at: Option<Aged<&[Vector3<f64>], &[f64]>>| match at {
             None => put_u(out, 0),
             Some((age, q, extra)) => {
@@ -519,8 +525,13 @@ impl Snapshot {
                     .for_each(|&c| put(out, c));
             }
         };
+        // the step matrix's: its h, then its activations
         let l = s.linearisation.as_ref();
-        aged(&mut out, l.map(|l| (l.age, &l.q[..], &l.activation[..])));
+        let extra = l.map(|l| [&[l.h][..], &l.activation].concat());
+        aged(
+            &mut out,
+            l.zip(extra.as_deref()).map(|(l, x)| (l.age, &l.q[..], x)),
+        );
         let b = s.projection.as_ref();
         aged(&mut out, b.map(|b| (b.age, &b.q[..], &[][..])));
         out
@@ -584,8 +595,15 @@ impl Snapshot {
             let q = q.chunks(3).map(Vector3::from_column_slice).collect();
             Ok(Some((age, q, floats(extra)?)))
         };
-        let linearisation =
-            aged(na)?.map(|(age, q, activation)| Linearisation { q, activation, age });
+        let linearisation = aged(1 + na)?.map(|(age, q, mut activation)| {
+            let h = activation.remove(0);
+            Linearisation {
+                q,
+                activation,
+                h,
+                age,
+            }
+        });
         let projection = aged(0)?.map(|(age, q, _)| ProjectionBasis { q, age });
         if pos != bytes.len() {
             return Err("saved state has trailing bytes".into());
