@@ -527,11 +527,8 @@ impl Snapshot {
         };
         // the step matrix's: its h, then its activations
         let l = s.linearisation.as_ref();
-        let extra = l.map(|l| [&[l.h][..], &l.activation].concat());
-        aged(
-            &mut out,
-            l.zip(extra.as_deref()).map(|(l, x)| (l.age, &l.q[..], x)),
-        );
+        let extra = l.map_or_else(Vec::new, |l| [&[l.h][..], &l.activation].concat());
+        aged(&mut out, l.map(|l| (l.age, &l.q[..], &extra[..])));
         let b = s.projection.as_ref();
         aged(&mut out, b.map(|b| (b.age, &b.q[..], &[][..])));
         out

@@ -159,13 +159,13 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// The unit `s` (a power of two) of variable `j` in which its gradient
 /// range `γ = (‖aⱼ‖² + dⱼ) wⱼ + |q|` (half units: how far its half
 /// gradient moves across its box of width `wⱼ`, and where it starts,
-/// `q = cⱼ/2 − aⱼᵀb`) is about 1 ([`unit_gradient`]), so that a backend's
-/// tolerances, relative to the largest gradient, resolve each variable;
-/// 1 where the rescaled data would overflow or a bound would not come back
-/// as itself (bounds or `c` near the largest or the smallest float). The
-/// variable in these units is `xⱼ / s`: column `j` of `A` times `s`, `dⱼ`
-/// times `s²`, `cⱼ` times `s`, the bounds divided by `s`. `norm2` is
-/// `‖aⱼ‖²`.
+/// `q = cⱼ/2 − aⱼᵀb`) is about 1 ([`unit_gradient`]), so that the
+/// solver's tolerances, relative to the largest gradient, resolve each
+/// variable; 1 where the rescaled data would overflow or a bound would not
+/// come back as itself (bounds or `c` near the largest or the smallest
+/// float). The variable in these units is `xⱼ / s`: column `j` of `A`
+/// times `s`, `dⱼ` times `s²`, `cⱼ` times `s`, the bounds divided by `s`.
+/// `norm2` is `‖aⱼ‖²`.
 pub(super) fn variable_unit(p: &LsqBoxProblem<'_>, j: usize, norm2: f64, q: f64) -> f64 {
     let (lo, hi) = (p.lower[j], p.upper[j]);
     let s = unit_gradient((norm2 + p.diag[j]) * (hi - lo) + q.abs());
