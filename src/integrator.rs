@@ -58,8 +58,9 @@
 //! assembled for and the number of steps taken with them are part of the
 //! [`State`] ([`crate::state::Linearisation`]): a restored state
 //! reassembles the matrix there, and steps bit-identically; a step of
-//! another length (the halves of a refused step, a communication step
-//! that h does not divide) assembles a fresh one.
+//! another length (the halves of a refused step; the first internal step
+//! of a communication step of another length, which is split into equal
+//! steps no longer than the configured h) assembles a fresh one.
 //!
 //! **Divergence.** A step whose new state is not finite, or that moves a
 //! free node farther than the body is large (its rest bounding box's

@@ -462,7 +462,7 @@ impl Simulation {
 }
 
 /// A reused matrix's point in a snapshot's bytes: its age, the positions
-/// and (for the step matrix) the activations.
+/// and (for the step matrix) its h and the activations.
 type Aged<Q, A> = (u32, Q, A);
 type ReadPoint = Aged<Vec<Vector3<f64>>, Vec<f64>>;
 
