@@ -55,8 +55,9 @@ pub struct Linearisation {
     /// the activations then (the fibre tangent's and the stiffening's)
     pub activation: Vec<f64>,
     /// s, the step length it was assembled for: only steps of this length
-    /// reuse it (the halves of a refused step, and a communication step
-    /// of another length, whose internal steps divide it, change it)
+    /// reuse it (the internal step changes for the halves of a refused
+    /// step, and with the length of the communication step, which is split
+    /// into equal internal steps)
     pub h: f64,
     /// steps taken with this matrix so far
     pub age: u32,
