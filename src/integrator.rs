@@ -60,7 +60,10 @@
 //! reassembles the matrix there, and steps bit-identically; a step of
 //! another length (the halves of a refused step; the first internal step
 //! of a communication step of another length, which is split into equal
-//! steps no longer than the configured h) assembles a fresh one.
+//! steps no longer than the configured h) assembles a fresh one, but for
+//! the rounding of the master's times, which
+//! [`Simulation::advance`](crate::sim::Simulation::advance) gives the
+//! matrix's h.
 //!
 //! **Divergence.** A step whose new state is not finite, or that moves a
 //! free node farther than the body is large (its rest bounding box's

@@ -28,12 +28,13 @@
 //!   another order): tongue /r/ (40 steps) activations within 1e-6,
 //!   markers within 1e-9 m (measured 2.8e-12–5.3e-12 and 4.5e-14–5.1e-14 m).
 
+use hydrostat_fmu::assembly::StepParams;
 use hydrostat_fmu::inverse::Sensitivity;
 use hydrostat_fmu::model::tongue::{models_dir, Tongue};
 use hydrostat_fmu::model::{tentacle, ExciterMode, Model};
 use hydrostat_fmu::projection;
 use hydrostat_fmu::scenario::{run_inverse, Record, Targets, Trajectory};
-use hydrostat_fmu::sim::{Simulation, Snapshot};
+use hydrostat_fmu::sim::{Mode, Simulation, Snapshot};
 use std::sync::Arc;
 
 fn max_activation_difference(a: &Record, b: &Record) -> f64 {
@@ -196,6 +197,36 @@ fn reused_step_matrices_track_like_fresh_ones_on_the_tongue() {
 }
 
 /// The element loop on two threads against one.
+/// Regression (session 22): under a master whose communication steps are
+/// differences of its running times (fmpy's `t₀ + (k+1)Δ − (t₀ + kΔ)`) the
+/// internal step changed in its last bits from one interval to the next,
+/// and each change assembled a fresh step matrix (a matrix serves only
+/// steps of its own h), so `matrix_reuse` = 4 saved little under fmpy. The
+/// matrices now serve as under equal steps.
+#[test]
+fn step_matrices_are_reused_under_communication_steps_rounded_by_the_master() {
+    let model = Arc::new(Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap());
+    let ages = |interval: &dyn Fn(usize) -> f64| -> Vec<u32> {
+        let mut sim = Simulation::new(model.clone(), "tip").unwrap();
+        sim.integrator.params.matrix_reuse = 4;
+        sim.mode = Mode::Forward;
+        sim.excitation = vec![0.2; model.n_exciters()];
+        (0..24)
+            .map(|k| {
+                sim.advance(interval(k)).unwrap();
+                sim.state.linearisation.as_ref().map_or(0, |l| l.age)
+            })
+            .collect()
+    };
+    let dt = StepParams::from_model(&model).h;
+    let rounded = |k: usize| (k + 1) as f64 * dt - k as f64 * dt;
+    let changes = (1..24).filter(|&k| rounded(k) != rounded(k - 1)).count();
+    assert!(changes >= 5, "{changes} changes of the master's step");
+    let equal = ages(&|_| dt);
+    assert_eq!(equal.iter().max(), Some(&4), "{equal:?}");
+    assert_eq!(ages(&rounded), equal);
+}
+
 fn threads(sim: &mut Simulation, fast: bool) {
     sim.integrator.params.threads = if fast { 2 } else { 1 };
 }

@@ -123,7 +123,7 @@ impl Simulation {
             } else {
                 t0 + (k + 1) as f64 * duration / n as f64
             };
-            self.integrator.params.h = duration / n as f64;
+            self.integrator.params.h = self.internal_step(duration / n as f64, end);
             self.integrator.force_fresh |= depth > 0;
             result = match self.step() {
                 Ok(summary) => Ok(self.taken(summary, sum, 0.5f64.powi(depth as i32), end)),
@@ -170,6 +170,25 @@ impl Simulation {
                 Ok(self.taken(result?, sum, 1.0, end))
             }
             result => result,
+        }
+    }
+
+    /// The internal step `h_sub` (s) of an interval, or the h of the
+    /// state's reused step matrix where the two differ by no more than the
+    /// rounding of times near `end`: a master's communication steps are
+    /// differences of its running times (fmpy's are `t₀ + (k+1)Δ − (t₀ +
+    /// kΔ)`: with Δ = 10 ms, 8 distinct values in its first 100 steps, 32
+    /// changes between neighbours), and a step of another h than the
+    /// matrix's assembles a fresh one ([`crate::state::Linearisation`]),
+    /// so without this `matrix_reuse` would save little under such a
+    /// master. The step then integrates over its matrix's h, within a few
+    /// units in the last place of the time of the interval's `h_sub`; the
+    /// clock still ends exactly at the interval's end.
+    fn internal_step(&self, h_sub: f64, end: f64) -> f64 {
+        let rounding = 4.0 * f64::EPSILON * end.abs().max(h_sub);
+        match &self.state.linearisation {
+            Some(l) if (l.h - h_sub).abs() <= rounding => l.h,
+            _ => h_sub,
         }
     }
 
