@@ -51,7 +51,10 @@
 //! stiffness is within a factor of two of the current one. Assembling the
 //! right-hand side needs no element stiffness and the reused steps
 //! factorise nothing; the inverse controller keeps its adjoint solves with
-//! the factors (their sensitivities have the factors' G). The attachment's
+//! the factors (their sensitivities have the factors' G, so with volume
+//! constraints its prediction of the target velocities is off by a few
+//! per cent in the reused steps, which the chase law corrects: measured in
+//! [`crate::inverse::InverseParams::refine_sensitivities`]). The attachment's
 //! coupling blocks come from the same system, so the reactions close
 //! Newton's law for the whole tissue to the refinement's residual
 //! ([`LAGGED_REFINEMENT_STEPS`]). (q_w, a_w), the step length h they were

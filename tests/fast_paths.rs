@@ -10,9 +10,11 @@
 //!   about 160× and 650× that). Tongue /r/ (40 steps): within 5e-4
 //!   and 1e-5 m (measured 7.2e-5 and 1.1e-6 m, against a tracking error of
 //!   0.5 mm): its volume constraints are condensed with a compliance of
-//!   1e-9 relative (see `hydrostat_fmu::kkt`), so the unrefined H_v is off
-//!   by ~1e-9 relative, and the QP (weakly
-//!   regularised, L2 0.01/Σw) amplifies that into the activations. Its
+//!   1e-9 relative (see `hydrostat_fmu::kkt`), whose residual the
+//!   condensation amplifies in the target velocities (the unrefined H_v
+//!   and v₀ predict them to about 1.8e-4 of them, measured in review,
+//!   session 22), and the QP (weakly regularised, L2 0.01/Σw) amplifies
+//!   that into the activations. Its
 //!   1574 per-fibre exciters (20 steps, the adjoint path with the pruned
 //!   forward substitution): within 2e-3 and 1e-5 m (measured 5.8e-4 and
 //!   1.3e-7 m). The step itself is always a refined solve.

@@ -190,11 +190,23 @@ pub struct InverseParams {
     /// let go to stop a motion cannot.
     pub deactivation_time: f64,
     /// Refine the sensitivity solves like the velocity solve. false: they
-    /// are single back-substitutions (half the cost), whose relative error
-    /// (≈ 1e-9, from the condensed constraints' compliance, see
-    /// [`crate::kkt`]) only enters
-    /// the QP's H_v and v₀, never the step: the step is always a refined
-    /// forward solve with the chosen activations.
+    /// are single back-substitutions (half the cost), whose relative
+    /// residual (≈ 1e-9, from the condensed constraints' compliance, see
+    /// [`crate::kkt`]) only enters the QP's H_v and v₀, never the step: the
+    /// step is always a refined forward solve with the chosen activations.
+    /// In the target velocities that residual is larger (measured in
+    /// review, session 22, asking for the velocities of a known step):
+    /// their prediction is off by up to 1.8e-4 of them on the tongue (21
+    /// muscles) and 1.5e-6–6.8e-6 on the hard-incompressible tentacle,
+    /// 1e-13 refined, which moves the activations by 7.6e-5 (tongue /r/)
+    /// and 4.6e-6 (hard tentacle) under the default weights. With a reused
+    /// step matrix and volume constraints the sensitivities keep the
+    /// factors' constraint gradients ([`crate::integrator`]) and the
+    /// prediction is off by 6–7 % on the hard tentacle (0.8 % refined),
+    /// which the chase law corrects over the next steps: on its elongation
+    /// + bend with `matrix_reuse` = 4 the activations differ by up to 0.14
+    /// from refined ones, the RMS tracking error 0.938 against 0.934 mm
+    /// (the tongue /r/: activations within 1.1e-2).
     pub refine_sensitivities: bool,
 }
 
