@@ -324,3 +324,40 @@ fn hard_incompressibility_runs_without_chattering() {
     println!("dense vs clarabel: max activation difference over the run {diff:.2e}");
     assert!(diff <= 1e-4, "backends differ by {diff}");
 }
+
+/// Regression (review, session 22): the exciters that reach full
+/// activation are collected over the internal steps of a communication
+/// step; the FMU's warning compared the activations at its two ends only,
+/// so one that reached full activation and fell back within the step went
+/// unreported. Here the tip targets start 0.3 m away and move back to the
+/// rest positions over one communication step of ten internal steps.
+#[test]
+fn full_activation_reached_within_a_communication_step_is_reported() {
+    let mut s = sim(ExciterMode::File, false);
+    let rest = s.markers();
+    let (far, span) = (Vector3::new(-0.3, 0.0, 0.0), 0.1);
+    s.targets = rest.iter().map(|p| p + far).collect();
+    s.target_velocities = vec![-far / span; rest.len()];
+    s.target_time = 0.0;
+    assert!(s.at_full_activation().is_empty());
+    s.advance(span).unwrap();
+    assert_eq!(s.state.steps, 10);
+    let reached = s.reached_full_activation.clone();
+    let at_end = s.at_full_activation();
+    println!("reached {reached:?}, at the end {at_end:?}");
+    assert!(!reached.is_empty());
+    assert!(
+        reached.iter().any(|j| !at_end.contains(j)),
+        "none fell back"
+    );
+    // a step that adds none reports none
+    s.targets = s.markers();
+    s.target_velocities = vec![Vector3::zeros(); rest.len()];
+    s.target_time = s.state.time;
+    s.advance(0.01).unwrap();
+    assert!(
+        s.reached_full_activation.is_empty(),
+        "{:?}",
+        s.reached_full_activation
+    );
+}

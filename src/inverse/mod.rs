@@ -204,9 +204,9 @@ pub struct InverseParams {
     /// factors' constraint gradients ([`crate::integrator`]) and the
     /// prediction is off by 6–7 % on the hard tentacle (0.8 % refined),
     /// which the chase law corrects over the next steps: on its elongation
-    /// + bend with `matrix_reuse` = 4 the activations differ by up to 0.14
-    /// from refined ones, the RMS tracking error 0.938 against 0.934 mm
-    /// (the tongue /r/: activations within 1.1e-2).
+    /// plus bend with `matrix_reuse` = 4 the activations differ by up to
+    /// 0.14 from refined ones, the RMS tracking error 0.938 against 0.934
+    /// mm (the tongue /r/: activations within 1.1e-2).
     pub refine_sensitivities: bool,
 }
 

@@ -31,17 +31,33 @@ const MAX_SUBSTEPS: f64 = 1e6;
 /// (module doc).
 pub const MAX_HALVINGS: u32 = 4;
 
-/// The frames' wrenches summed over the steps taken, each weighted by its
-/// length in units of the interval's first step, with the moments about
-/// each frame's latest origin.
+/// What an interval's steps taken add up to: the frames' wrenches, each
+/// step's weighted by its length in units of the interval's first step,
+/// with the moments about each frame's latest origin; and the exciters
+/// that reached full activation.
 #[derive(Clone)]
 struct WrenchSum {
     sum: Vec<Wrench>,
     origins: Vec<Vector3<f64>>,
     weight: f64,
+    /// the exciters at full activation after the last step
+    /// ([`Simulation::at_full_activation`])
+    at_full: Vec<usize>,
+    /// those that reached it from below in a step, in the order they did
+    reached_full: Vec<usize>,
 }
 
 impl WrenchSum {
+    /// A step's exciters at full activation, `now`.
+    fn full_activation(&mut self, now: Vec<usize>) {
+        for &j in &now {
+            if !self.at_full.contains(&j) && !self.reached_full.contains(&j) {
+                self.reached_full.push(j);
+            }
+        }
+        self.at_full = now;
+    }
+
     /// Adds a step's wrenches (moments about the frames' origins at its
     /// end, `origins`) with its weight.
     fn add(
@@ -89,9 +105,12 @@ impl Simulation {
             sum: vec![Wrench::default(); self.model.frames.len()],
             origins: self.state.frames.iter().map(|p| p.position).collect(),
             weight: 0.0,
+            at_full: self.at_full_activation(),
+            reached_full: Vec::new(),
         };
         let result = self.steps(self.state.time, duration, n as usize, 0, &mut sum, f64::NAN);
         self.integrator.params.h = h;
+        self.reached_full_activation = std::mem::take(&mut sum.reached_full);
         if sum.weight > 0.0 {
             // (the steps' weights are in units of one of the n steps: the
             // mean is their sum over the weight, not an impulse over the
@@ -193,7 +212,8 @@ impl Simulation {
     }
 
     /// A step just taken, of weight `weight`, that ends at `end`: its
-    /// wrenches into `sum`, the clock exactly at `end`.
+    /// wrenches and exciters at full activation into `sum`, the clock
+    /// exactly at `end`.
     fn taken(
         &mut self,
         summary: StepSummary,
@@ -203,6 +223,7 @@ impl Simulation {
     ) -> StepSummary {
         let origins = self.state.frames.iter().map(|p| p.position);
         sum.add(&self.integrator.wrenches, origins, weight);
+        sum.full_activation(self.at_full_activation());
         self.state.time = end;
         summary
     }

@@ -82,6 +82,12 @@ pub struct Simulation {
     pub target_frame: Option<usize>,
     /// the mean wrench on each frame over the last `advance` (N, N·m)
     pub wrenches: Vec<Wrench>,
+    /// the exciters that reached full activation ([`FULL_ACTIVATION`]) from
+    /// below in an internal step of the last `advance`, in the order they
+    /// did: the FMU's warning (not part of a snapshot; an exciter that
+    /// reached it and fell back within one communication step had gone
+    /// unreported, review, session 22)
+    pub reached_full_activation: Vec<usize>,
     pub last: StepSummary,
 }
 
@@ -149,6 +155,7 @@ impl Simulation {
             frame_rates: vec![Pose::default(); model.frames.len()],
             target_frame: None,
             wrenches: vec![Wrench::default(); model.frames.len()],
+            reached_full_activation: Vec::new(),
             last: StepSummary {
                 qp_status: -1,
                 tracking_error: 0.0,

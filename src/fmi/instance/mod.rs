@@ -246,7 +246,6 @@ impl Component for Instance {
         let before = self.save();
         self.take_step_inputs(t, step)?;
         let steps0 = self.sim.state.steps;
-        let full_before = self.sim.at_full_activation();
         let wall = std::time::Instant::now();
         let result = self.sim.advance(step);
         self.session.last_successful_time = self.sim.state.time;
@@ -280,20 +279,21 @@ impl Component for Instance {
                         ),
                     );
                 }
-                // muscles that reached full activation in this step: the
-                // targets ask more of them than they give (said when it
-                // happens, and again if one falls below and comes back)
-                let full = self.sim.at_full_activation();
-                if full.iter().any(|j| !full_before.contains(j)) {
+                // muscles that reached full activation in an internal step
+                // of this one: the targets ask more of them than they give
+                // (said when it happens, and again if one falls below and
+                // comes back)
+                let reached = &self.sim.reached_full_activation;
+                if !reached.is_empty() {
                     status = Status::Warning;
-                    let names: Vec<&str> = full
+                    let names: Vec<&str> = reached
                         .iter()
                         .map(|&j| self.sim.model.exciters[j].name.as_str())
                         .collect();
                     self.session.logger.status(
                         status,
                         &format!(
-                            "fmi2DoStep: at t = {} s {} at full activation ({} of the range or more): the targets ask more of these muscles than they give and are followed as well as they allow (a target out of reach keeps them there); tracking error {:.3e} m",
+                            "fmi2DoStep: in the step to t = {} s {} reached full activation ({} of the range or more): the targets ask more of these muscles than they give and are followed as well as they allow (a target out of reach keeps them there); tracking error {:.3e} m",
                             self.sim.state.time,
                             names.join(", "),
                             crate::sim::FULL_ACTIVATION,
