@@ -36,7 +36,7 @@ pub const MAX_HALVINGS: u32 = 4;
 /// with the moments about each frame's latest origin; and the exciters
 /// that reached full activation.
 #[derive(Clone)]
-struct WrenchSum {
+struct Tally {
     sum: Vec<Wrench>,
     origins: Vec<Vector3<f64>>,
     weight: f64,
@@ -47,7 +47,7 @@ struct WrenchSum {
     reached_full: Vec<usize>,
 }
 
-impl WrenchSum {
+impl Tally {
     /// A step's exciters at full activation, `now`.
     fn full_activation(&mut self, now: Vec<usize>) {
         for &j in &now {
@@ -101,7 +101,7 @@ impl Simulation {
             )));
         }
         self.check_world_targets(duration, n as usize)?;
-        let mut sum = WrenchSum {
+        let mut sum = Tally {
             sum: vec![Wrench::default(); self.model.frames.len()],
             origins: self.state.frames.iter().map(|p| p.position).collect(),
             weight: 0.0,
@@ -122,15 +122,16 @@ impl Simulation {
     }
 
     /// `n` equal steps over `duration` from `t0` (the state's time), at
-    /// halving depth `depth` (0: the interval's own steps), their wrenches
-    /// into `sum`; `whole` is the ratio that refused the step they halve.
+    /// halving depth `depth` (0: the interval's own steps), tallied into
+    /// `sum` ([`Simulation::taken`]); `whole` is the ratio that refused the
+    /// step they halve.
     fn steps(
         &mut self,
         t0: f64,
         duration: f64,
         n: usize,
         depth: u32,
-        sum: &mut WrenchSum,
+        sum: &mut Tally,
         whole: f64,
     ) -> Result<StepSummary, StepError> {
         let mut result = Ok(self.last);
@@ -149,7 +150,7 @@ impl Simulation {
                 // halving does not help: up to the interval's step
                 Err(e @ StepError::Crushing(_, ratio)) if depth > 0 && ratio <= whole => Err(e),
                 Err(StepError::Crushing(_, ratio)) if depth < MAX_HALVINGS => {
-                    let halves = |sim: &mut Simulation, sum: &mut WrenchSum| {
+                    let halves = |sim: &mut Simulation, sum: &mut Tally| {
                         sim.steps(start, end - start, 2, depth + 1, sum, ratio)
                     };
                     if depth == 0 {
@@ -172,8 +173,8 @@ impl Simulation {
     /// doc).
     fn halved_or_as_it_is(
         &mut self,
-        halves: impl FnOnce(&mut Simulation, &mut WrenchSum) -> Result<StepSummary, StepError>,
-        sum: &mut WrenchSum,
+        halves: impl FnOnce(&mut Simulation, &mut Tally) -> Result<StepSummary, StepError>,
+        sum: &mut Tally,
         end: f64,
     ) -> Result<StepSummary, StepError> {
         let (before, sum_before) = (self.snapshot(), sum.clone());
@@ -217,7 +218,7 @@ impl Simulation {
     fn taken(
         &mut self,
         summary: StepSummary,
-        sum: &mut WrenchSum,
+        sum: &mut Tally,
         weight: f64,
         end: f64,
     ) -> StepSummary {
