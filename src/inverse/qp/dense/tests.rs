@@ -439,12 +439,7 @@ fn the_measure_does_not_depend_on_the_units_of_a_linear_variable() {
     let base = random_problem(&mut rng, 10, 6, 0.0, BoxKind::Unit);
     let mut values = Vec::new();
     for sigma in [1.0, 1e3, 1e6, 1e12] {
-        let mut p = base.clone();
-        p.a = Mat::from_fn(10, 7, |i, j| if j < 6 { base.a[(i, j)] } else { 0.0 });
-        p.diag.push(0.0);
-        p.linear.push(0.5 * sigma);
-        p.lower.push(0.0);
-        p.upper.push(1.0 / sigma);
+        let p = base.with_variable(&[0.0; 10], 0.0, 0.5 * sigma, (0.0, 1.0 / sigma));
         let mut x = vec![0.5; 6];
         x.push(0.5 / sigma);
         values.push(kkt_error(&p.view(), &x));
