@@ -5,7 +5,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-cargo build --workspace --all-targets   # benches and examples must build too
+# benches and examples must build too; built with the test profile, like
+# the tests, so the dependencies compile once for both (a dev-profile
+# build first took 1 min 43 s of a fresh CI run, and none of it was reused)
+cargo test --workspace --all-targets --no-run
 cargo test --workspace                 # unit, integration and doc tests (the benchmark is not a test)
 cargo run --release -p fmu-build
 # the OpenSim tests skip where opensim cannot be imported; here it must be

@@ -11,7 +11,7 @@
 //!
 //! `build` validates every model first (a bad model stops it with the item
 //! that is wrong), builds the shared library with `cargo build --release
-//! --lib -p hydrostat-fmu`, and writes `dist/<name>.fmu` (relative to the
+//! --lib -p hydrostat-fmu -p fmu-build` ([`LIBRARY_BUILD`]), and writes `dist/<name>.fmu` (relative to the
 //! repository root unless `--out` is given). Each FMU is a zip archive:
 //!
 //! ```text
@@ -277,18 +277,36 @@ fn target_dir(root: &Path) -> Result<PathBuf, String> {
         .ok_or_else(|| "cargo metadata has no target_directory".into())
 }
 
+/// The arguments of the shared library's build. fmu-build is selected
+/// too, so that cargo resolves the dependencies' features as for
+/// `cargo run --release -p fmu-build`: for hydrostat-fmu alone it resolves
+/// fewer (`syn` without the `extra-traits` that fmu-build's `zip` asks
+/// for), and that rebuilt `syn` and every crate built with its macros
+/// (faer, nalgebra, clarabel, the library: 1 min 10 s of a fresh CI run)
+/// right after `cargo run` had built them, and the next `cargo run` built
+/// them back (34 and 64 s for the two custom-FMU builds of the fmpy
+/// tests; 0.6 s now).
+const LIBRARY_BUILD: [&str; 7] = [
+    "build",
+    "--release",
+    "--lib",
+    "-p",
+    "hydrostat-fmu",
+    "-p",
+    "fmu-build",
+];
+
 fn build_library(root: &Path) -> Result<PathBuf, String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    println!("building the shared library: cargo build --release --lib -p hydrostat-fmu");
+    let command = format!("cargo {}", LIBRARY_BUILD.join(" "));
+    println!("building the shared library: {command}");
     let status = Command::new(&cargo)
-        .args(["build", "--release", "--lib", "-p", "hydrostat-fmu"])
+        .args(LIBRARY_BUILD)
         .current_dir(root)
         .status()
         .map_err(|e| format!("cannot run {cargo}: {e}"))?;
     if !status.success() {
-        return Err(format!(
-            "cargo build --release --lib -p hydrostat-fmu failed ({status})"
-        ));
+        return Err(format!("{command} failed ({status})"));
     }
     let lib = target_dir(root)?.join("release").join(platform().1);
     if !lib.is_file() {
@@ -425,7 +443,7 @@ fn build(o: &Options) -> Result<(), String> {
 }
 
 /// The bytes of the shared library to package: `--lib`, or a fresh
-/// `cargo build --release --lib -p hydrostat-fmu`.
+/// build ([`LIBRARY_BUILD`]).
 fn library(o: &Options) -> Result<Vec<u8>, String> {
     let lib = match &o.lib {
         Some(l) => l.clone(),
