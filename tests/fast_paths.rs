@@ -198,7 +198,6 @@ fn reused_step_matrices_track_like_fresh_ones_on_the_tongue() {
     assert!(fast.max_volume_error() <= projection::TOLERANCE * (1.0 + 1e-6));
 }
 
-/// The element loop on two threads against one.
 /// Regression (session 22): under a master whose communication steps are
 /// differences of its running times (fmpy's `t₀ + (k+1)Δ − (t₀ + kΔ)`) the
 /// internal step changed in its last bits from one interval to the next,
@@ -207,12 +206,8 @@ fn reused_step_matrices_track_like_fresh_ones_on_the_tongue() {
 /// matrices now serve as under equal steps.
 #[test]
 fn step_matrices_are_reused_under_communication_steps_rounded_by_the_master() {
-    let model = Arc::new(Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap());
     let ages = |interval: &dyn Fn(usize) -> f64| -> Vec<u32> {
-        let mut sim = Simulation::new(model.clone(), "tip").unwrap();
-        sim.integrator.params.matrix_reuse = 4;
-        sim.mode = Mode::Forward;
-        sim.excitation = vec![0.2; model.n_exciters()];
+        let mut sim = reusing_tentacle();
         (0..24)
             .map(|k| {
                 sim.advance(interval(k)).unwrap();
@@ -220,7 +215,7 @@ fn step_matrices_are_reused_under_communication_steps_rounded_by_the_master() {
             })
             .collect()
     };
-    let dt = StepParams::from_model(&model).h;
+    let dt = StepParams::from_model(&reusing_tentacle().model).h;
     let rounded = |k: usize| (k + 1) as f64 * dt - k as f64 * dt;
     let changes = (1..24).filter(|&k| rounded(k) != rounded(k - 1)).count();
     assert!(changes >= 5, "{changes} changes of the master's step");
@@ -229,6 +224,62 @@ fn step_matrices_are_reused_under_communication_steps_rounded_by_the_master() {
     assert_eq!(ages(&rounded), equal);
 }
 
+/// A tentacle in forward mode with `matrix_reuse` = 4 (the reuse tests).
+fn reusing_tentacle() -> Simulation {
+    let model = Arc::new(Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap());
+    let mut sim = Simulation::new(model.clone(), "tip").unwrap();
+    sim.integrator.params.matrix_reuse = 4;
+    sim.mode = Mode::Forward;
+    sim.excitation = vec![0.2; model.n_exciters()];
+    sim
+}
+
+/// Regression (review, session 23): the rounding an internal step may
+/// differ from its matrix's h by was 4ε|t| whatever the step, so at
+/// t = 1e5 s (8.9e-11 s) a step of 5e-11 s after steps of 1e-10 s reused
+/// their matrix and integrated 1e-10 s. It is capped at 1e-8 of the step.
+#[test]
+fn a_tiny_step_at_a_large_time_is_not_taken_as_the_reused_matrix_h() {
+    let mut sim = reusing_tentacle();
+    sim.state.time = 1e5;
+    sim.target_time = 1e5;
+    let age = |sim: &Simulation| sim.state.linearisation.as_ref().unwrap().age;
+    // (the first step's activations are not the excitations': the second
+    // step assembles afresh too)
+    for _ in 0..3 {
+        sim.advance(1e-10).unwrap();
+    }
+    assert_eq!(
+        age(&sim),
+        2,
+        "steps of 1e-10 s at t = 1e5 s reuse their matrix"
+    );
+    sim.advance(5e-11).unwrap();
+    assert_eq!(age(&sim), 1, "the shorter step takes a fresh matrix");
+    assert_eq!(sim.state.linearisation.as_ref().unwrap().h, 5e-11);
+}
+
+/// Hardening (review, session 22), tested in session 23's review: the
+/// retry flag that makes the next step assemble a fresh matrix is cleared
+/// by every step, also one refused before it assembled anything, so it
+/// never reaches a later step (which a replay from a snapshot, where it is
+/// not saved, would take with the reused matrix).
+#[test]
+fn a_refused_step_does_not_leave_the_next_one_a_fresh_matrix() {
+    let mut sim = reusing_tentacle();
+    sim.advance(0.01).unwrap();
+    sim.advance(0.01).unwrap();
+    assert_eq!(sim.state.linearisation.as_ref().unwrap().age, 1);
+    sim.integrator.force_fresh = true;
+    let e = sim.excitation[0];
+    sim.excitation[0] = f64::NAN;
+    assert!(sim.step().is_err());
+    sim.excitation[0] = e;
+    sim.advance(0.01).unwrap();
+    assert_eq!(sim.state.linearisation.as_ref().unwrap().age, 2);
+}
+
+/// The element loop on two threads against one.
 fn threads(sim: &mut Simulation, fast: bool) {
     sim.integrator.params.threads = if fast { 2 } else { 1 };
 }

@@ -31,6 +31,14 @@ const MAX_SUBSTEPS: f64 = 1e6;
 /// (module doc).
 pub const MAX_HALVINGS: u32 = 4;
 
+/// The largest relative change of an internal step that
+/// [`Simulation::internal_step`] makes to keep a reused matrix: 1e-8. The
+/// rounding of a master's times, 4ε|t|, stays below it for 10 ms steps up
+/// to t = 1.1e5 s (10⁷ steps; fmpy's measured worst is 0.92 ε|t|); without
+/// the cap, at t = 1e5 s a step of 5e-11 s after steps of 1e-10 s was
+/// taken as 1e-10 s (review, session 23), twice the time the clock moved.
+const MAX_SNAP: f64 = 1e-8;
+
 /// What an interval's steps taken add up to: the frames' wrenches, each
 /// step's weighted by its length in units of the interval's first step,
 /// with the moments about each frame's latest origin; and the exciters
@@ -202,10 +210,11 @@ impl Simulation {
     /// matrix's assembles a fresh one ([`crate::state::Linearisation`]),
     /// so without this `matrix_reuse` would save little under such a
     /// master. The step then integrates over its matrix's h, within a few
-    /// units in the last place of the time of the interval's `h_sub`; the
-    /// clock still ends exactly at the interval's end.
+    /// units in the last place of the time of the interval's `h_sub`, and
+    /// never by more than [`MAX_SNAP`] of it; the clock still ends exactly
+    /// at the interval's end.
     fn internal_step(&self, h_sub: f64, end: f64) -> f64 {
-        let rounding = 4.0 * f64::EPSILON * end.abs().max(h_sub);
+        let rounding = (4.0 * f64::EPSILON * end.abs().max(h_sub)).min(MAX_SNAP * h_sub);
         match &self.state.linearisation {
             Some(l) if (l.h - h_sub).abs() <= rounding => l.h,
             _ => h_sub,
@@ -227,5 +236,60 @@ impl Simulation {
         sum.full_activation(self.at_full_activation());
         self.state.time = end;
         summary
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{tentacle, ExciterMode, Model};
+    use std::sync::Arc;
+
+    fn empty_tally(at_full: Vec<usize>) -> Tally {
+        Tally {
+            sum: Vec::new(),
+            origins: Vec::new(),
+            weight: 0.0,
+            at_full,
+            reached_full: Vec::new(),
+        }
+    }
+
+    /// An exciter at full activation when the interval starts is reported
+    /// only once it falls below and comes back (the README's "again each
+    /// time an activation comes back to full"), and each exciter once.
+    #[test]
+    fn an_exciter_back_at_full_activation_within_an_interval_is_reported_once() {
+        let mut t = empty_tally(vec![3]);
+        t.full_activation(vec![3]);
+        assert!(t.reached_full.is_empty(), "{:?}", t.reached_full);
+        t.full_activation(Vec::new());
+        t.full_activation(vec![1, 3]);
+        t.full_activation(Vec::new());
+        t.full_activation(vec![3]);
+        assert_eq!(t.reached_full, [1, 3]);
+    }
+
+    /// Halves refused after some were taken are undone with what they
+    /// tallied: the interval's step taken as it is weighs 1 and brings
+    /// only its own exciters at full activation.
+    #[test]
+    fn undone_halves_drop_their_tally() {
+        let model = Arc::new(Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap());
+        let mut sim = Simulation::new(model, "tip").unwrap();
+        let mut sum = empty_tally(Vec::new());
+        sum.sum = vec![Wrench::default(); sim.model.frames.len()];
+        sum.origins = sim.state.frames.iter().map(|p| p.position).collect();
+        let h = sim.integrator.params.h;
+        let halves = |sim: &mut Simulation, sum: &mut Tally| {
+            let origins = sim.state.frames.iter().map(|p| p.position);
+            sum.add(&[Wrench::default()], origins, 0.5);
+            sum.full_activation(vec![0]);
+            Err(StepError::Crushing("a refused second half".into(), 0.1))
+        };
+        sim.halved_or_as_it_is(halves, &mut sum, h).unwrap();
+        assert_eq!(sum.weight, 1.0);
+        assert_eq!(sum.reached_full, Vec::<usize>::new());
+        assert_eq!(sim.state.time, h);
     }
 }

@@ -92,18 +92,20 @@ pub struct Simulation {
 }
 
 impl Snapshot {
-    /// The first field that is not finite, by name (no run writes one:
-    /// a snapshot with one was edited, e.g. serialised bytes whose
-    /// checksum was recomputed).
-    pub fn non_finite_field(&self) -> Option<&'static str> {
+    /// The first field that is not finite (or, for the linearisation's
+    /// step length, not positive), by name (no run writes one: a snapshot
+    /// with one was edited, e.g. serialised bytes whose checksum was
+    /// recomputed).
+    pub fn invalid_field(&self) -> Option<&'static str> {
         let vectors = finite_vectors;
         let numbers = crate::lanes::all_finite;
         let poses = |v: &[Pose]| v.iter().all(|p| numbers(&p.to_array()));
         let st = &self.state;
-        let linearisation = st
-            .linearisation
-            .as_ref()
-            .is_none_or(|l| vectors(&l.q) && numbers(&l.activation) && l.h.is_finite());
+        let linearisation = st.linearisation.as_ref().is_none_or(|l| {
+            // (a positive step length too: no run writes another, and
+            // a reused matrix's h is the step a tiny one may take)
+            vectors(&l.q) && numbers(&l.activation) && l.h.is_finite() && l.h > 0.0
+        });
         let fields = [
             ("time", st.time.is_finite()),
             ("positions", vectors(&st.q)),

@@ -72,9 +72,9 @@ impl Instance {
         s.settings
             .target_frame_index(model.frames.len())
             .map_err(|e| FmiError::rejected(format!("saved parameter: {e}")))?;
-        if let Some(field) = snap.non_finite_field() {
+        if let Some(field) = snap.invalid_field() {
             return Err(FmiError::rejected(format!(
-                "the saved state is not finite in its {field}"
+                "the saved state is not finite (or not valid) in its {field}"
             )));
         }
         Ok(s)

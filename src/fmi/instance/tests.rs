@@ -208,12 +208,13 @@ fn serialised_states_with_impossible_fields_are_refused() {
 
 /// Regression: edited bytes with a recomputed checksum could bring NaN
 /// into the clock or the snapshot (a NaN time made every later step fail
-/// with "not the FMU's time NaN s"). Each such field is refused by name.
+/// with "not the FMU's time NaN s"). Each such field is refused by name,
+/// and so is a linearisation's step length of 0.
 #[test]
 fn serialised_states_with_non_finite_fields_are_refused() {
     let (inst, good) = saved_after_a_step();
     type Edit = fn(&mut SavedState);
-    let edits: [(&str, Edit); 7] = [
+    let edits: [(&str, Edit); 8] = [
         ("clock", |s| s.clock.last_successful_time = f64::NAN),
         // (the jaw's took this one: FMI review, session 20)
         ("clock", |s| s.clock.stop_time = Some(f64::NAN)),
@@ -223,6 +224,17 @@ fn serialised_states_with_non_finite_fields_are_refused() {
         ("targets", |s| s.snapshot.targets[0].x = f64::NAN),
         ("target time", |s| {
             s.snapshot.target_time = f64::NEG_INFINITY
+        }),
+        // (finite, but no run writes it, and a tiny step could take it:
+        // review, session 23)
+        ("step matrix linearisation", |s| {
+            let st = &mut s.snapshot.state;
+            st.linearisation = Some(crate::state::Linearisation {
+                q: st.q.clone(),
+                activation: st.activation.clone(),
+                h: 0.0,
+                age: 1,
+            })
         }),
     ];
     for (field, edit) in edits {
