@@ -1,7 +1,7 @@
 //! How far one step may compress the tissue at a quadrature point.
 //!
 //! The step linearises the forces once, at q_k. Where a step compresses a
-//! quadrature point's volume, J = det F, to less than half of what it was
+//! quadrature point's volume, J = det F, to a fraction of what it was
 //! (or inverts it), that linearisation no longer follows the material, and
 //! for the Mooney-Rivlin law the next step matrix may not be factorisable
 //! at all: its volumetric tangent coefficient κ (2J − 1) J changes sign at
@@ -22,7 +22,26 @@
 //! ([`crate::integrator::StepError::Crushing`]) and
 //! [`crate::sim::Simulation::advance`] takes it again as two of half the
 //! length (or, where halving does not help, as it is): the three failing
-//! cases then run. The check applies to models with a law whose assembled tangent
+//! cases then run.
+//!
+//! A bound of 1/2, where the volumetric coefficient changes sign, was not
+//! enough (session 23): a step that passed it could still leave the
+//! tissue where the next matrix could not be factorised, or diverge.
+//! Measured on the tongue in forward mode, each left–right pair of
+//! muscles (and SL) excited from rest, 30 intervals of 10 ms at
+//! h = 10 ms, by the bound:
+//!
+//! | bound | fails at 0.5 | fails at 1.0 |
+//! |---|---|---|
+//! | 0.5 | GGA (its 2nd interval: a node would move 8.6e63 m, refused as diverged) | MH and GH (1st: the first quarter of the halved step left det F = 0.519, where no step down to h/16 could be factorised), TRANS (2nd), STY (5th) |
+//! | 0.6 | none | GH (1st), TRANS (2nd), STY (5th) |
+//! | 0.7 | none | GH (16th), STY (5th) |
+//! | 0.8 | none | GH (16th), STY (5th) |
+//!
+//! and every pair at 0.1–0.4 runs with each. So the bound is 0.7; the
+//! failures left come from deformation built up over several steps, which
+//! the error names ([`crate::integrator`]), and SL 0.3's first step (0.68)
+//! is now halved too. The check applies to models with a law whose assembled tangent
 //! can be indefinite (Mooney-Rivlin); the corotated law's warped tangent is
 //! positive semi-definite at any deformation, so its step matrices always
 //! factorise and the check would only cost time.
@@ -48,10 +67,12 @@ use crate::model::Model;
 use nalgebra::Vector3;
 
 /// The smallest ratio J_{k+1}/J_k at any quadrature point that a step may
-/// leave (dimensionless): 1/2, where the Mooney-Rivlin volumetric tangent
-/// changes sign (module doc). Points already inverted at the step's start
-/// (J_k ≤ 0) are not judged.
-pub const MIN_JACOBIAN_RATIO: f64 = 0.5;
+/// leave (dimensionless): 0.7 (measured, module doc; 1/2, where the
+/// Mooney-Rivlin volumetric tangent changes sign, let a jump of the
+/// mylohyoid to full activation fail its first interval and one of the
+/// anterior genioglossus to 0.5 diverge). Points already inverted at the
+/// step's start (J_k ≤ 0) are not judged.
+pub const MIN_JACOBIAN_RATIO: f64 = 0.7;
 
 /// Whether a model's steps are checked: some element has a law whose
 /// assembled tangent can be indefinite.

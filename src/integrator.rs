@@ -74,7 +74,7 @@
 //! [`StepError::Diverged`] and changes nothing; a step with a reused
 //! matrix is then taken again with a fresh one
 //! ([`crate::sim::Simulation::step`]). A step that would compress a
-//! quadrature point below half its volume (models with a law whose
+//! quadrature point below 0.7 of its volume in one step (models with a law whose
 //! tangent can be indefinite, [`crate::compression`]) is refused with
 //! [`StepError::Crushing`] and changes nothing; a step with a reused
 //! matrix is then taken again with a fresh one, and

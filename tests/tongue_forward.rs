@@ -157,3 +157,29 @@ fn a_matrix_that_cannot_be_factorised_names_the_most_compressed_point() {
         assert!(message.contains(part), "{part:?} not in {message:?}");
     }
 }
+
+/// Regression (session 23): the mylohyoid excited from rest to full
+/// activation in forward mode failed its first communication step of
+/// 10 ms: the first quarter of the halved step compressed a point to
+/// 0.519 of its volume, which the bound of 1/2 let pass, and no step from
+/// there, down to h/16, had a matrix that could be factorised. With the
+/// bound at 0.7 the run goes on (`src/compression.rs`).
+#[test]
+fn full_mylohyoid_activation_from_rest_runs() {
+    let m = Arc::new(tongue_model());
+    let mut sim = Simulation::new(m.clone(), "tip14").unwrap();
+    sim.mode = Mode::Forward;
+    for name in ["MH_L", "MH_R"] {
+        sim.excitation[m.exciter_index(name).unwrap()] = 1.0;
+    }
+    for k in 0..10 {
+        let r = sim.advance(0.01);
+        assert!(r.is_ok(), "interval {k}: {}", r.unwrap_err());
+    }
+    assert!(
+        sim.state.steps > 10,
+        "{} steps: none halved",
+        sim.state.steps
+    );
+    assert!(sim.state.is_finite());
+}
