@@ -52,9 +52,10 @@ fn main() {
         }
     };
     let names: Vec<String> = model.exciters.iter().map(|e| e.name.clone()).collect();
-    record
-        .write_csv(std::path::Path::new(out), &names)
-        .expect("write the CSV");
+    if let Err(e) = record.write_csv(std::path::Path::new(out), &names) {
+        eprintln!("cannot write {out}: {e}");
+        std::process::exit(1);
+    }
     println!(
         "{name}: RMS tracking error {:.3} mm over {} steps; wrote {out}",
         record.rms_tracking_error() * 1e3,

@@ -1,6 +1,6 @@
 //! The /r/ scenario on the tongue: the inverse controller drives the 14 (or
 //! 40) tip targets along `upbend_final.txt` for 1 s; prints the tracking
-//! error, the volume error, the median step time and the mean activation of
+//! error, the volume error, the mean step time and the mean activation of
 //! every exciter (per bundle with `--fibres`), and optionally writes a CSV.
 //!
 //! ```sh
@@ -29,8 +29,13 @@ fn main() -> Result<(), String> {
     } else {
         ExciterMode::File
     };
-    let text = std::fs::read_to_string(models_dir().join(format!("{variant}.json")))
-        .map_err(|e| e.to_string())?;
+    let file = models_dir().join(format!("{variant}.json"));
+    let text = std::fs::read_to_string(&file).map_err(|e| {
+        format!(
+            "cannot read {} (variants: tongue, tongue_bilateral): {e}",
+            file.display()
+        )
+    })?;
     let model = Arc::new(Model::from_json(&text, mode).map_err(|e| e.to_string())?);
     let traj = Tongue::load()?
         .trajectory(set)
@@ -72,7 +77,7 @@ fn main() -> Result<(), String> {
         let names: Vec<String> = model.exciters.iter().map(|e| e.name.clone()).collect();
         record
             .write_csv(std::path::Path::new(path), &names)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| format!("cannot write {path}: {e}"))?;
     }
     Ok(())
 }

@@ -196,8 +196,13 @@ impl Record {
         self.volume_error.iter().copied().fold(0.0, f64::max)
     }
 
-    /// Writes a CSV: time, activations, target and marker positions, error, status.
+    /// Writes a CSV: time, activations, target and marker positions, error,
+    /// status; creates its folder if it is missing (the README's example
+    /// run into `output/` had panicked on a fresh clone after its whole run).
     pub fn write_csv(&self, path: &std::path::Path, exciters: &[String]) -> std::io::Result<()> {
+        if let Some(folder) = path.parent().filter(|f| !f.as_os_str().is_empty()) {
+            std::fs::create_dir_all(folder)?;
+        }
         let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
         let n_points = self.marker.first().map_or(0, |m| m.len());
         let mut header = vec!["time".to_string()];

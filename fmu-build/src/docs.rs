@@ -52,8 +52,10 @@ A target is followed as well as the muscles allow; the step in which an exciter 
 (0.99 of its range or more: the targets ask more of it than it gives, lastingly if they are out of reach) returns fmi2Warning \
 with a message naming the exciters at full activation and the tracking error.</li>\n\
 <li><b>Input derivatives</b>: the FMU declares <code>canInterpolateInputs</code>. When the master sets first derivatives of the \
-target inputs (<code>fmi2SetRealInputDerivatives</code>, order 1, m/s; fmpy: <code>set_input_derivatives=True</code>), the controller \
-uses them as the target velocity and extrapolates the target linearly within the step. An input set without a derivative is held \
+target inputs (<code>fmi2SetRealInputDerivatives</code>, order 1, m/s; fmpy: <code>set_input_derivatives=True</code>, which in fmpy 0.3.32 fails with more than 9 \
+continuous inputs, <code>ValueError: Can only assign sequence of same size</code>: the project's <code>python/fmpy_compat.py</code> has a work-around), the controller \
+uses them as the target velocity and extrapolates the target linearly within the step. A derivative stays in force until the input is set again \
+(a target whose value is never set again keeps moving at that rate over the following steps). An input set without a derivative is held \
 over the step. First derivatives of the excitations are accepted and not needed (they are held over the step); \
 higher orders are ignored (fmi2Warning).</li>\n\
 <li><b>Forward mode</b> (<code>mode = 1</code>): the activations are the <code>excitation.*</code> inputs, clamped to [0, 1]; \
@@ -66,14 +68,14 @@ moment about the frame's origin at the end of the last communication step (the p
 all frames add up to the tissue's weight). <code>target_frame = f</code> &gt; 0 makes the targets coordinates in the f-th frame's \
 rest coordinates (they ride on the bone); markers stay world coordinates.</li>\n\
 <li>A communication step may span several internal steps of at most <code>h</code> and may vary from call to call. \
-An internal step that would compress the tissue at a quadrature point below half its volume (models with a Mooney-Rivlin material) \
+An internal step that would compress the tissue at a quadrature point below 0.7 of its volume in one step (models with a Mooney-Rivlin material) \
 is taken again as two of half the length, down to <code>h</code>/16 (where halving does not help, as for a jump of a frame's pose, \
 it is taken as it is).</li>\n\
 <li><b>Speed</b>: <code>matrix_reuse = N</code> &gt; 1 lets one assembled and factorised step matrix serve N internal steps, each with \
 its own forces and volume-constraint gradients (a lagged-Jacobian step; replaced early when an activation moves by more than 0.1). Measured on the tongue /r/ with N = 4: \
 about half the step time (faster than real time at h = 10 ms on one core) and the same tracking; the default 1 assembles a fresh matrix \
 every step. <code>threads = T</code> &gt; 1 runs the element loop of assembly on up to T threads (one per 128 elements at \
-least: two on the tongue, none extra on the tentacle); the default 1 keeps an instance on the master's thread.</li>\n\
+least: up to five on the tongue's 740, none extra on the tentacle's 63); the default 1 keeps an instance on the master's thread.</li>\n\
 <li>A step that diverges (a state that is not finite, or a node that would move farther in one internal step than the body is large) \
 returns fmi2Discard; the outputs keep the last good state and \
 <code>fmi2GetRealStatus(fmi2LastSuccessfulTime)</code> says when it was. Restore a saved FMU state or reset.</li>\n\

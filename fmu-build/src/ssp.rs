@@ -96,7 +96,7 @@ pub fn ssd(sys: &SystemEntry) -> String {
         concat!("hydrostat-fmu fmu-build ", env!("CARGO_PKG_VERSION"))
     );
     let description = format!(
-        "{h}.fmu (rigid body on a hinge) coupled with {t}.fmu (mode = {}) through the frame {f}: {h}.{f}.rotation drives {t}'s frame, {t}'s {f}.force and {f}.moment load {h}. {f}.position is constant (the hinge point = the frame origin, checked at build) and not connected. Communication step {} s (fixed-step Jacobi: fmpy.ssp.simulation.simulate_ssp(..., step_size={})).",
+        "{h}.fmu (rigid body on a hinge) coupled with {t}.fmu (mode = {}) through the frame {f}: {h}.{f}.rotation drives {t}'s frame, {t}'s {f}.force and {f}.moment load {h}. {f}.position is constant (the hinge point = the frame origin, checked at build) and not connected. Communication step {} s (fixed-step Jacobi: fmpy.ssp.simulation.simulate_ssp(..., step_size={}, parameter_set=read_ssd(path).system.parameterBindings[0].parameterValues[0]); without parameter_set fmpy applies no binding and {t} runs in its default mode).",
         sys.tissue_mode, sys.step_size, sys.step_size
     );
     let _ = writeln!(
