@@ -56,6 +56,18 @@ struct Tally {
 }
 
 impl Tally {
+    /// Nothing taken yet: the frames' origins and the exciters at full
+    /// activation where the interval starts.
+    fn new(origins: Vec<Vector3<f64>>, at_full: Vec<usize>) -> Tally {
+        Tally {
+            sum: vec![Wrench::default(); origins.len()],
+            origins,
+            weight: 0.0,
+            at_full,
+            reached_full: Vec::new(),
+        }
+    }
+
     /// A step's exciters at full activation, `now`.
     fn full_activation(&mut self, now: Vec<usize>) {
         for &j in &now {
@@ -109,13 +121,8 @@ impl Simulation {
             )));
         }
         self.check_world_targets(duration, n as usize)?;
-        let mut sum = Tally {
-            sum: vec![Wrench::default(); self.model.frames.len()],
-            origins: self.state.frames.iter().map(|p| p.position).collect(),
-            weight: 0.0,
-            at_full: self.at_full_activation(),
-            reached_full: Vec::new(),
-        };
+        let origins = self.state.frames.iter().map(|p| p.position).collect();
+        let mut sum = Tally::new(origins, self.at_full_activation());
         let result = self.steps(self.state.time, duration, n as usize, 0, &mut sum, f64::NAN);
         self.integrator.params.h = h;
         self.reached_full_activation = std::mem::take(&mut sum.reached_full);
@@ -245,22 +252,12 @@ mod tests {
     use crate::model::{tentacle, ExciterMode, Model};
     use std::sync::Arc;
 
-    fn empty_tally(at_full: Vec<usize>) -> Tally {
-        Tally {
-            sum: Vec::new(),
-            origins: Vec::new(),
-            weight: 0.0,
-            at_full,
-            reached_full: Vec::new(),
-        }
-    }
-
     /// An exciter at full activation when the interval starts is reported
     /// only once it falls below and comes back (the README's "again each
     /// time an activation comes back to full"), and each exciter once.
     #[test]
     fn an_exciter_back_at_full_activation_within_an_interval_is_reported_once() {
-        let mut t = empty_tally(vec![3]);
+        let mut t = Tally::new(Vec::new(), vec![3]);
         t.full_activation(vec![3]);
         assert!(t.reached_full.is_empty(), "{:?}", t.reached_full);
         t.full_activation(Vec::new());
@@ -277,9 +274,8 @@ mod tests {
     fn undone_halves_drop_their_tally() {
         let model = Arc::new(Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap());
         let mut sim = Simulation::new(model, "tip").unwrap();
-        let mut sum = empty_tally(Vec::new());
-        sum.sum = vec![Wrench::default(); sim.model.frames.len()];
-        sum.origins = sim.state.frames.iter().map(|p| p.position).collect();
+        let origins = sim.state.frames.iter().map(|p| p.position).collect();
+        let mut sum = Tally::new(origins, Vec::new());
         let h = sim.integrator.params.h;
         let halves = |sim: &mut Simulation, sum: &mut Tally| {
             let origins = sim.state.frames.iter().map(|p| p.position);
