@@ -21,10 +21,22 @@
 //! thread) run the element loop of assembly on two threads
 //! (`StepParams::threads`); every other row runs on one core.
 //!
+//! Each step is one [`Simulation::advance`] of 10 ms, as an FMU's
+//! `fmi2DoStep` takes it: an interval whose step would crush the tissue is
+//! taken in halves ([`hydrostat_fmu::compression`]; the tongue's forward
+//! co-contraction from rest halves its first interval). Such an interval
+//! counts as one step, its total time with the breakdown of its last
+//! internal step; the medians do not see it.
+//!
 //! `cargo bench --bench step memory` (not in the default run: about a
 //! minute) steps the tentacle inverse (16 exciters, elongation-plus-bending
 //! repeated) 10⁵ times and prints the resident memory (VmRSS) at 10³, 10⁴
 //! and 10⁵ steps: a leak shows as growth between the lines.
+//!
+//! `--steps=N` runs N steps a case instead of 100: `scripts/test.sh` runs
+//! every case for 3 steps with the test profile, so a case that cannot
+//! step fails the tests (the tongue's forward case did, unnoticed, after
+//! the crushing bound rose to 0.7: it stepped without halving).
 
 use hydrostat_fmu::assembly::StepParams;
 use hydrostat_fmu::inverse::qp::QpBackend;
@@ -78,7 +90,7 @@ struct Case<'a> {
     threads: u32,
 }
 
-fn bench(c: Case, targets: &Targets) {
+fn bench(c: Case, targets: &Targets, steps: usize) {
     let mut sim = Simulation::new(c.model.clone(), c.set).unwrap();
     if let Some(hard) = c.hard {
         let inc = if hard {
@@ -105,14 +117,17 @@ fn bench(c: Case, targets: &Targets) {
     // forward runs use the activations of a fixed gentle co-contraction
     sim.excitation = vec![0.1; c.model.n_exciters()];
     let mut rows: Vec<[f64; 7]> = Vec::new();
-    for _ in 0..100 {
+    let h = sim.integrator.params.h;
+    for _ in 0..steps {
         let t = sim.state.time;
         let (x, v) = targets(t);
         sim.targets = x;
         sim.target_velocities = v;
         sim.target_time = t;
         let t0 = Instant::now();
-        let s = sim.step().unwrap();
+        let s = sim
+            .advance(h)
+            .unwrap_or_else(|e| panic!("{}: the step from t = {t} s failed: {e:?}", c.label));
         let total = t0.elapsed().as_secs_f64();
         let tm = s.timings;
         rows.push([
@@ -146,7 +161,7 @@ fn bench(c: Case, targets: &Targets) {
     );
 }
 
-fn tentacle_cases() {
+fn tentacle_cases(steps: usize) {
     for (mode, tag) in [
         (ExciterMode::File, "16 exciters"),
         (ExciterMode::PerFibre, "276 fibres"),
@@ -169,23 +184,31 @@ fn tentacle_cases() {
             bench(
                 case("tentacle forward (soft)", false, QpBackend::Dense, false),
                 &targets,
+                steps,
             );
             bench(
                 case("tentacle forward (hard)", false, QpBackend::Dense, true),
                 &targets,
+                steps,
             );
         }
         let l = |s: &str| -> &'static str {
             Box::leak(format!("tentacle inverse {tag} {s}").into_boxed_str())
         };
-        bench(case(l("dense-qp"), true, QpBackend::Dense, false), &targets);
+        bench(
+            case(l("dense-qp"), true, QpBackend::Dense, false),
+            &targets,
+            steps,
+        );
         bench(
             case(l("clarabel"), true, QpBackend::Clarabel, false),
             &targets,
+            steps,
         );
         bench(
             case(l("hard dense-qp"), true, QpBackend::Dense, true),
             &targets,
+            steps,
         );
         bench(
             Case {
@@ -193,11 +216,12 @@ fn tentacle_cases() {
                 ..case(l(REUSED), true, QpBackend::Dense, false)
             },
             &targets,
+            steps,
         );
     }
 }
 
-fn tongue_cases() {
+fn tongue_cases(steps: usize) {
     let traj = Tongue::load().unwrap().trajectory("tip14").unwrap();
     let targets = move |t: f64| traj.sample(t);
     for (file, mode, tag) in [
@@ -218,18 +242,23 @@ fn tongue_cases() {
             threads: 1,
         };
         if tag == "21 muscles" {
-            bench(case("tongue forward", false, QpBackend::Dense), &targets);
+            bench(
+                case("tongue forward", false, QpBackend::Dense),
+                &targets,
+                steps,
+            );
             bench(
                 Case {
                     threads: THREADS,
                     ..case("tongue forward 2 threads", false, QpBackend::Dense)
                 },
                 &targets,
+                steps,
             );
         }
         let label: &'static str =
             Box::leak(format!("tongue inverse {tag} dense-qp").into_boxed_str());
-        bench(case(label, true, QpBackend::Dense), &targets);
+        bench(case(label, true, QpBackend::Dense), &targets, steps);
         let label: &'static str =
             Box::leak(format!("tongue inverse {tag} {REUSED}").into_boxed_str());
         bench(
@@ -238,6 +267,7 @@ fn tongue_cases() {
                 ..case(label, true, QpBackend::Dense)
             },
             &targets,
+            steps,
         );
         let label: &'static str =
             Box::leak(format!("tongue inverse {tag} {THREADED}").into_boxed_str());
@@ -247,6 +277,7 @@ fn tongue_cases() {
                 ..case(label, true, QpBackend::Dense)
             },
             &targets,
+            steps,
         );
     }
 }
@@ -277,19 +308,30 @@ fn memory_case() {
 }
 
 fn main() {
-    let only: Vec<String> = std::env::args()
-        .skip(1)
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let only: Vec<&str> = args
+        .iter()
+        .map(String::as_str)
         .filter(|a| !a.starts_with('-'))
         .collect();
-    let run = |name: &str| only.is_empty() || only.iter().any(|o| o == name);
-    println!("hydrostat-fmu step benchmark (median over 100 steps of 10 ms, one core unless a row says threads)");
+    let steps = args
+        .iter()
+        .find_map(|a| a.strip_prefix("--steps="))
+        .map_or(100, |n| {
+            n.parse::<usize>()
+                .ok()
+                .filter(|&n| n > 0)
+                .unwrap_or_else(|| panic!("--steps={n}: not a positive number of steps"))
+        });
+    let run = |name: &str| only.is_empty() || only.contains(&name);
+    println!("hydrostat-fmu step benchmark (median over {steps} steps of 10 ms, one core unless a row says threads)");
     if run("tentacle") {
-        tentacle_cases();
+        tentacle_cases(steps);
     }
     if run("tongue") {
-        tongue_cases();
+        tongue_cases(steps);
     }
-    if only.iter().any(|o| o == "memory") {
+    if only.contains(&"memory") {
         memory_case();
     }
 }

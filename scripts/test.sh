@@ -10,6 +10,8 @@ bash scripts/setup.sh
 # build first took 1 min 43 s of a fresh CI run, and none of it was reused)
 cargo test --workspace --all-targets --no-run
 cargo test --workspace                 # unit, integration and doc tests (the benchmark is not a test)
+# every case of the benchmark must step: 3 steps each, not timed
+cargo test --bench step -- --steps=3
 cargo run --release -p fmu-build
 # the OpenSim tests skip where opensim cannot be imported; here it must be
 .venv/bin/python -c 'import opensim, fmpy'
