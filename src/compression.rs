@@ -41,7 +41,12 @@
 //! and every pair at 0.1–0.4 runs with each. So the bound is 0.7; the
 //! failures left come from deformation built up over several steps, which
 //! the error names ([`crate::integrator`]), and SL 0.3's first step (0.68)
-//! is now halved too. The check applies to models with a law whose assembled tangent
+//! is now halved too. They are not the step's (session 24): GH and STY at
+//! full activation fail as well with h = 5 and 2.5 ms and with the
+//! excitation ramped over 0.1 or 0.3 s (GH at det F = 0.59–0.63, STY in
+//! element 9 at 0.29–0.37). Without the Rayleigh stiffness damping
+//! (β = 0, or 0.01 instead of 0.03) GH runs at h = 2.5 ms (βK with an
+//! indefinite K damps some modes negatively); STY fails in every variant. The check applies to models with a law whose assembled tangent
 //! can be indefinite (Mooney-Rivlin); the corotated law's warped tangent is
 //! positive semi-definite at any deformation, so its step matrices always
 //! factorise and the check would only cost time.

@@ -169,7 +169,12 @@ pub const MAX_ACTIVATION_DRIFT: f64 = 0.1;
 /// h = 10 ms, the first step left a quadrature point at det F = 0.35 and
 /// the second could not be factorised, while at h = 5 ms every step could
 /// (such steps are now refused, [`compression`]; a state restored or set
-/// there still meets this).
+/// there still meets this). Not every such failure is the step's: GH or
+/// STY excited from rest to full activation fail with h = 10, 5 or
+/// 2.5 ms and with the excitation ramped over 0.1 or 0.3 s (session 24:
+/// GH in elements 359 or 729 at det F = 0.59–0.63, after 0.07–0.36 s; STY
+/// in element 9 at 0.29–0.37, after 0.03–0.21 s), so the message says
+/// when only lower excitations help.
 fn explained(e: StepError, model: &Model, q: &[Vector3<f64>]) -> StepError {
     let StepError::Factorisation(k @ (KktError::ZeroPivot { .. } | KktError::NonFiniteFactor), _) =
         e
@@ -190,7 +195,7 @@ fn explained(e: StepError, model: &Model, q: &[Vector3<f64>]) -> StepError {
     }
     let (j, i) = worst;
     let cause = format!(
-        ": the step matrix is far from positive definite; the tissue's most compressed quadrature point, in element {i}, is at det F = {j:.3} (1 at rest, below 0 inverted): the last steps deformed it farther than one linearisation per step follows; shorter internal steps (a smaller h) or excitations ramped over several steps avoid it"
+        ": the step matrix is far from positive definite; the tissue's most compressed quadrature point, in element {i}, is at det F = {j:.3} (1 at rest, below 0 inverted): the tissue has deformed farther than one linearisation per step follows; after a jump of the excitations, shorter internal steps (a smaller h) or excitations ramped over several steps avoid it, but where the excitations themselves crush the tissue (on the tongue GH or STY at full activation, whatever the h or ramp) only lower ones do"
     );
     StepError::Factorisation(k, cause)
 }

@@ -27,7 +27,8 @@
 //!   muscle's fascicles (the fascicles act in parallel, the segments of one
 //!   fascicle in series) add up to F_m;
 //! - *volume share*: c_m = F_m / Σ_{s∈m} w_s, so that all segment forces of
-//!   the muscle add up to F_m (about 3.9× weaker on this model).
+//!   the muscle add up to F_m (on this model 2.0–6.6× weaker by muscle,
+//!   3.37× summed over all, 3.87× for SL: `models/tongue/README.md`).
 
 #![forbid(unsafe_code)]
 
