@@ -11,7 +11,7 @@ bash scripts/setup.sh
 cargo test --workspace --all-targets --no-run
 cargo test --workspace                 # unit, integration and doc tests (the benchmark is not a test)
 # every case of the benchmark must step: 3 steps each, not timed
-cargo test --bench step -- --steps=3
+cargo test --workspace --bench step -- --steps=3   # (--workspace: the same features as the build above, no rebuild)
 cargo run --release -p fmu-build
 # the OpenSim tests skip where opensim cannot be imported; here it must be
 .venv/bin/python -c 'import opensim, fmpy'
