@@ -68,7 +68,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
-from jaw_opensim import ROOT, JawOpenSim, rotation  # noqa: E402
+from jaw_opensim import ROOT, JawOpenSim, load_jaw, rotation  # noqa: E402
 from tongue_scenarios import sample as r_targets  # noqa: E402
 
 DIST = pathlib.Path(os.environ.get("HYDROSTAT_DIST", ROOT / "dist"))  # as tests/python/conftest.py
@@ -413,20 +413,44 @@ def plot(path, runs, convergence=None):
     plt.close(fig)
 
 
+# the files main() writes, as globs: the ones an earlier run left are
+# removed first, so that none of them looks current
+OUTPUTS = ("jaw_cosim_*_H*ms.csv", "jaw_cosim_convergence.csv", "jaw_cosim_convergence.md", "jaw_cosim.png")
+
+
+def check_step(H, t_end):
+    """The communication step H (s) must be positive and 2H must divide the
+    run's t_end (s): the runs at 2H, H and H/2 are compared at 2H's
+    points."""
+    if not (math.isfinite(H) and H > 0):
+        raise ValueError(f"H = {H} s: the communication step must be a positive number of seconds")
+    n = t_end / (2 * H)
+    if abs(n - round(n)) > 1e-9 * max(1.0, n) or round(n) < 1:
+        raise ValueError(f"H = {H} s: 2H must divide the run's {t_end} s (H is in seconds; the default is 0.005)")
+
+
+def remove_outputs(out, patterns):
+    """Removes the files in ``out`` that match ``patterns`` (globs)."""
+    for pattern in patterns:
+        for old in out.glob(pattern):
+            if old.is_file() or old.is_symlink():
+                old.unlink()
+
+
 def main(out_dir, short=False, fmu=TONGUE_FMU, H=0.005):
     """All scenarios at H, again at H/2 and at 2H (the latter only for the
     table: a run that fails there leaves its row empty), CSV + figure +
-    convergence table into out_dir, whose earlier ``jaw_cosim*`` files are
-    removed first. Returns a summary dict. Raises when the FMU has no jaw
-    coupling ports or a run at H or H/2 fails."""
+    convergence table into out_dir, whose files of an earlier run
+    (``OUTPUTS``) are removed first; other files are left alone. Returns a
+    summary dict. Raises when H does not fit the run (``check_step``), the
+    FMU has no jaw coupling ports, or a run at H or H/2 fails."""
+    drive = SHORT_DRIVE if short else None
+    check_step(H, float((drive or load_jaw()["drive"])["end_time"]))
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if not has_ports(fmu):
         raise RuntimeError(f"{fmu} is missing or has no jaw coupling ports (jaw.position.x …)")
-    for old in out.glob("jaw_cosim*"):  # no file of an earlier run may look current
-        if old.is_file() or old.is_symlink():
-            old.unlink()
-    drive = SHORT_DRIVE if short else None
+    remove_outputs(out, OUTPUTS)
     scen = ["alone", "passive", "r_jaw"]
     by_h = {}
     for h in (2 * H, H, H / 2):
@@ -481,9 +505,15 @@ def main(out_dir, short=False, fmu=TONGUE_FMU, H=0.005):
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("out_dir", nargs="?", default=str(ROOT / "output"))
-    ap.add_argument("--short", action="store_true")
-    ap.add_argument("--fmu", default=str(TONGUE_FMU))
-    ap.add_argument("--H", type=float, default=0.005)
+    ap.add_argument("out_dir", nargs="?", default=str(ROOT / "output"),
+                    help="folder for the CSVs, jaw_cosim.png and the convergence table (default: output/)")
+    ap.add_argument("--short", action="store_true", help="a 0.25 s opening instead of the jaw file's 1 s drive")
+    ap.add_argument("--fmu", default=str(TONGUE_FMU), help="the tongue FMU (default: dist/tongue.fmu)")
+    ap.add_argument("--H", type=float, default=0.005,
+                    help="communication step in seconds (default 0.005); also run at H/2 and 2H, so 2H must divide the run")
     a = ap.parse_args()
+    try:
+        check_step(a.H, float((SHORT_DRIVE if a.short else load_jaw()["drive"])["end_time"]))
+    except ValueError as e:
+        ap.error(str(e))
     main(a.out_dir, short=a.short, fmu=pathlib.Path(a.fmu), H=a.H)

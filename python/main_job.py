@@ -179,9 +179,12 @@ def plot_deformed(path, geometry, title, views):
 
 def replay(csv, geometry_file, times, model=None):
     """Exact forward replay of the recorded activations → node positions."""
+    # absolute paths: cargo runs in the repository's root, not in the
+    # caller's folder (a relative --out failed there)
+    csv, geometry_file = pathlib.Path(csv).resolve(), pathlib.Path(geometry_file).resolve()
     cmd = ["cargo", "run", "--quiet", "--release", "--example", "replay", "--", str(csv), str(geometry_file)]
     if model:
-        cmd += ["--model", str(model)]
+        cmd += ["--model", str(pathlib.Path(model).resolve())]
     subprocess.run(cmd + [str(t) for t in times], cwd=ROOT, check=True)
     return json.loads(pathlib.Path(geometry_file).read_text())
 
@@ -260,6 +263,9 @@ def main():
     # the tongue on an OpenSim jaw (coupling ports jaw.position/rotation in,
     # jaw.force/moment out)
     H = 0.005
+    # the deformed pictures of an earlier run must not look current if a
+    # co-simulation fails (cosim_opensim.main removes its own files)
+    cosim_opensim.remove_outputs(out, ("jaw_cosim_*_deformed.png", "jaw_cosim_*_geometry.json"))
     summary = cosim_opensim.main(out, fmu=pathlib.Path(tongue_fmu), H=H)
     for name, title in [("passive", "Passive tongue on the opening jaw"),
                         ("r_jaw", "/r/ targets riding on the opening jaw")]:

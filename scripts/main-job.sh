@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# The main job: sets up, builds the FMUs, and runs the tentacle inverse
-# simulations (elongation, elongation plus bending) through fmpy, writing
-# CSV results and PNG pictures into output/.
+# The main job: sets up, builds the FMUs, and runs through fmpy the
+# tentacle inverse simulations (elongation, elongation plus bending), the
+# tongue's /r/ and the tongue on an OpenSim jaw (python/main_job.py),
+# writing CSV results, geometry and PNG pictures into output/ (the README's
+# "Main job" lists the files).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh

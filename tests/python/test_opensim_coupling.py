@@ -284,3 +284,38 @@ def test_inverse_targets_relative_to_the_jaw():
     carried = np.array([r["jaw"].transform(p, q) for p, q in zip(pos, r["q"])])
     gap = np.max(np.linalg.norm(r["markers"][1:] - carried[1:], axis=2))
     assert gap < 1.5e-3, gap
+
+
+@pytest.mark.parametrize("H, t_end", [(0.0, 1.0), (-0.005, 1.0), (math.nan, 1.0), (5.0, 1.0), (0.02, 0.25)])
+def test_a_step_that_does_not_fit_the_run_is_refused(H, t_end):
+    """H in s, 2H dividing the run: --H 5 (meant as ms) and --short --H 0.02
+    had run, then failed in the comparison after the outputs were gone."""
+    with pytest.raises(ValueError, match="H = "):
+        cs.check_step(H, t_end)
+
+
+@pytest.mark.parametrize("H, t_end", [(0.005, 1.0), (0.005, 0.25), (0.0025, 1.0), (0.01, 1.0)])
+def test_steps_that_fit_the_run_are_taken(H, t_end):
+    cs.check_step(H, t_end)
+
+
+def test_main_refuses_a_bad_step_before_touching_the_output_folder(tmp_path):
+    kept = [tmp_path / "jaw_cosim_passive_H5ms.csv", tmp_path / "jaw_cosim_passive_deformed.png"]
+    for f in kept:
+        f.write_text("earlier run")
+    with pytest.raises(ValueError, match="2H must divide"):
+        cs.main(tmp_path, H=5.0)
+    assert all(f.read_text() == "earlier run" for f in kept)
+
+
+def test_only_the_cosimulations_own_earlier_files_are_removed(tmp_path):
+    """The main job's deformed pictures and geometry of the co-simulation
+    runs are not the co-simulation's: a lone `cosim_opensim.py output` had
+    deleted them and never rewrote them."""
+    own = ["jaw_cosim_alone_H5ms.csv", "jaw_cosim_r_jaw_H2.5ms.csv", "jaw_cosim_convergence.csv",
+           "jaw_cosim_convergence.md", "jaw_cosim.png"]
+    others = ["jaw_cosim_passive_deformed.png", "jaw_cosim_r_jaw_geometry.json", "tongue_r.csv"]
+    for name in own + others:
+        (tmp_path / name).write_text("x")
+    cs.remove_outputs(tmp_path, cs.OUTPUTS)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(others)
