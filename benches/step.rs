@@ -33,10 +33,11 @@
 //! repeated) 10⁵ times and prints the resident memory (VmRSS) at 10³, 10⁴
 //! and 10⁵ steps: a leak shows as growth between the lines.
 //!
-//! `--steps=N` runs N steps a case instead of 100: `scripts/test.sh` runs
-//! every case for 3 steps with the test profile, so a case that cannot
-//! step fails the tests (the tongue's forward case did, unnoticed, after
-//! the crushing bound rose to 0.7: it stepped without halving).
+//! `cargo bench --bench step -- --steps=N` runs N steps a case instead of
+//! 100: `scripts/test.sh` runs every case for 3 steps with the test
+//! profile, so a case that cannot step fails the tests (the tongue's
+//! forward case did, unnoticed, after the crushing bound rose to 0.7: it
+//! stepped without halving).
 
 use hydrostat_fmu::assembly::StepParams;
 use hydrostat_fmu::inverse::qp::QpBackend;
@@ -314,14 +315,23 @@ fn main() {
         .map(String::as_str)
         .filter(|a| !a.starts_with('-'))
         .collect();
+    let usage = |why: String| -> ! {
+        eprintln!("step: {why}\nusage: cargo bench --bench step [tentacle] [tongue] [memory] [-- --steps=N]");
+        std::process::exit(2)
+    };
+    if let Some(name) = only
+        .iter()
+        .find(|a| !["tentacle", "tongue", "memory"].contains(a))
+    {
+        usage(format!("no case {name:?}"));
+    }
+    // (other options, such as the --bench cargo passes, are not ours)
     let steps = args
         .iter()
         .find_map(|a| a.strip_prefix("--steps="))
-        .map_or(100, |n| {
-            n.parse::<usize>()
-                .ok()
-                .filter(|&n| n > 0)
-                .unwrap_or_else(|| panic!("--steps={n}: not a positive number of steps"))
+        .map_or(100, |n| match n.parse::<usize>() {
+            Ok(n) if n > 0 => n,
+            _ => usage(format!("--steps={n}: not a positive number of steps")),
         });
     let run = |name: &str| only.is_empty() || only.contains(&name);
     println!("hydrostat-fmu step benchmark (median over {steps} steps of 10 ms, one core unless a row says threads)");

@@ -7,9 +7,12 @@
 //! cargo run --release --example replay -- <results.csv> <out.json> [--model FILE] [--fibres] [t1 t2 …]
 //! ```
 //! The CSV needs a `time` column and one `activation.<exciter>` column per
-//! exciter (as written by fmpy from the FMU outputs); row k > 0 holds the
-//! activations of the step that ended at its time. The forward replay with
-//! the same activations is exact (the inverse step *is* a forward step).
+//! exciter (as written by fmpy from the FMU outputs, or by the `scenario`
+//! and `tongue_r` examples); each row holds the activations of the step
+//! that ended at its time, from the model at rest at t = 0 (a row at t = 0,
+//! as fmpy writes one, is that start; a first row at a later time is
+//! stepped to). The forward replay with the same activations is exact (the
+//! inverse step *is* a forward step). A requested time must be a row's.
 //! When the CSV also has `<frame>.position.x|y|z` and
 //! `<frame>.rotation.x|y|z` columns for a frame of the model (a coupled
 //! run's bone poses), that frame moves linearly from row to row, reaching
@@ -21,34 +24,73 @@ use hydrostat_fmu::muscle::fibre_activations;
 use hydrostat_fmu::sim::{Mode, Simulation};
 use std::sync::Arc;
 
-fn main() -> Result<(), String> {
+const USAGE: &str = "usage: replay <results.csv> <out.json> [--model FILE] [--fibres] [t1 t2 …]";
+
+fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    if args.len() < 2 {
-        return Err("usage: replay <results.csv> <out.json> [--fibres] [times…]".into());
+    let usage = |why: String| -> ! {
+        eprintln!("replay: {why}\n{USAGE}");
+        std::process::exit(2)
+    };
+    let (mut files, mut times, mut model_file, mut fibres) = (Vec::new(), Vec::new(), None, false);
+    let mut rest = args.iter();
+    while let Some(a) = rest.next() {
+        match a.as_str() {
+            "--fibres" => fibres = true,
+            "--model" => match rest.next() {
+                Some(f) => model_file = Some(f.as_str()),
+                None => usage("--model needs a file".into()),
+            },
+            _ if a.starts_with("--") => usage(format!("unknown option {a}")),
+            _ if files.len() < 2 => files.push(a.as_str()),
+            _ => match a.parse::<f64>() {
+                Ok(t) if t.is_finite() => times.push(t),
+                _ => usage(format!("{a:?} is not a time in seconds")),
+            },
+        }
     }
-    let mode = if args.iter().any(|a| a == "--fibres") {
+    let [csv, out] = files[..] else {
+        usage("a results CSV and an output file are needed".into())
+    };
+    let mode = if fibres {
         ExciterMode::PerFibre
     } else {
         ExciterMode::File
     };
-    let times: Vec<f64> = args[2..].iter().filter_map(|a| a.parse().ok()).collect();
-    let model = match args.iter().position(|a| a == "--model") {
-        Some(i) => {
-            let path = args.get(i + 1).ok_or("--model needs a file")?;
+    if let Err(e) = run(csv, out, model_file, mode, &times) {
+        eprintln!("replay: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run(
+    csv: &str,
+    out_file: &str,
+    model_file: Option<&str>,
+    mode: ExciterMode,
+    times: &[f64],
+) -> Result<(), String> {
+    let model = match model_file {
+        Some(path) => {
             let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
-            Model::from_json(&text, mode).map_err(|e| e.to_string())?
+            Model::from_json(&text, mode).map_err(|e| format!("{path}: {e}"))?
         }
         None => Model::build(&tentacle::tentacle(), mode).map_err(|e| e.to_string())?,
     };
     let model = Arc::new(model);
-    let text = std::fs::read_to_string(&args[0]).map_err(|e| format!("{}: {e}", args[0]))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().ok_or("empty CSV")?.split(',').collect();
+    let text = std::fs::read_to_string(csv).map_err(|e| format!("{csv}: {e}"))?;
+    let mut lines = text.lines().enumerate();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or(format!("{csv}: empty CSV"))?
+        .1
+        .split(',')
+        .collect();
     let col = |name: &str| {
         header
             .iter()
             .position(|h| *h == name)
-            .ok_or(format!("CSV has no column {name:?}"))
+            .ok_or(format!("{csv}: no column {name:?}"))
     };
     let time_col = col("time")?;
     let act_cols: Vec<usize> = model
@@ -70,13 +112,33 @@ fn main() -> Result<(), String> {
             Some(c)
         })
         .collect();
+    // (blank lines, as a trailing one, are skipped)
     let rows: Vec<Vec<f64>> = lines
-        .map(|l| {
-            l.split(',')
-                .map(|v| v.parse::<f64>().map_err(|e| format!("{v:?}: {e}")))
-                .collect()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            let row = l
+                .split(',')
+                .map(|v| v.trim().parse::<f64>())
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| format!("{csv}, line {}: {e}", i + 1))?;
+            if row.len() == header.len() {
+                Ok(row)
+            } else {
+                Err(format!(
+                    "{csv}, line {}: {} values for {} columns",
+                    i + 1,
+                    row.len(),
+                    header.len()
+                ))
+            }
         })
         .collect::<Result<_, _>>()?;
+    if let Some(t) = times
+        .iter()
+        .find(|&&t| !rows.iter().any(|r| (r[time_col] - t).abs() < 1e-9))
+    {
+        return Err(format!("{csv} has no row at t = {t} s"));
+    }
 
     let set = model
         .target_sets
@@ -95,9 +157,18 @@ fn main() -> Result<(), String> {
             "fibre_activation": alpha,
         })
     };
+    // the model starts at rest at t = 0; a first row at a later time (as
+    // `Record::write_csv`'s, which has no t = 0 row) is stepped to as well
     for (k, row) in rows.iter().enumerate() {
-        if k > 0 {
-            let dt = row[time_col] - rows[k - 1][time_col];
+        let previous = if k == 0 { 0.0 } else { rows[k - 1][time_col] };
+        let dt = row[time_col] - previous;
+        if dt < 0.0 || (k > 0 && dt == 0.0) {
+            return Err(format!(
+                "{csv}: the times must increase from 0 ({} s follows {previous} s)",
+                row[time_col]
+            ));
+        }
+        if dt > 0.0 {
             sim.excitation = act_cols.iter().map(|&c| row[c]).collect();
             sim.rebase_inputs(sim.state.time);
             for (f, cols) in pose_cols.iter().enumerate() {
@@ -126,15 +197,14 @@ fn main() -> Result<(), String> {
         "frames": frames,
     });
     std::fs::write(
-        &args[1],
+        out_file,
         serde_json::to_string(&out).map_err(|e| e.to_string())?,
     )
-    .map_err(|e| format!("{}: {e}", args[1]))?;
+    .map_err(|e| format!("{out_file}: {e}"))?;
     println!(
-        "replay: {} steps, {} frames written to {}",
-        rows.len().saturating_sub(1),
+        "replay: {} steps, {} frames written to {out_file}",
+        sim.state.steps,
         out["frames"].as_array().map_or(0, |f| f.len()),
-        args[1]
     );
     Ok(())
 }

@@ -15,12 +15,22 @@ use hydrostat_fmu::sim::Simulation;
 use std::sync::Arc;
 
 fn main() {
+    const USAGE: &str = "usage: scenario <elongation|elongation_bend|lateral_bend> <out.csv> [--fibres] [--hard] [--clarabel]";
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let (Some(name), Some(out)) = (args.first(), args.get(1)) else {
-        eprintln!("usage: scenario <elongation|elongation_bend|lateral_bend> <out.csv> [--fibres] [--hard] [--clarabel]");
+    let (flags, positional): (Vec<&String>, Vec<&String>) =
+        args.iter().partition(|a| a.starts_with("--"));
+    if let Some(f) = flags
+        .iter()
+        .find(|f| !["--fibres", "--hard", "--clarabel"].contains(&f.as_str()))
+    {
+        eprintln!("scenario: unknown option {f}\n{USAGE}");
+        std::process::exit(2);
+    }
+    let [name, out] = positional[..] else {
+        eprintln!("{USAGE}");
         std::process::exit(2);
     };
-    let flag = |f: &str| args.iter().any(|a| a == f);
+    let flag = |f: &str| flags.iter().any(|a| *a == f);
     let mode = if flag("--fibres") {
         ExciterMode::PerFibre
     } else {

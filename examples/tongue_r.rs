@@ -15,20 +15,45 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-fn main() -> Result<(), String> {
+const USAGE: &str = "usage: tongue_r [tongue|tongue_bilateral] [tip14|tip40] [--fibres] [out.csv]";
+
+fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let positional: Vec<&str> = args
+    let usage = |why: String| -> ! {
+        eprintln!("tongue_r: {why}\n{USAGE}");
+        std::process::exit(2)
+    };
+    if let Some(f) = args
         .iter()
-        .filter(|a| !a.starts_with("--") && !a.ends_with(".csv"))
+        .find(|a| a.starts_with("--") && *a != "--fibres")
+    {
+        usage(format!("unknown option {f}"));
+    }
+    let (csv, positional): (Vec<&str>, Vec<&str>) = args
+        .iter()
+        .filter(|a| !a.starts_with("--"))
         .map(String::as_str)
-        .collect();
-    let variant = positional.first().copied().unwrap_or("tongue");
-    let set = positional.get(1).copied().unwrap_or("tip14");
+        .partition(|a| a.ends_with(".csv"));
+    if positional.len() > 2 || csv.len() > 1 {
+        usage(format!(
+            "unexpected arguments {:?} (an output file must end in .csv)",
+            &positional[positional.len().min(2)..]
+        ));
+    }
     let mode = if args.iter().any(|a| a == "--fibres") {
         ExciterMode::PerFibre
     } else {
         ExciterMode::File
     };
+    let variant = positional.first().copied().unwrap_or("tongue");
+    let set = positional.get(1).copied().unwrap_or("tip14");
+    if let Err(e) = run(variant, set, mode, csv.first().copied()) {
+        eprintln!("tongue_r: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run(variant: &str, set: &str, mode: ExciterMode, csv: Option<&str>) -> Result<(), String> {
     let file = models_dir().join(format!("{variant}.json"));
     let text = std::fs::read_to_string(&file).map_err(|e| {
         format!(
@@ -73,7 +98,7 @@ fn main() -> Result<(), String> {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    if let Some(path) = args.iter().find(|a| a.ends_with(".csv")) {
+    if let Some(path) = csv {
         let names: Vec<String> = model.exciters.iter().map(|e| e.name.clone()).collect();
         record
             .write_csv(std::path::Path::new(path), &names)
