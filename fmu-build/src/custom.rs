@@ -166,10 +166,13 @@ pub fn load(config: &Path) -> Result<Built, String> {
     let cfg =
         CustomConfig::from_json(&text, dir).map_err(|e| format!("{}: {e}", config.display()))?;
     let model_text = std::fs::read_to_string(&cfg.model).map_err(|e| {
+        // the folder a relative `model` was taken from, spelled out
+        let folder = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
         format!(
-            "{}: cannot read the model file {}: {e}",
+            "{}: cannot read the model file {} (a relative model path is relative to the config file's folder, {}): {e}",
             config.display(),
-            cfg.model.display()
+            cfg.model.display(),
+            folder.display()
         )
     })?;
     let base =

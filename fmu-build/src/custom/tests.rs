@@ -258,6 +258,28 @@ fn the_example_config_builds() {
     assert_eq!(again.guid, def.guid);
 }
 
+/// The example's config copied to another folder no longer finds its
+/// model (`../models/…` from there): the error says which folder the
+/// relative path was taken from (it showed only the relative path, which
+/// read as relative to the current folder: documented-commands run).
+#[test]
+fn a_model_file_not_found_names_the_config_folder_it_was_taken_from() {
+    let dir = std::env::temp_dir().join(format!("custom-moved-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let moved = dir.join("my-ema.json");
+    std::fs::copy(repo().join("fmu-build/custom-example.json"), &moved).unwrap();
+    let e = load(&moved).err().unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(e.contains("cannot read the model file"), "{e}");
+    assert!(
+        e.contains(&format!(
+            "relative to the config file's folder, {}",
+            dir.display()
+        )),
+        "{e}"
+    );
+}
+
 #[test]
 fn packages_a_custom_fmu_like_the_catalogue_ones() {
     let dir = std::env::temp_dir().join(format!("fmu-build custom {}", std::process::id()));
