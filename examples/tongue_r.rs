@@ -34,11 +34,14 @@ fn main() {
         .filter(|a| !a.starts_with("--"))
         .map(String::as_str)
         .partition(|a| a.ends_with(".csv"));
-    if positional.len() > 2 || csv.len() > 1 {
+    if positional.len() > 2 {
         usage(format!(
             "unexpected arguments {:?} (an output file must end in .csv)",
-            &positional[positional.len().min(2)..]
+            &positional[2..]
         ));
+    }
+    if csv.len() > 1 {
+        usage(format!("one output file, not {csv:?}"));
     }
     let mode = if args.iter().any(|a| a == "--fibres") {
         ExciterMode::PerFibre
