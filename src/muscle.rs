@@ -150,4 +150,26 @@ mod tests {
             }
         }
     }
+
+    /// A fibre that two exciters drive (custom FMUs may overlap their
+    /// exciters) has the sum of their activations, the activation its
+    /// force Σ_j a_j Λ_j has; the shipped models drive each fibre once,
+    /// so a maximum instead went unnoticed (mutation audit).
+    #[test]
+    fn a_fibre_of_two_exciters_has_the_sum_of_their_activations() {
+        let mut file = tentacle::tentacle();
+        let shared = file.exciters[0].clone();
+        file.exciters.push(crate::model::file::ExciterSpec {
+            name: "again".into(),
+            ..shared
+        });
+        let model = Model::build(&file, ExciterMode::File).unwrap();
+        let j = model.n_exciters() - 1;
+        let mut a = vec![0.0; model.n_exciters()];
+        (a[0], a[j]) = (0.25, 0.5);
+        let alpha = fibre_activations(&model, &a);
+        for &f in &model.exciters[0].fibres {
+            assert_eq!(alpha[f], 0.75, "fibre {f}");
+        }
+    }
 }

@@ -4,6 +4,7 @@
 use hydrostat_fmu::assembly::StepParams;
 use hydrostat_fmu::integrator::Integrator;
 use hydrostat_fmu::model::{tentacle, ExciterMode, Incompressibility, Model};
+use hydrostat_fmu::projection;
 use hydrostat_fmu::state::State;
 use nalgebra::Vector3;
 
@@ -117,6 +118,37 @@ fn hard_incompressibility_conserves_every_element_volume_for_one_second() {
     );
     assert!(volume <= 1e-4, "volume error {volume}");
     assert!(residual <= 1e-12, "KKT residual {residual}");
+}
+
+/// Post-stabilisation brings every element volume within the
+/// projection's tolerance after each step; switched off (the FMU's
+/// `post_stabilisation` parameter) the linearised constraint's
+/// second-order error stays. Neither side was tested: a projection that
+/// ran whatever the parameter, or stopped at 1e-4 instead of 1e-6, went
+/// unnoticed (mutation audit).
+#[test]
+fn post_stabilisation_keeps_volumes_within_its_tolerance_and_only_when_on() {
+    let m = model();
+    let a = activation(&m, &["vert", "horz"], 0.3);
+    let largest_error = |post_stabilisation: bool| {
+        let p = StepParams {
+            post_stabilisation,
+            ..params(&m, Incompressibility::Hard)
+        };
+        let mut integ = Integrator::new(&m, p).unwrap();
+        let mut s = State::rest(&m);
+        let mut vol = 0.0f64;
+        for _ in 0..30 {
+            integ.forward_step(&m, &mut s, &a).unwrap();
+            vol = vol.max(s.max_volume_error(&m));
+        }
+        vol
+    };
+    let (on, off) = (largest_error(true), largest_error(false));
+    println!("largest relative volume error: {on:.3e} projected, {off:.3e} not");
+    // (the documented tolerance, 1e-6: two orders below the 1e-4 target)
+    assert!(on <= 1e-6, "projected: {on:e}");
+    assert!(off > 10.0 * projection::TOLERANCE, "not projected: {off:e}");
 }
 
 #[test]

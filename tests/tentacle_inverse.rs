@@ -361,3 +361,35 @@ fn full_activation_reached_within_a_communication_step_is_reported() {
         s.reached_full_activation
     );
 }
+
+/// The tracking error output is the RMS over target points of each
+/// point's distance to its target, sqrt(Σ|d_i|² / n), m (divided by 3n,
+/// per component, it read 42 % low and no test noticed: mutation audit);
+/// a target moving with its velocity counts where it is now.
+#[test]
+fn the_tracking_error_is_the_rms_distance_over_target_points() {
+    let mut s = sim(ExciterMode::File, false);
+    let x = s.markers();
+    let d = |i: usize| Vector3::new(1e-3 * (i + 1) as f64, -2e-4, 5e-4 * (i % 3) as f64);
+    s.targets = (0..x.len()).map(|i| x[i] + d(i)).collect();
+    s.target_velocities = vec![Vector3::zeros(); x.len()];
+    s.target_time = s.state.time;
+    let expected = ((0..x.len()).map(|i| d(i).norm_squared()).sum::<f64>() / x.len() as f64).sqrt();
+    let e = s.tracking_error();
+    assert!(
+        (e - expected).abs() <= 1e-15 * expected.max(1.0),
+        "{e} against {expected}"
+    );
+    // targets set 0.1 s ago 0.1 mm back along y, moving at 1 mm/s along
+    // y, are at the same offsets now
+    s.target_time = s.state.time - 0.1;
+    s.target_velocities = vec![Vector3::new(0.0, 1e-3, 0.0); x.len()];
+    for (t, v) in s.targets.iter_mut().zip(&s.target_velocities) {
+        *t -= v * 0.1;
+    }
+    assert!(
+        (s.tracking_error() - expected).abs() <= 1e-12,
+        "{}",
+        s.tracking_error()
+    );
+}

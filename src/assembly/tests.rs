@@ -231,3 +231,42 @@ fn a_fibre_dashpot_adds_h_c_n_n_in_the_fibre_pattern() {
     }
     assert!(expected.iter().any(|&e| e != 0.0));
 }
+
+/// An element in several muscles is stiffened by the most active of them,
+/// 1 + s·max_b ᾱ_b, in either order of the bundles (the tongue has 270
+/// such elements; a factor taken from the last bundle alone went
+/// unnoticed: mutation audit).
+#[test]
+fn an_element_in_two_muscles_is_stiffened_by_the_more_active_one() {
+    let model = tongue();
+    let p = StepParams::from_model(&model);
+    assert!(p.activation_stiffening > 0.0);
+    let exciter_of = |b: usize| {
+        let f = model.bundles[b].fibres[0];
+        model
+            .exciters
+            .iter()
+            .position(|e| e.fibres.contains(&f))
+            .unwrap()
+    };
+    let (e, first, second) = (0..model.elements.len())
+        .find_map(|e| {
+            let of: Vec<usize> = (0..model.bundles.len())
+                .filter(|&b| model.bundles[b].elements.contains(&e))
+                .collect();
+            (of.len() == 2).then(|| (e, of[0], of[1]))
+        })
+        .expect("an element in exactly two muscles");
+    let assembly = Assembly::new(&model, p.incompressibility).unwrap();
+    for (a_first, a_second) in [(0.6, 0.2), (0.2, 0.6)] {
+        let mut state = State::rest(&model);
+        state.activation[exciter_of(first)] = a_first;
+        state.activation[exciter_of(second)] = a_second;
+        let factor = assembly.stiffening_factors(&model, &state, &p)[e];
+        let expected = 1.0 + p.activation_stiffening * 0.6;
+        assert!(
+            (factor - expected).abs() < 1e-12,
+            "element {e} in bundles {first} ({a_first}) and {second} ({a_second}): {factor} against {expected}"
+        );
+    }
+}

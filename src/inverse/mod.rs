@@ -858,4 +858,119 @@ mod tests {
         assert_eq!(frobenius_norm(&Mat::zeros(3, 4)), 0.0);
         assert!(frobenius_norm(&Mat::from_fn(2, 2, |_, _| f64::NAN)).is_nan());
     }
+
+    /// A target point of weight 0 does not count: its desired velocity may
+    /// change at will and the activations stay. With the weights ignored
+    /// they moved (mutation audit).
+    #[test]
+    fn a_target_point_of_weight_zero_does_not_move_the_activations() {
+        let model = tentacle_model();
+        let n = model.n_exciters();
+        let points = model.target_sets[0].points.len();
+        let m = 3 * points;
+        let mut weights = vec![1.0; points];
+        weights[0] = 0.0;
+        let mut controller = Controller::new(InverseParams {
+            target_weights: weights,
+            activation_time: 0.0,
+            ..InverseParams::default()
+        });
+        let hv = Mat::from_fn(m, n, |i, j| ((3 * i + 5 * j) % 7) as f64 - 3.0);
+        let mut vstar = vec![Vector3::new(0.01, -0.02, 0.03); points];
+        let a_prev = vec![0.2; n];
+        let solve = |c: &mut Controller, vstar: &[Vector3<f64>]| {
+            c.solve_qp(&model, &hv, &vec![0.0; m], vstar, &a_prev, 0.01)
+                .0
+        };
+        let a = solve(&mut controller, &vstar);
+        vstar[0] = Vector3::new(-5.0, 4.0, 3.0);
+        let b = solve(&mut controller, &vstar);
+        let moved = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(moved <= 1e-12, "activations moved by {moved:e}");
+        // (and the point does count with weight 1)
+        let mut even = Controller::new(InverseParams {
+            activation_time: 0.0,
+            ..InverseParams::default()
+        });
+        assert_ne!(solve(&mut even, &vstar), a);
+    }
+
+    /// A QP backend that fails with non-finite activations leaves the step
+    /// the lower bounds, never NaN (the trait asks backends for finite
+    /// results; this is the controller's own guard, which no test
+    /// reached: mutation audit).
+    #[test]
+    fn a_failed_qp_with_non_finite_activations_gives_the_lower_bounds() {
+        struct Broken;
+        impl QpSolver for Broken {
+            fn name(&self) -> &'static str {
+                "broken"
+            }
+            fn solve(&mut self, _: &LsqBoxProblem<'_>, x: &mut [f64]) -> QpReport {
+                x.fill(f64::NAN);
+                QpReport {
+                    status: QpStatus::NumericalFailure,
+                    iterations: 0,
+                    objective: f64::INFINITY,
+                    kkt_error: f64::INFINITY,
+                }
+            }
+        }
+        let model = tentacle_model();
+        let n = model.n_exciters();
+        let m = 3 * model.target_sets[0].points.len();
+        let params = InverseParams {
+            activation_time: 0.0,
+            deactivation_time: 0.05,
+            ..InverseParams::default()
+        };
+        let mut controller = Controller::new(params.clone());
+        controller.solver = Box::new(Broken);
+        let hv = Mat::from_fn(m, n, |i, j| ((i + j) % 3) as f64);
+        let a_prev = vec![0.5; n];
+        let (a, report) = controller.solve_qp(
+            &model,
+            &hv,
+            &vec![0.0; m],
+            &vec![Vector3::zeros(); m / 3],
+            &a_prev,
+            0.01,
+        );
+        assert_eq!(report.status, QpStatus::NumericalFailure);
+        let (lower, upper) = params.exciter_bounds(n);
+        let (lower, _) = activation_bounds(&lower, &upper, &a_prev, 0.01, &params);
+        assert_eq!(a, lower);
+        assert!(
+            a.iter().all(|&v| v > 0.0),
+            "the deactivation bound is the lower one: {a:?}"
+        );
+    }
+
+    /// The reach limits: a target farther than TARGET_REACH body sizes, or
+    /// moving faster than that per step, is refused; one just inside each
+    /// limit is not (the speed limit dropped went unnoticed: mutation
+    /// audit).
+    #[test]
+    fn targets_beyond_the_reach_or_speed_limit_are_refused() {
+        let (body, h) = (0.1, 0.01);
+        let (far, fast) = (TARGET_REACH * body, TARGET_REACH * body / h);
+        let x = [Vector3::zeros(), Vector3::zeros()];
+        let check = |t: Vector3<f64>, v: Vector3<f64>| {
+            check_reach(&[Vector3::zeros(), t], &[Vector3::zeros(), v], &x, body, h)
+        };
+        assert!(check(Vector3::x() * (0.99 * far), Vector3::y() * (0.99 * fast)).is_ok());
+        for (t, v) in [
+            (Vector3::x() * (1.01 * far), Vector3::zeros()),
+            (Vector3::zeros(), Vector3::z() * (-1.01 * fast)),
+        ] {
+            match check(t, v) {
+                Err(StepError::BadInput(m)) => assert!(m.starts_with("target 2 "), "{m}"),
+                other => panic!("{t:?}, {v:?}: {other:?}"),
+            }
+        }
+    }
 }
