@@ -223,3 +223,92 @@ fn input_derivatives_are_used_as_target_velocity() {
     assert!(a.iter().enumerate().all(|(j, &x)| j == 3 || x == 0.0));
     assert_eq!(f.get_int(&[VR_QP_STATUS]).1[0], -1);
 }
+
+/// "An input derivative stays in force until the input is set again": a
+/// target set again without a derivative is held over the next step, its
+/// earlier velocity dropped. Step 1 gives the tip targets a velocity of
+/// −0.2 m/s along x; step 2 sets only their values (where that velocity
+/// took them). The FMU must then step exactly as when the master gives
+/// the derivative 0 explicitly, and unlike the run that keeps −0.2 m/s; a
+/// third step with nothing set finds the targets where step 2 put them
+/// (a stale rate would have moved them 2 mm).
+#[test]
+fn a_target_set_again_without_a_derivative_drops_the_earlier_one() {
+    let res = &tentacle();
+    let v = -0.2;
+    let h = 0.01;
+    // step 2's derivative: None = not given, Some(d) = d given
+    let run = |second: Option<f64>| {
+        let f = Fmu::initialised(res);
+        let vrs = f.target_vrs();
+        let rest: Vec<f64> = f.rest.iter().flatten().copied().collect();
+        let set_derivatives = |d: f64| {
+            let order = vec![1; vrs.len()];
+            let values: Vec<f64> = (0..vrs.len())
+                .map(|k| if k % 3 == 0 { d } else { 0.0 })
+                .collect();
+            f.ok(unsafe {
+                (api().set_real_input_derivatives)(
+                    f.c,
+                    vrs.as_ptr(),
+                    vrs.len(),
+                    order.as_ptr(),
+                    values.as_ptr(),
+                )
+            });
+        };
+        f.ok(f.set_real(&vrs, &rest));
+        set_derivatives(v);
+        assert!(f.do_step(0.0, h) <= WARNING, "{:?}", f.messages());
+        let moved: Vec<f64> = rest
+            .iter()
+            .enumerate()
+            .map(|(k, &x)| if k % 3 == 0 { x + v * h } else { x })
+            .collect();
+        f.ok(f.set_real(&vrs, &moved));
+        if let Some(d) = second {
+            set_derivatives(d);
+        }
+        assert!(f.do_step(h, h) <= WARNING, "{:?}", f.messages());
+        let out = f.reals(&f.output_vrs());
+        // a third step with nothing set: the targets keep their value and
+        // velocity
+        assert!(f.do_step(2.0 * h, h) <= WARNING, "{:?}", f.messages());
+        let targets_after = f.reals(&vrs);
+        (out, moved, targets_after)
+    };
+    let (held, moved, targets_held) = run(None);
+    let (zero, _, _) = run(Some(0.0));
+    let (moving, _, targets_moving) = run(Some(v));
+    let worst = held
+        .iter()
+        .zip(&zero)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        held.iter().zip(&zero).all(|(a, b)| a.to_bits() == b.to_bits()),
+        "a target set without a derivative must step as with derivative 0 (the earlier −0.2 m/s dropped): outputs differ by up to {worst:e}"
+    );
+    // the run that keeps the velocity differs clearly: the test can see it
+    let n_ex = res.def.model.n_exciters();
+    let da = held[..n_ex]
+        .iter()
+        .zip(&moving[..n_ex])
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(da > 1e-3, "activations held vs moving differ by only {da}");
+    for k in 0..moved.len() {
+        assert!(
+            (targets_held[k] - moved[k]).abs() < 1e-15,
+            "target component {k}: {} after a step with nothing set, {} set (held)",
+            targets_held[k],
+            moved[k]
+        );
+    }
+    assert!(
+        (targets_moving[0] - (moved[0] + v * h)).abs() < 1e-12,
+        "with the derivative given again the target moves on: {} vs {}",
+        targets_moving[0],
+        moved[0] + v * h
+    );
+}

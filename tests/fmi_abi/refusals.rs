@@ -1,6 +1,7 @@
 //! What the FMU refuses, with a message, and that a refused call changes
 //! nothing: calls in the wrong state (one allowed-state mask per
-//! function), unknown or mistyped value references, non-finite inputs,
+//! function, checked against the FMI 2.0 standard's table), unknown or
+//! mistyped value references, non-finite inputs,
 //! null pointers, bad instantiation arguments; the logging categories;
 //! the functions it does not support.
 
@@ -659,4 +660,143 @@ fn unsupported_functions_say_so() {
         },
         ERROR
     );
+}
+
+/// The states each function may be called in, transcribed from the FMI 2.0
+/// standard's table for co-simulation (§4.2.4, "State Machine of Calling
+/// Sequence from Master to Slave"), as the Modelica Association's
+/// reference implementation encodes it: the `MASK_fmi2…` macros of
+/// modelica/Reference-FMUs `src/fmi2Functions.c` (commit 93110f26d2e1,
+/// the "common" and "Co-simulation" masks; the model-exchange states
+/// eventMode and continuousTimeMode dropped). `fmi2Terminate` in
+/// stepFailed is the standard's since fmi-standard ticket #236 (a slave
+/// that wants to terminate after a discarded step). The masks have no
+/// fatal state; the standard says of fmi2Fatal that no other function may
+/// be called for any instance, so only the two functions that take no
+/// instance, fmi2GetTypesPlatform and fmi2GetVersion, are allowed there.
+/// Columns: startAndEnd, instantiated, initializationMode, stepComplete,
+/// stepInProgress, stepFailed, stepCanceled, terminated, error, fatal.
+#[rustfmt::skip]
+const STANDARD_TABLE: [(&str, [u8; 10]); 34] = [
+    //                                 sE In IM SC SP SF SX Te Er Fa
+    ("fmi2GetTypesPlatform",         [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]),
+    ("fmi2GetVersion",               [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]),
+    ("fmi2SetDebugLogging",          [0, 1, 1, 1, 1, 1, 1, 1, 1, 0]),
+    ("fmi2Instantiate",              [1, 0, 0, 0, 0, 0, 0, 0, 0, 0]),
+    ("fmi2FreeInstance",             [0, 1, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2SetupExperiment",          [0, 1, 0, 0, 0, 0, 0, 0, 0, 0]),
+    ("fmi2EnterInitializationMode",  [0, 1, 0, 0, 0, 0, 0, 0, 0, 0]),
+    ("fmi2ExitInitializationMode",   [0, 0, 1, 0, 0, 0, 0, 0, 0, 0]),
+    ("fmi2Terminate",                [0, 0, 0, 1, 0, 1, 0, 0, 0, 0]),
+    ("fmi2Reset",                    [0, 1, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2GetReal",                  [0, 0, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2GetInteger",               [0, 0, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2GetBoolean",               [0, 0, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2GetString",                [0, 0, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2SetReal",                  [0, 1, 1, 1, 0, 0, 0, 0, 0, 0]),
+    ("fmi2SetInteger",               [0, 1, 1, 1, 0, 0, 0, 0, 0, 0]),
+    ("fmi2SetBoolean",               [0, 1, 1, 1, 0, 0, 0, 0, 0, 0]),
+    ("fmi2SetString",                [0, 1, 1, 1, 0, 0, 0, 0, 0, 0]),
+    ("fmi2GetFMUstate",              [0, 1, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2SetFMUstate",              [0, 1, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2FreeFMUstate",             [0, 1, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2SerializedFMUstateSize",   [0, 1, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2SerializeFMUstate",        [0, 1, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2DeSerializeFMUstate",      [0, 1, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2GetDirectionalDerivative", [0, 0, 1, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2SetRealInputDerivatives",  [0, 1, 1, 1, 0, 0, 0, 0, 0, 0]),
+    ("fmi2GetRealOutputDerivatives", [0, 0, 0, 1, 0, 1, 1, 1, 1, 0]),
+    ("fmi2DoStep",                   [0, 0, 0, 1, 0, 0, 0, 0, 0, 0]),
+    ("fmi2CancelStep",               [0, 0, 0, 0, 1, 0, 0, 0, 0, 0]),
+    ("fmi2GetStatus",                [0, 0, 0, 1, 1, 1, 0, 1, 0, 0]),
+    ("fmi2GetRealStatus",            [0, 0, 0, 1, 1, 1, 0, 1, 0, 0]),
+    ("fmi2GetIntegerStatus",         [0, 0, 0, 1, 1, 1, 0, 1, 0, 0]),
+    ("fmi2GetBooleanStatus",         [0, 0, 0, 1, 1, 1, 0, 1, 0, 0]),
+    ("fmi2GetStringStatus",          [0, 0, 0, 1, 1, 1, 0, 1, 0, 0]),
+];
+
+fn standard_allows(func: Function, s: MachineState) -> bool {
+    let (_, row) = STANDARD_TABLE
+        .iter()
+        .find(|(name, _)| *name == func.name())
+        .unwrap_or_else(|| panic!("{} is not in the standard's table", func.name()));
+    let col = MachineState::ALL.iter().position(|&x| x == s).unwrap();
+    row[col] == 1
+}
+
+#[test]
+fn the_allowed_state_masks_are_the_fmi2_standards_table() {
+    assert_eq!(
+        MachineState::ALL.map(MachineState::name),
+        [
+            "startAndEnd",
+            "instantiated",
+            "initializationMode",
+            "stepComplete",
+            "stepInProgress",
+            "stepFailed",
+            "stepCanceled",
+            "terminated",
+            "error",
+            "fatal"
+        ],
+        "the table's columns"
+    );
+    let mut differences = Vec::new();
+    for func in Function::ALL {
+        for s in MachineState::ALL {
+            let (project, standard) = (func.allowed().contains(s), standard_allows(func, s));
+            if project != standard {
+                differences.push(format!(
+                    "{} in {}: the FMU {}, the standard {}",
+                    func.name(),
+                    s.name(),
+                    if project { "allows" } else { "refuses" },
+                    if standard { "allows" } else { "refuses" }
+                ));
+            }
+        }
+    }
+    assert!(differences.is_empty(), "{}", differences.join("\n"));
+}
+
+/// Through the C ABI, in every state a master can reach: each call the
+/// standard allows there is not refused for its state (it may still fail
+/// for its arguments, which these calls make null or empty).
+#[test]
+fn every_call_the_standard_allows_in_a_state_is_not_refused_for_it() {
+    let states = [
+        MachineState::Instantiated,
+        MachineState::InitializationMode,
+        MachineState::StepComplete,
+        MachineState::StepFailed,
+        MachineState::Terminated,
+    ];
+    let mut checked = 0;
+    for s in states {
+        for func in Function::ALL {
+            if !standard_allows(func, s) {
+                continue;
+            }
+            // a fresh instance each: an allowed call may change the state
+            let f = in_state(s);
+            f.clear_log();
+            let Some(status) = call(&f, func) else {
+                continue;
+            };
+            let refused = f
+                .messages()
+                .iter()
+                .find(|m| m.3.contains("is not allowed in state"))
+                .map(|m| m.3.clone());
+            assert!(
+                refused.is_none(),
+                "{} in {} (allowed by the standard) returned {status}: {refused:?}",
+                func.name(),
+                s.name()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 80, "{checked} calls checked");
 }
