@@ -284,6 +284,14 @@ impl Controller {
         }
     }
 
+    /// Replaces the QP solver (tests: a backend that ends as a real one
+    /// rarely does, e.g. at its iteration limit, which no FMU parameter
+    /// reaches).
+    #[cfg(test)]
+    pub(crate) fn set_solver(&mut self, solver: Box<dyn QpSolver>) {
+        self.solver = solver;
+    }
+
     /// The target-point positions x = J_m q (m).
     pub fn points(model: &Model, set: usize, q: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
         model.target_sets[set]

@@ -314,3 +314,68 @@ fn targets_out_of_range_through_the_target_frame_are_refused_without_change() {
         .iter()
         .all(|x| x.iter().all(|c| c.is_finite())));
 }
+
+/// The dense solver, reporting the status `status` whatever its own: a QP
+/// that ends at its iteration limit (1) or in a numerical failure (2),
+/// which the shipped models' QPs do not reach and no FMU parameter can
+/// force (the iteration limits are the solver's options, not parameters).
+struct EndsWith {
+    inner: crate::inverse::qp::DenseSolver,
+    status: crate::inverse::qp::QpStatus,
+}
+
+impl crate::inverse::qp::QpSolver for EndsWith {
+    fn name(&self) -> &'static str {
+        "dense"
+    }
+
+    fn solve(
+        &mut self,
+        p: &crate::inverse::qp::LsqBoxProblem<'_>,
+        x: &mut [f64],
+    ) -> crate::inverse::qp::QpReport {
+        let mut r = self.inner.solve(p, x);
+        r.status = self.status;
+        r
+    }
+}
+
+/// fmi2DoStep warns (fmi2Warning, with a message naming the QP's status)
+/// when the last QP ended at its iteration limit, as it does for a
+/// numerical failure: its activations are a best effort. Library level:
+/// no FMU parameter or input makes the dense QP stop at its limit.
+#[test]
+fn a_qp_ending_at_its_iteration_limit_makes_the_step_warn() {
+    use crate::inverse::qp::{DenseSolver, QpStatus};
+    let step = |status: Option<QpStatus>| {
+        let (mut inst, cap) = instance();
+        inst.enter_initialization_mode().unwrap();
+        inst.exit_initialization_mode().unwrap();
+        if let Some(status) = status {
+            inst.sim.controller.set_solver(Box::new(EndsWith {
+                inner: DenseSolver::new(),
+                status,
+            }));
+        }
+        let r = inst.do_step(0.0, 0.01).unwrap();
+        let mut qp = [0];
+        inst.get_integer(&[super::super::variables::VR_QP_STATUS], &mut qp)
+            .unwrap();
+        (r, qp[0], cap.messages())
+    };
+    let (r, qp, _) = step(None);
+    assert_eq!((r, qp), (Status::Ok, 0), "the real QP is optimal here");
+    for (status, code, name) in [
+        (QpStatus::IterationLimit, 1, "iteration limit"),
+        (QpStatus::NumericalFailure, 2, "numerical failure"),
+    ] {
+        let (r, qp, messages) = step(Some(status));
+        assert_eq!(qp, code);
+        assert_eq!(r, Status::Warning, "QP status {code}: {messages:?}");
+        assert!(
+            messages.iter().any(|m| m.0 == Status::Warning
+                && m.2.contains(&format!("ended with status {code} ({name})"))),
+            "{messages:?}"
+        );
+    }
+}
