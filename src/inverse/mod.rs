@@ -937,7 +937,7 @@ mod tests {
             ..InverseParams::default()
         };
         let mut controller = Controller::new(params.clone());
-        controller.solver = Box::new(Broken);
+        controller.set_solver(Box::new(Broken));
         let hv = Mat::from_fn(m, n, |i, j| ((i + j) % 3) as f64);
         let a_prev = vec![0.5; n];
         let (a, report) = controller.solve_qp(
