@@ -341,6 +341,47 @@ mod tests {
         }
     }
 
+    /// A reused S assembled far from the positions projected (at the free
+    /// nodes stretched by 10 % and sheared: its chord iterations alone end
+    /// at 3e-4) does not bring them to the tolerance: the projection goes
+    /// on with a fresh S (3e-8), which becomes the basis.
+    #[test]
+    fn a_reused_s_that_misses_the_tolerance_is_replaced_by_a_fresh_one() {
+        let model = Model::build(&tentacle::tentacle(), ExciterMode::File).unwrap();
+        let (mut far, mut q) = (model.rest.clone(), model.rest.clone());
+        for n in 0..q.len() {
+            if model.dof_base[n].is_some() {
+                let r = model.rest[n];
+                q[n].x *= 1.002;
+                q[n].z += 1e-4 * (60.0 * r.x).sin();
+                far[n] = Vector3::new(1.1 * r.x, r.y + 0.1 * r.x, r.z + r.x * r.x);
+            }
+        }
+        let mut projection = VolumeProjection::new(&model).unwrap();
+        let mut basis = Some(crate::state::ProjectionBasis {
+            q: far.clone(),
+            age: 1,
+        });
+        let worst = projection.project(&model, &mut q, &mut basis);
+        let state = crate::state::State {
+            q: q.clone(),
+            ..crate::state::State::rest(&model)
+        };
+        let errors: Vec<f64> = (state.element_volumes(&model).iter())
+            .zip(&model.elements)
+            .map(|(v, e)| (v / e.rest_volume - 1.0).abs())
+            .collect();
+        assert!(worst < TOLERANCE, "{worst:e}");
+        assert!(
+            errors.iter().all(|&e| e < TOLERANCE),
+            "largest relative volume error {:e}",
+            errors.iter().fold(0.0f64, |m, &e| m.max(e))
+        );
+        let basis = basis.expect("a basis");
+        assert_eq!(basis.age, 1, "the basis was not renewed");
+        assert!(basis.q != far, "the basis is still the far one");
+    }
+
     /// A reused S (assembled at the rest positions, 1e-3 away) still
     /// brings a stretched tentacle to the tolerance, in more iterations,
     /// and counts one more projection served; a fresh object given the
