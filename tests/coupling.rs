@@ -481,3 +481,22 @@ fn a_frame_jump_that_halving_cannot_help_is_taken_as_it_is() {
     assert!(sim.state.is_finite());
     assert!(attachment_error(&sim) < 1e-12);
 }
+
+/// After an interval's step taken as it is, unchecked (a jump of the
+/// jaw's pose), steps are checked again: a later step that would crush
+/// the tissue (SL from rest to 0.4 at h = 10 ms) is still halved.
+#[test]
+fn after_a_step_taken_unchecked_steps_are_checked_again() {
+    let m = tongue();
+    let mut sim = Simulation::new(m.clone(), "tip14").unwrap();
+    sim.mode = Mode::Forward;
+    let rest = sim.snapshot();
+    sim.frame_poses[0] = jaw_open(0.1);
+    sim.advance(0.01).unwrap();
+    assert_eq!(sim.state.steps, 1, "the jump's step is taken as it is");
+    assert!(sim.integrator.check_compression, "the check stays off");
+    sim.restore(&rest).unwrap();
+    sim.excitation[m.exciter_index("SL").unwrap()] = 0.4;
+    sim.advance(0.01).unwrap();
+    assert_eq!(sim.state.steps, 2, "the crushing step was not halved");
+}

@@ -183,3 +183,43 @@ fn full_mylohyoid_activation_from_rest_runs() {
     );
     assert!(sim.state.is_finite());
 }
+
+/// With `matrix_reuse` = 4, SL jumping from 0.2 to 0.6 after six steps
+/// at 0.2: the reused matrix's step (one step old) would crush the
+/// tissue (measured J ratio 0.698), a fresh one's does not. The step is
+/// taken again with a fresh matrix before any halving: one internal step
+/// in the interval, its linearisation fresh at the step's start.
+#[test]
+fn a_reused_step_that_would_crush_is_retaken_fresh_before_halving() {
+    let m = Arc::new(tongue_model());
+    let mut sim = Simulation::new(m.clone(), "tip14").unwrap();
+    sim.set_step_params(StepParams {
+        matrix_reuse: 4,
+        ..StepParams::from_model(&m)
+    })
+    .unwrap();
+    sim.mode = Mode::Forward;
+    let sl = m.exciter_index("SL").unwrap();
+    sim.excitation[sl] = 0.2;
+    for k in 0..6 {
+        sim.step().unwrap_or_else(|e| panic!("step {k}: {e}"));
+    }
+    let before = sim.state.clone();
+    assert_eq!(before.linearisation.as_ref().map(|l| l.age), Some(1));
+    let mut a = sim.excitation.clone();
+    a[sl] = 0.6;
+    // the premise: with the reused matrix the step crushes the tissue
+    let mut s = before.clone();
+    let e = sim.integrator.forward_step(&m, &mut s, &a).unwrap_err();
+    assert!(sim.integrator.reuses_matrix());
+    assert!(matches!(e, StepError::Crushing(..)), "{e}");
+    sim.excitation = a;
+    sim.advance(sim.integrator.params.h).unwrap();
+    assert_eq!(sim.state.steps, before.steps + 1, "the step was halved");
+    let l = sim.state.linearisation.as_ref().unwrap();
+    assert_eq!(l.age, 1, "not a fresh matrix");
+    assert!(
+        l.q == before.q,
+        "the fresh matrix is not at the step's start"
+    );
+}
