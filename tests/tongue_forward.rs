@@ -113,13 +113,8 @@ fn a_step_that_would_crush_the_tissue_is_halved() {
     assert!(d < 1.5e-3, "{d} m from the run at h = 5 ms");
 }
 
-/// Regression (review, session 22): with `matrix_reuse` = 4 the step after
-/// a refused step's halves took their linearisation (of h = 5 ms) as
-/// reusable, assembled and factorised its matrix again at the last half's
-/// start for h = 10 ms, missed the solve's tolerance with it and was taken
-/// again with a fresh matrix: two factorisations where one is needed.
-#[test]
-fn the_step_after_halves_assembles_a_fresh_matrix() {
+/// The tongue in forward mode with `matrix_reuse` = 4.
+fn forward_with_reuse_4() -> (Arc<Model>, Simulation) {
     let m = Arc::new(tongue_model());
     let mut sim = Simulation::new(m.clone(), "tip14").unwrap();
     sim.set_step_params(StepParams {
@@ -128,6 +123,17 @@ fn the_step_after_halves_assembles_a_fresh_matrix() {
     })
     .unwrap();
     sim.mode = Mode::Forward;
+    (m, sim)
+}
+
+/// Regression (review, session 22): with `matrix_reuse` = 4 the step after
+/// a refused step's halves took their linearisation (of h = 5 ms) as
+/// reusable, assembled and factorised its matrix again at the last half's
+/// start for h = 10 ms, missed the solve's tolerance with it and was taken
+/// again with a fresh matrix: two factorisations where one is needed.
+#[test]
+fn the_step_after_halves_assembles_a_fresh_matrix() {
+    let (m, mut sim) = forward_with_reuse_4();
     sim.excitation[m.exciter_index("SL").unwrap()] = 0.4;
     sim.advance(0.01).unwrap();
     assert_eq!(sim.state.steps, 2, "the first interval is halved");
@@ -191,14 +197,7 @@ fn full_mylohyoid_activation_from_rest_runs() {
 /// in the interval, its linearisation fresh at the step's start.
 #[test]
 fn a_reused_step_that_would_crush_is_retaken_fresh_before_halving() {
-    let m = Arc::new(tongue_model());
-    let mut sim = Simulation::new(m.clone(), "tip14").unwrap();
-    sim.set_step_params(StepParams {
-        matrix_reuse: 4,
-        ..StepParams::from_model(&m)
-    })
-    .unwrap();
-    sim.mode = Mode::Forward;
+    let (m, mut sim) = forward_with_reuse_4();
     let sl = m.exciter_index("SL").unwrap();
     sim.excitation[sl] = 0.2;
     for k in 0..6 {

@@ -107,17 +107,19 @@ fn in_state(s: MachineState) -> Fmu {
     }
 }
 
+/// The states a master can reach an instance in (`in_state`).
+const REACHABLE: [MachineState; 5] = [
+    MachineState::Instantiated,
+    MachineState::InitializationMode,
+    MachineState::StepComplete,
+    MachineState::StepFailed,
+    MachineState::Terminated,
+];
+
 #[test]
 fn every_wrong_state_call_is_refused_and_changes_nothing() {
-    let states = [
-        MachineState::Instantiated,
-        MachineState::InitializationMode,
-        MachineState::StepComplete,
-        MachineState::StepFailed,
-        MachineState::Terminated,
-    ];
     let mut refused = 0;
-    for s in states {
+    for s in REACHABLE {
         let f = in_state(s);
         for func in Function::ALL {
             if func.allowed().contains(s) {
@@ -164,7 +166,7 @@ fn every_wrong_state_call_is_refused_and_changes_nothing() {
             }
         }
     }
-    let expected: usize = states
+    let expected: usize = REACHABLE
         .iter()
         .map(|&s| {
             Function::ALL
@@ -765,15 +767,8 @@ fn the_allowed_state_masks_are_the_fmi2_standards_table() {
 /// for its arguments, which these calls make null or empty).
 #[test]
 fn every_call_the_standard_allows_in_a_state_is_not_refused_for_it() {
-    let states = [
-        MachineState::Instantiated,
-        MachineState::InitializationMode,
-        MachineState::StepComplete,
-        MachineState::StepFailed,
-        MachineState::Terminated,
-    ];
     let mut checked = 0;
-    for s in states {
+    for s in REACHABLE {
         for func in Function::ALL {
             if !standard_allows(func, s) {
                 continue;
