@@ -429,6 +429,11 @@ def check_step(H, t_end):
         raise ValueError(f"H = {H} s: 2H must divide the run's {t_end} s (H is in seconds; the default is 0.005)")
 
 
+def run_end_time(short=False):
+    """t_end (s) of the co-simulation runs: the short drive's or the jaw file's."""
+    return float((SHORT_DRIVE if short else load_jaw()["drive"])["end_time"])
+
+
 def remove_outputs(out, patterns):
     """Removes the files in ``out`` that match ``patterns`` (globs)."""
     for pattern in patterns:
@@ -444,8 +449,8 @@ def main(out_dir, short=False, fmu=TONGUE_FMU, H=0.005):
     (``OUTPUTS``) are removed first; other files are left alone. Returns a
     summary dict. Raises when H does not fit the run (``check_step``), the
     FMU has no jaw coupling ports, or a run at H or H/2 fails."""
+    check_step(H, run_end_time(short))
     drive = SHORT_DRIVE if short else None
-    check_step(H, float((drive or load_jaw()["drive"])["end_time"]))
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if not has_ports(fmu):
@@ -513,7 +518,7 @@ if __name__ == "__main__":
                     help="communication step in seconds (default 0.005); also run at H/2 and 2H, so 2H must divide the run")
     a = ap.parse_args()
     try:
-        check_step(a.H, float((SHORT_DRIVE if a.short else load_jaw()["drive"])["end_time"]))
+        check_step(a.H, run_end_time(a.short))
     except ValueError as e:
         ap.error(str(e))
     main(a.out_dir, short=a.short, fmu=pathlib.Path(a.fmu), H=a.H)
