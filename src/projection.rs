@@ -367,15 +367,11 @@ mod tests {
             q: q.clone(),
             ..crate::state::State::rest(&model)
         };
-        let errors: Vec<f64> = (state.element_volumes(&model).iter())
-            .zip(&model.elements)
-            .map(|(v, e)| (v / e.rest_volume - 1.0).abs())
-            .collect();
+        let largest = state.max_volume_error(&model);
         assert!(worst < TOLERANCE, "{worst:e}");
         assert!(
-            errors.iter().all(|&e| e < TOLERANCE),
-            "largest relative volume error {:e}",
-            errors.iter().fold(0.0f64, |m, &e| m.max(e))
+            largest < TOLERANCE,
+            "largest relative volume error {largest:e}"
         );
         let basis = basis.expect("a basis");
         assert_eq!(basis.age, 1, "the basis was not renewed");
