@@ -219,3 +219,185 @@ fn unknown_material_fields_are_refused() {
         assert_has(&e, &["model file", &format!("unknown field `{field}`")]);
     }
 }
+
+/// The edited model must be accepted (the boundary case of a check).
+fn accepted(edit: impl FnOnce(&mut ModelFile)) {
+    let mut f = tentacle::tentacle();
+    edit(&mut f);
+    if let Err(e) = Model::build(&f, ExciterMode::File) {
+        panic!("the edited model must be accepted: {e}");
+    }
+}
+
+#[test]
+fn a_density_of_zero_is_refused() {
+    let msg = error_of(|f| f.materials[0].density = 0.0);
+    assert_has(&msg, &["material \"tissue\"", "density must be positive"]);
+}
+
+#[test]
+fn an_element_with_a_node_twice_is_named() {
+    let msg = error_of(|f| f.elements[6].nodes[3] = f.elements[6].nodes[0]);
+    assert_has(&msg, &["element 6", "a node appears twice"]);
+}
+
+#[test]
+fn a_fibre_whose_nodes_coincide_is_named() {
+    let msg = error_of(|f| f.fibres[2].nodes[1] = f.fibres[2].nodes[0]);
+    assert_has(&msg, &["fibre 2", "zero length"]);
+}
+
+#[test]
+fn negative_fibre_force_and_damping_are_refused_and_zero_is_accepted() {
+    let msg = error_of(|f| f.fibres[1].max_force = -1.0);
+    assert_has(
+        &msg,
+        &["fibre 1", "max_force must be finite and non-negative"],
+    );
+    let msg = error_of(|f| f.fibres[1].damping = -0.5);
+    assert_has(
+        &msg,
+        &["fibre 1", "damping must be finite and non-negative"],
+    );
+    accepted(|f| {
+        f.fibres[1].max_force = 0.0;
+        f.fibres[1].damping = 0.0;
+    });
+}
+
+/// The last valid index is accepted and the first invalid one (the count)
+/// is refused by name, without a panic, for every kind of index a model
+/// file holds besides element nodes.
+#[test]
+fn indices_one_past_the_end_are_refused() {
+    let (n_nodes, n_elements, n_fibres) = {
+        let f = tentacle::tentacle();
+        (f.nodes.len(), f.elements.len(), f.fibres.len())
+    };
+    let msg = error_of(|f| f.bundles[0].elements = vec![n_elements]);
+    assert_has(
+        &msg,
+        &[&format!(
+            "element index {n_elements} out of range ({n_elements} elements)"
+        )],
+    );
+    accepted(|f| f.bundles[0].elements = vec![n_elements - 1]);
+    let msg = error_of(|f| f.exciters[0].fibres = vec![n_fibres]);
+    assert_has(
+        &msg,
+        &[
+            "exciter",
+            &format!("fibre index {n_fibres} out of range ({n_fibres} fibres)"),
+        ],
+    );
+    accepted(|f| f.exciters[0].fibres = vec![n_fibres - 1]);
+    use hydrostat_fmu::model::TargetPointSpec;
+    let msg = error_of(|f| f.target_sets[0].points[0] = TargetPointSpec::Node { node: n_nodes });
+    assert_has(
+        &msg,
+        &[
+            "target set \"tip\" point 0",
+            &format!("node index {n_nodes} out of range"),
+        ],
+    );
+    let msg = error_of(|f| f.fibres[0].nodes[1] = n_nodes);
+    assert_has(
+        &msg,
+        &["fibre 0", &format!("node index {n_nodes} out of range")],
+    );
+}
+
+#[test]
+fn an_exciter_weight_of_zero_is_refused() {
+    let msg = error_of(|f| f.exciters[0].weight = 0.0);
+    assert_has(
+        &msg,
+        &["exciter", "weight must be positive and finite, got 0"],
+    );
+}
+
+#[test]
+fn an_exciter_that_drives_no_fibre_is_named() {
+    let msg = error_of(|f| {
+        f.exciters.push(ExciterSpec {
+            name: "idle".into(),
+            bundles: vec![],
+            fibres: vec![],
+            weight: 1.0,
+        })
+    });
+    assert_has(&msg, &["exciter \"idle\"", "it drives no fibre"]);
+}
+
+#[test]
+fn bad_frames_are_named() {
+    use hydrostat_fmu::model::file::FrameSpec;
+    // node 0 is at the tip, free in the tentacle
+    let frame = |name: &str, nodes: Vec<usize>, origin| FrameSpec {
+        name: name.into(),
+        nodes,
+        origin,
+    };
+    let msg = error_of(|f| f.frames.push(frame("base", vec![0], None)));
+    assert_has(&msg, &["frame \"base\"", "duplicate frame name"]);
+    let msg = error_of(|f| f.frames.push(frame("tip", vec![], None)));
+    assert_has(&msg, &["frame \"tip\"", "at least one node"]);
+    let msg = error_of(|f| {
+        let shared = f.frames[0].nodes[0];
+        f.frames.push(frame("tip", vec![0, shared], None))
+    });
+    assert_has(&msg, &["frame \"tip\"", "is already attached to a frame"]);
+    let msg = error_of(|f| {
+        f.frames
+            .push(frame("tip", vec![0], Some([0.0, f64::NAN, 0.0])))
+    });
+    assert_has(&msg, &["frame \"tip\"", "origin is not finite"]);
+    accepted(|f| f.frames.push(frame("tip", vec![0], Some([0.0, 0.0, 0.0]))));
+}
+
+#[test]
+fn a_free_node_without_an_element_is_named() {
+    let msg = error_of(|f| f.nodes.push([0.5, 0.5, 0.5]));
+    assert_has(&msg, &["has no mass"]);
+    let n = tentacle::tentacle().nodes.len();
+    assert_has(&msg, &[&format!("node {n}")]);
+    // attached to a frame, it needs no mass
+    accepted(|f| {
+        f.nodes.push([0.5, 0.5, 0.5]);
+        f.frames[0].nodes.push(n);
+    });
+}
+
+#[test]
+fn bad_target_sets_are_named() {
+    let msg = error_of(|f| {
+        let tip = f.target_sets[0].clone();
+        f.target_sets.push(tip)
+    });
+    assert_has(&msg, &["target set \"tip\"", "duplicate target set name"]);
+    let msg = error_of(|f| f.target_sets[0].points.clear());
+    assert_has(&msg, &["target set \"tip\"", "it has no points"]);
+}
+
+#[test]
+fn bad_simulation_settings_are_named() {
+    let msg = error_of(|f| f.simulation.step = 0.0);
+    assert_has(
+        &msg,
+        &["simulation", "step must be positive and finite, got 0"],
+    );
+    let msg = error_of(|f| f.simulation.rayleigh_stiffness = -0.01);
+    assert_has(
+        &msg,
+        &[
+            "simulation",
+            "rayleigh_stiffness must be finite and non-negative",
+        ],
+    );
+    let msg = error_of(|f| f.simulation.gravity[2] = f64::INFINITY);
+    assert_has(&msg, &["simulation", "gravity is not finite"]);
+    accepted(|f| {
+        f.simulation.rayleigh_mass = 0.0;
+        f.simulation.rayleigh_stiffness = 0.0;
+    });
+}
