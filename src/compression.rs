@@ -372,4 +372,55 @@ mod tests {
         pushed[a].x = f64::NAN;
         assert!(crushed(&q0, &pushed).unwrap().1.is_nan());
     }
+
+    /// The bound is 0.7 (module doc: 0.5 let steps through whose next
+    /// matrix could not be factorised): a uniform squeeze to 0.69 is
+    /// refused with its ratio, one to 0.71 passes.
+    #[test]
+    fn a_squeeze_is_refused_just_below_the_bound_and_passes_just_above() {
+        let model = tongue();
+        let squeezed = |s: f64| -> Vec<_> {
+            (model.rest.iter())
+                .map(|x| Vector3::new(x.x, s * x.y, x.z))
+                .collect()
+        };
+        let crushed = |s: f64| {
+            Compression::new(&model)
+                .unwrap()
+                .crushed(&model, &model.rest, &squeezed(s))
+        };
+        let below = 0.69;
+        let (_, ratio) = crushed(below).expect("refused below the bound");
+        assert!((ratio - below).abs() < 1e-12, "{ratio}");
+        assert_eq!(crushed(0.71), None);
+    }
+
+    /// Of several points below the bound, the most compressed one is named.
+    #[test]
+    fn the_worst_of_several_crushed_points_is_named() {
+        let model = tongue();
+        let q0 = model.rest.clone();
+        let mut pushed = q0.clone();
+        for (e, depth) in [(100, 0.5), (200, 0.9), (300, 0.7)] {
+            let el = &model.elements[e];
+            let (a, b) = (el.nodes[0], el.nodes[6]);
+            pushed[a] += depth * (q0[b] - q0[a]);
+        }
+        let mut check = Compression::new(&model).unwrap();
+        let (mut j0, mut j1) = (Vec::new(), Vec::new());
+        check.jacobians_into(&model, &q0, &mut j0);
+        check.jacobians_into(&model, &pushed, &mut j1);
+        let mut k = 0;
+        let mut worst = (usize::MAX, f64::INFINITY);
+        for (e, el) in model.elements.iter().enumerate() {
+            for _ in 0..el.quadrature.len() {
+                if j0[k] > 0.0 && j1[k] / j0[k] < worst.1 {
+                    worst = (e, j1[k] / j0[k]);
+                }
+                k += 1;
+            }
+        }
+        assert!(worst.1 < 0.5, "{worst:?}");
+        assert_eq!(check.crushed(&model, &q0, &pushed), Some(worst));
+    }
 }
