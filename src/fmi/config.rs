@@ -353,4 +353,69 @@ mod tests {
             HingeConfig::from_json(r#"{"kind": "hinge", "name": "1jaw", "model": "m"}"#).is_err()
         );
     }
+
+    /// A catalogue with one tissue FMU, one hinge FMU and one system, with
+    /// `edit` applied to its JSON value.
+    fn catalogue(edit: impl FnOnce(&mut serde_json::Value)) -> Result<Catalogue, String> {
+        let mut v = serde_json::json!({
+            "fmus": [{"name": "jaw_tissue", "model_source": "m.json",
+                      "exciters": "file", "target_set": "tip"}],
+            "hinges": [{"name": "jaw", "model_source": "jaw.json"}],
+            "systems": [{"name": "jaw_system", "hinge": "jaw", "tissue": "jaw_tissue",
+                         "frame": "jaw", "tissue_mode": 1, "stop_time": 0.5,
+                         "step_size": 0.01}]
+        });
+        edit(&mut v);
+        Catalogue::from_json(&v.to_string())
+    }
+
+    #[test]
+    fn a_catalogue_names_its_bad_entries() {
+        assert!(catalogue(|_| {}).is_ok());
+        let refused = |edit: fn(&mut serde_json::Value), why: &str| {
+            let e = catalogue(edit).expect_err(why);
+            assert!(e.contains(why), "{why}: {e}");
+        };
+        refused(
+            |v| v["hinges"][0]["name"] = "jaw_tissue".into(),
+            "\"jaw_tissue\" is listed twice",
+        );
+        refused(
+            |v| {
+                let fmu = v["fmus"][0].clone();
+                v["fmus"].as_array_mut().unwrap().push(fmu)
+            },
+            "\"jaw_tissue\" is listed twice",
+        );
+        refused(
+            |v| v["fmus"][0]["target_set"] = "".into(),
+            "the target set name is empty",
+        );
+        refused(
+            |v| v["systems"][0]["hinge"] = "skull".into(),
+            "\"skull\" is not a hinge FMU",
+        );
+        refused(
+            |v| v["systems"][0]["tissue"] = "jaw".into(),
+            "\"jaw\" is not a tissue FMU",
+        );
+        refused(
+            |v| v["systems"][0]["tissue_mode"] = 2.into(),
+            "tissue_mode 2 is not 0 or 1",
+        );
+        refused(
+            |v| v["systems"][0]["tissue_mode"] = (-1).into(),
+            "tissue_mode -1 is not 0 or 1",
+        );
+        refused(|v| v["systems"][0]["step_size"] = 0.0.into(), "stop > step");
+        refused(
+            |v| v["systems"][0]["stop_time"] = 0.01.into(),
+            "stop > step",
+        );
+        refused(
+            |v| v["systems"][0]["name"] = "2jaw".into(),
+            "system: FMU name \"2jaw\"",
+        );
+        assert!(catalogue(|v| v["systems"][0]["tissue_mode"] = 0.into()).is_ok());
+    }
 }
