@@ -547,4 +547,71 @@ mod tests {
         assert!((about_hinge - expected).abs() < 1e-15);
         assert!((h.axis_moment(f, Vector3::new(0.0, 0.3, 0.0), h.point) + 0.3).abs() < 1e-15);
     }
+
+    /// The jaw file with `edit` applied to its JSON value, parsed.
+    fn edited_jaw(edit: impl FnOnce(&mut serde_json::Value)) -> Result<Hinge, String> {
+        let mut v: serde_json::Value =
+            serde_json::from_str(include_str!("../../models/jaw/jaw.json")).unwrap();
+        edit(&mut v);
+        Hinge::from_json(&v.to_string())
+    }
+
+    #[test]
+    fn a_hinge_file_with_impossible_values_is_refused_by_name() {
+        assert!(edited_jaw(|_| {}).is_ok());
+        let refused = |edit: fn(&mut serde_json::Value), why: &str| {
+            let e = edited_jaw(edit).expect_err(why);
+            assert!(e.contains(why), "{why}: {e}");
+        };
+        refused(|v| v["mass"] = 0.0.into(), "mass 0 kg must be positive");
+        refused(
+            |v| v["hinge"]["axis"][1] = (-1.0 - 1e-6).into(),
+            "not a unit vector",
+        );
+        // a zero principal moment is not positive definite (Iyy = 0 and
+        // Ixz = 0: a diagonal inertia, its eigenvalue exactly 0)
+        refused(
+            |v| {
+                v["inertia"][1] = 0.0.into();
+                v["inertia"][4] = 0.0.into();
+            },
+            "not positive definite",
+        );
+        refused(
+            |v| v["drive"]["duration"] = 0.0.into(),
+            "drive duration 0 s",
+        );
+        refused(|v| v["drive"]["kp"] = (-0.1).into(), "drive gains");
+        refused(|v| v["drive"]["kd"] = (-0.1).into(), "drive gains");
+        // zero gains are a drive that only feeds forward
+        assert!(edited_jaw(|v| {
+            v["drive"]["kp"] = 0.0.into();
+            v["drive"]["kd"] = 0.0.into();
+        })
+        .is_ok());
+        // an axis off unit length by round-off only is accepted
+        assert!(edited_jaw(|v| v["hinge"]["axis"][1] = (-1.0 - 1e-12).into()).is_ok());
+    }
+
+    /// A communication step that would take more than [`MAX_SUBSTEPS`]
+    /// internal steps is refused before anything is computed.
+    #[test]
+    fn a_step_of_too_many_internal_steps_is_refused_unchanged() {
+        let mut sim = HingeSim::new(jaw());
+        let before = sim.state;
+        let e = sim.advance(2.0 * MAX_SUBSTEPS * MAX_STEP, 0.0).unwrap_err();
+        assert!(
+            e.contains("internal steps") && e.contains("nothing was computed"),
+            "{e}"
+        );
+        assert_eq!((sim.state, sim.steps), (before, 0));
+        for dt in [0.0, -0.01, f64::NAN] {
+            assert!(sim.advance(dt, 0.0).is_err(), "a step of {dt} s");
+        }
+        // a step of k internal steps takes k, also where dt / h rounds
+        // above k (0.1 + 0.2 is 0.30000000000000004 s, 300.00000000000006 h)
+        sim.drive = None;
+        sim.advance(0.1 + 0.2, 0.0).unwrap();
+        assert_eq!(sim.steps, 300);
+    }
 }
