@@ -326,3 +326,83 @@ fn parse_payload(
         snapshot,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The payload `p` framed for the tissue FMUs and read with `parse`.
+    fn reread<T>(
+        p: &[u8],
+        parse: impl FnOnce(&mut Reader<'_>) -> Result<T, String>,
+    ) -> Result<T, String> {
+        read(&TISSUE, &write(&TISSUE, 7, p), 7, parse)
+    }
+
+    /// A count larger than the payload is refused by name before anything
+    /// is allocated for it (unbounded, a pose count of 2⁶⁰ would reserve
+    /// that many entries in `parse_payload`: a capacity overflow).
+    #[test]
+    fn a_count_larger_than_the_payload_is_refused() {
+        let mut p = (1u64 << 60).to_le_bytes().to_vec();
+        p.extend_from_slice(&[0; 16]);
+        let e = reread(&p, |r| r.count("pose")).unwrap_err();
+        assert!(e.contains("impossible pose count"), "{e}");
+        // the whole payload is a possible count
+        let mut p = 24u64.to_le_bytes().to_vec();
+        p.extend_from_slice(&[0; 16]);
+        assert_eq!(reread(&p, |r| r.count("pose")), Ok(24));
+    }
+
+    /// Every time of the clock must be finite; an undefined stop time is
+    /// saved as NaN and is no reason to refuse.
+    #[test]
+    fn a_saved_clock_with_a_non_finite_start_time_is_refused() {
+        let clock = Clock {
+            machine: MachineState::StepComplete,
+            start_time: 0.0,
+            stop_time: None,
+            last_successful_time: 0.5,
+        };
+        let times = |c: &Clock| {
+            let mut p = Vec::new();
+            put_times(&mut p, c);
+            reread(&p, |r| r.times(c.machine))
+        };
+        assert_eq!(times(&clock), Ok(clock));
+        let defined = Clock {
+            stop_time: Some(2.0),
+            ..clock
+        };
+        assert_eq!(times(&defined), Ok(defined));
+        for start_time in [f64::NAN, f64::INFINITY] {
+            let c = Clock {
+                start_time,
+                ..clock
+            };
+            let e = times(&c).unwrap_err();
+            assert!(e.contains("the saved clock is not finite"), "{e}");
+        }
+    }
+
+    /// A framing with a fixed payload length refuses any other length,
+    /// even when the header announces it and the checksum matches.
+    #[test]
+    fn a_fixed_length_framing_refuses_another_length() {
+        let fixed = Framing {
+            magic: b"HSTATTST",
+            version: 1,
+            owner: "the test",
+            fixed_len: Some(16),
+        };
+        let parse = |r: &mut Reader<'_>| Ok(r.rest().len());
+        assert_eq!(read(&fixed, &write(&fixed, 3, &[0; 16]), 3, parse), Ok(16));
+        for n in [8, 24] {
+            let e = read(&fixed, &write(&fixed, 3, &vec![0; n]), 3, parse).unwrap_err();
+            assert!(
+                e.contains(&format!("{n} payload bytes (header: {n}, expected 16)")),
+                "{e}"
+            );
+        }
+    }
+}
