@@ -152,3 +152,37 @@ fn relative_residual_of_a_solution_with_a_nan_is_nan() {
         assert!(res.is_nan(), "NaN at row {i}: residual {res}");
     }
 }
+
+/// `refine_until` takes at most `max_steps` refinement steps: with none
+/// it leaves the solution as it is and reports its residual; with one,
+/// from zero, it reaches the condensed solve's accuracy.
+#[test]
+fn refine_until_takes_at_most_max_steps() {
+    let (mut kkt, _) = small_system();
+    kkt.factorise().unwrap();
+    let b = Mat::from_fn(7, 1, |i, _| i as f64 + 1.0);
+    let mut x = Mat::<f64>::zeros(7, 1);
+    let res = kkt.refine_until(x.as_mut(), b.as_ref(), 0, 0.0);
+    assert_eq!(x, Mat::<f64>::zeros(7, 1));
+    assert_eq!(res, kkt.relative_residual(x.as_ref(), b.as_ref()));
+    assert_eq!(res, 1.0);
+    let res = kkt.refine_until(x.as_mut(), b.as_ref(), 1, 0.0);
+    assert!(res < 1e-8, "residual {res} after one step");
+    assert_eq!(res, kkt.relative_residual(x.as_ref(), b.as_ref()));
+}
+
+/// A finite matrix whose Cholesky factor overflows (a tiny first pivot
+/// under a huge coupling: L₂₁ = 1e308 / 1e-5) is refused as such, not
+/// handed on with infinite factors.
+#[test]
+fn a_factor_that_overflows_is_refused() {
+    let entries = [(0, 0, 1e-10), (0, 1, 1e308), (1, 1, 1.0)];
+    let pattern: Vec<_> = entries.iter().map(|&(r, c, _)| (r, c)).collect();
+    let mut kkt = KktSolver::new(2, 0, &pattern).unwrap();
+    for &(r, c, v) in &entries {
+        let p = kkt.position(r, c).unwrap();
+        kkt.values_mut()[p] = v;
+    }
+    assert_eq!(kkt.factorise(), Err(KktError::NonFiniteFactor));
+    assert_eq!(kkt.factorisation_id(), 0, "not marked as factorised");
+}
