@@ -185,4 +185,30 @@ mod tests {
         let m = w.moment_about(&Vector3::x(), &Vector3::zeros());
         assert!((m - Vector3::new(0.0, 1.0, 0.0)).norm() < 1e-15);
     }
+
+    /// The small-angle series serves only where it is exact to round-off:
+    /// just above its threshold and well below it, R matches the closed
+    /// form sin/cos evaluated directly.
+    #[test]
+    fn the_small_angle_series_is_exact_where_it_is_used() {
+        let axis = Vector3::new(0.3, -0.5, 0.8).normalize();
+        for a in [1e-6, 9e-5, 1.01e-4, 3e-3, 0.03, 0.09] {
+            let theta = axis * a;
+            let r = Pose {
+                position: Vector3::zeros(),
+                rotation: theta,
+            }
+            .matrix();
+            let k = theta.cross_matrix();
+            let closed =
+                Matrix3::identity() + k * (a.sin() / a) + k * k * ((1.0 - a.cos()) / (a * a));
+            // the closed form's (1 − cos a)/a² loses digits at small a;
+            // its weight k² is of order a²
+            assert!(
+                (r - closed).norm() < 1e-15,
+                "|θ| = {a}: {:e}",
+                (r - closed).norm()
+            );
+        }
+    }
 }
