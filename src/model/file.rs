@@ -225,3 +225,42 @@ impl ModelFile {
         s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A model file without a `simulation` section gets the documented
+    /// defaults: h = 0.01 s, no damping, no gravity, soft
+    /// incompressibility, post-stabilisation on, no stiffening, a fresh
+    /// step matrix every step.
+    #[test]
+    fn a_missing_simulation_section_takes_the_documented_defaults() {
+        let text = r#"{"format": "hydrostat-model", "version": 1, "name": "m",
+                       "nodes": [], "materials": [], "elements": []}"#;
+        let s = ModelFile::from_json(text).unwrap().simulation;
+        assert_eq!(
+            s,
+            SimulationSpec {
+                step: 0.01,
+                rayleigh_mass: 0.0,
+                rayleigh_stiffness: 0.0,
+                gravity: [0.0; 3],
+                incompressibility: Incompressibility::Soft,
+                post_stabilisation: true,
+                activation_stiffening: 0.0,
+                matrix_reuse: 1,
+            }
+        );
+        // a partial section keeps the defaults of the fields it leaves out
+        let partial = text.replace(
+            r#""elements": []"#,
+            r#""elements": [], "simulation": {"step": 0.005}"#,
+        );
+        let s = ModelFile::from_json(&partial).unwrap().simulation;
+        assert_eq!(
+            (s.step, s.post_stabilisation, s.matrix_reuse),
+            (0.005, true, 1)
+        );
+    }
+}
