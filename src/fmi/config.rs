@@ -272,17 +272,24 @@ impl Catalogue {
     pub fn from_json(text: &str) -> Result<Catalogue, String> {
         let c: Catalogue = serde_json::from_str(text).map_err(|e| e.to_string())?;
         let mut names = std::collections::BTreeSet::new();
+        // (an entry's config always names `model.json`: the file it is
+        // built from is its `model_source`, checked here)
+        let mut entry = |name: &str, source: &str| {
+            if source.is_empty() {
+                return Err(format!("FMU {name:?}: its model_source is empty"));
+            }
+            if !names.insert(name.to_string()) {
+                return Err(format!("FMU {name:?} is listed twice"));
+            }
+            Ok(())
+        };
         for e in &c.fmus {
             e.config().validate()?;
-            if !names.insert(e.name.clone()) {
-                return Err(format!("FMU {:?} is listed twice", e.name));
-            }
+            entry(&e.name, &e.model_source)?;
         }
         for e in &c.hinges {
             e.config().validate()?;
-            if !names.insert(e.name.clone()) {
-                return Err(format!("FMU {:?} is listed twice", e.name));
-            }
+            entry(&e.name, &e.model_source)?;
         }
         for s in &c.systems {
             c_identifier(&s.name).map_err(|e| format!("system: {e}"))?;
@@ -390,6 +397,16 @@ mod tests {
         refused(
             |v| v["fmus"][0]["target_set"] = "".into(),
             "the target set name is empty",
+        );
+        // (regression: an empty model_source was accepted, and failed
+        // only when fmu-build read the repository root as the model)
+        refused(
+            |v| v["fmus"][0]["model_source"] = "".into(),
+            "FMU \"jaw_tissue\": its model_source is empty",
+        );
+        refused(
+            |v| v["hinges"][0]["model_source"] = "".into(),
+            "FMU \"jaw\": its model_source is empty",
         );
         refused(
             |v| v["systems"][0]["hinge"] = "skull".into(),
