@@ -273,4 +273,17 @@ mod tests {
             assert!((v - volume(&qps, &x)).abs() <= 1e-15 * v.abs());
         }
     }
+
+    #[test]
+    fn min_det_f_is_nan_when_any_point_is_nan_wherever_it_comes() {
+        // documented: NaN if any point's det F is; a NaN point followed by
+        // finite ones must not be replaced by them
+        let rest = unit_cube();
+        let qps = rest_quadrature(ElementKind::Hex8, &rest).unwrap();
+        for q in 0..qps.len() {
+            let mut poisoned = qps.clone();
+            poisoned[q].grad[0].x = f64::NAN;
+            assert!(min_det_f(&poisoned, &rest).is_nan(), "NaN at point {q}");
+        }
+    }
 }
