@@ -196,4 +196,30 @@ mod tests {
         );
         assert!(err.to_string().contains("needs 8 nodes"));
     }
+
+    #[test]
+    fn degeneracy_is_judged_relative_to_the_element_size_at_every_scale() {
+        // |Σ w| against DEGENERATE_RELATIVE_VOLUME · d³: a slab of the unit
+        // cube of height t (relative volume ≈ t / 2^1.5) is judged the same
+        // whatever the length unit, from 0.1 mm to 10 km
+        let slab = |t: f64, s: f64| -> Vec<Vector3<f64>> {
+            unit_cube()
+                .into_iter()
+                .map(|x| Vector3::new(x.x, x.y, x.z * t) * s)
+                .collect()
+        };
+        for s in [1e-4, 1.0, 1e4] {
+            assert!(
+                rest_quadrature(ElementKind::Hex8, &slab(1e-6, s)).is_ok(),
+                "thin slab at scale {s}"
+            );
+            assert!(
+                matches!(
+                    rest_quadrature(ElementKind::Hex8, &slab(1e-11, s)),
+                    Err(GeometryError::Degenerate { .. })
+                ),
+                "flat slab at scale {s}"
+            );
+        }
+    }
 }
