@@ -620,4 +620,23 @@ mod tests {
             assert_eq!(t, boxed.tangent(&f));
         }
     }
+
+    #[test]
+    fn validate_rejects_a_negative_bulk_modulus_and_poisson_at_minus_one() {
+        // documented: bulk >= 0, -1 < poisson
+        for bulk in [-1e-3, -1.0, -1e4] {
+            let spec = MaterialSpec::MooneyRivlin {
+                c10: 1e3,
+                c20: 0.0,
+                bulk,
+            };
+            let err = spec.validate().unwrap_err();
+            assert!(err.contains("bulk"), "{spec:?}: {err}");
+        }
+        let spec = MaterialSpec::CorotatedLinear {
+            young: 1e4,
+            poisson: -1.0,
+        };
+        assert!(spec.validate().unwrap_err().contains("poisson"));
+    }
 }
