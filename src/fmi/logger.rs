@@ -253,4 +253,35 @@ mod tests {
         assert_eq!(cap.messages().len(), 3);
         assert_eq!(cap.messages()[2].1, "logStatusError");
     }
+
+    #[test]
+    fn each_status_is_logged_under_its_own_category() {
+        // documented: logStatusWarning, …Discard, …Error, …Fatal carry the
+        // messages of their status; fmi2OK and fmi2Pending have none
+        let cap = Capture::default();
+        let mut l = Logger::new(Some(Box::new(cap.clone())), false);
+        for (status, name) in [
+            (Status::Warning, "logStatusWarning"),
+            (Status::Discard, "logStatusDiscard"),
+            (Status::Error, "logStatusError"),
+            (Status::Fatal, "logStatusFatal"),
+        ] {
+            cap.0.lock().unwrap().clear();
+            l.status(status, "m");
+            assert_eq!(
+                cap.messages(),
+                vec![(status, name.to_string(), "m".to_string())]
+            );
+        }
+        cap.0.lock().unwrap().clear();
+        l.status(Status::Ok, "none");
+        l.status(Status::Pending, "none");
+        assert!(cap.messages().is_empty());
+        // switching one status category off leaves the others
+        assert!(l.set_debug_logging(false, &["logStatusError"]).is_empty());
+        l.status(Status::Error, "hidden");
+        l.status(Status::Fatal, "shown");
+        assert_eq!(cap.messages().len(), 1);
+        assert_eq!(cap.messages()[0].1, "logStatusFatal");
+    }
 }
