@@ -580,4 +580,23 @@ mod tests {
         assert_eq!(exciter_component("a.03"), "a.'03'");
         assert_eq!(exciter_component("a.0"), "a[1]");
     }
+
+    #[test]
+    fn index_is_the_one_based_position_in_model_variables() {
+        // documented: what <ModelStructure> refers to, 1-based, in list order
+        // (not value-reference order)
+        let vars: Vec<Variable<()>> = [7u32, 3, 100]
+            .iter()
+            .map(|&vr| {
+                Variable::continuous_real(format!("v{vr}"), vr, "m", None, String::new(), ())
+            })
+            .collect();
+        let table = Variables::new(vars).unwrap();
+        assert_eq!(table.index(7), Some(1));
+        assert_eq!(table.index(3), Some(2));
+        assert_eq!(table.index(100), Some(3));
+        assert_eq!(table.index(8), None);
+        let twice = vec![table.variables[0].clone(), table.variables[0].clone()];
+        assert!(Variables::new(twice).unwrap_err().contains("used twice"));
+    }
 }
