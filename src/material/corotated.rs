@@ -544,4 +544,21 @@ mod tests {
             check_consistency(&m, &f, m.mu);
         }
     }
+
+    #[test]
+    fn polar_eigenvectors_are_a_proper_rotation() {
+        // documented: Polar::v, the eigenvectors of S, is a proper rotation,
+        // by Horn's route and by the SVD's, for det F of either sign
+        let mut rng = Rng::new(7);
+        for n in 0..100 {
+            let mut f = rng.deformation(0.05, 2.5);
+            if n % 2 == 1 {
+                f.column_mut(1).neg_mut();
+            }
+            for pd in [polar_decomposition(&f), polar_decomposition_svd(&f)] {
+                assert!((pd.v.determinant() - 1.0).abs() < 1e-12, "{n}: {}", pd.v);
+                assert!((pd.v.transpose() * pd.v - Mat3::identity()).norm() < 1e-12);
+            }
+        }
+    }
 }
