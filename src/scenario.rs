@@ -289,3 +289,54 @@ pub fn run_forward(
     }
     Ok(rec)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trajectory_velocity_is_the_time_derivative_of_its_position() {
+        // documented: v_i(t) = d_i s'(t/T) / T, zero velocity at both ends,
+        // held after T; checked for durations other than 1 s
+        let start = vec![Vector3::new(0.1, -0.2, 0.3), Vector3::zeros()];
+        let end = [Vector3::new(0.4, 0.2, 0.3), Vector3::new(-0.05, 0.0, 0.02)];
+        for duration in [0.25, 3.0] {
+            let traj = Trajectory::to_pose(start.clone(), &end, duration);
+            let h = 1e-6 * duration;
+            for k in 1..10 {
+                let t = duration * k as f64 / 10.0;
+                let (xp, xm) = (traj.position(t + h), traj.position(t - h));
+                for ((v, p), m) in traj.velocity(t).iter().zip(&xp).zip(&xm) {
+                    let fd = (p - m) / (2.0 * h);
+                    assert!(
+                        (v - fd).norm() <= 1e-7 * fd.norm().max(1e-3),
+                        "T = {duration}, t = {t}: {v} vs {fd}"
+                    );
+                }
+            }
+            for t in [-1.0, 0.0, duration, 2.0 * duration] {
+                assert!(traj.velocity(t).iter().all(|v| v.norm() == 0.0), "t = {t}");
+            }
+            let held = traj.position(2.0 * duration);
+            for (x, e) in held.iter().zip(&end) {
+                assert!((x - e).norm() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn max_marker_difference_is_the_largest_distance_over_steps_and_points() {
+        let p = |x: f64| Vector3::new(x, 0.0, 0.0);
+        let a = Record {
+            marker: vec![vec![p(0.0), p(1.0)], vec![p(2.0), p(3.0)]],
+            ..Record::default()
+        };
+        let b = Record {
+            marker: vec![vec![p(0.0), p(1.5)], vec![p(2.25), p(3.0)]],
+            ..Record::default()
+        };
+        assert_eq!(a.max_marker_difference(&b), 0.5);
+        assert_eq!(b.max_marker_difference(&a), 0.5);
+        assert_eq!(a.max_marker_difference(&a), 0.0);
+    }
+}
