@@ -330,11 +330,6 @@ impl<B> Variables<B> {
         self.by_vr.get(&vr).map(|&k| &self.variables[k])
     }
 
-    /// 1-based index in `<ModelVariables>` (what `<ModelStructure>` refers to).
-    pub fn index(&self, vr: u32) -> Option<usize> {
-        self.by_vr.get(&vr).map(|&k| k + 1)
-    }
-
     pub fn by_name(&self, name: &str) -> Option<&Variable<B>> {
         self.variables.iter().find(|v| v.name == name)
     }
@@ -582,9 +577,7 @@ mod tests {
     }
 
     #[test]
-    fn index_is_the_one_based_position_in_model_variables() {
-        // documented: what <ModelStructure> refers to, 1-based, in list order
-        // (not value-reference order)
+    fn a_value_reference_used_twice_is_refused() {
         let vars: Vec<Variable<()>> = [7u32, 3, 100]
             .iter()
             .map(|&vr| {
@@ -592,10 +585,8 @@ mod tests {
             })
             .collect();
         let table = Variables::new(vars).unwrap();
-        assert_eq!(table.index(7), Some(1));
-        assert_eq!(table.index(3), Some(2));
-        assert_eq!(table.index(100), Some(3));
-        assert_eq!(table.index(8), None);
+        assert_eq!(table.get(3).map(|v| v.name.as_str()), Some("v3"));
+        assert!(table.get(8).is_none());
         let twice = vec![table.variables[0].clone(), table.variables[0].clone()];
         assert!(Variables::new(twice).unwrap_err().contains("used twice"));
     }
