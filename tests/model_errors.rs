@@ -3,12 +3,17 @@
 use hydrostat_fmu::model::file::{ExciterSpec, ModelFile};
 use hydrostat_fmu::model::{tentacle, ExciterMode, Model};
 
-fn error_of(edit: impl FnOnce(&mut ModelFile)) -> String {
+/// The tentacle's model file with `edit` applied, built.
+fn edited(edit: impl FnOnce(&mut ModelFile)) -> Result<Model, String> {
     let mut f = tentacle::tentacle();
     edit(&mut f);
-    match Model::build(&f, ExciterMode::File) {
+    Model::build(&f, ExciterMode::File).map_err(|e| e.to_string())
+}
+
+fn error_of(edit: impl FnOnce(&mut ModelFile)) -> String {
+    match edited(edit) {
         Ok(_) => panic!("the edited model must be refused"),
-        Err(e) => e.to_string(),
+        Err(e) => e,
     }
 }
 
@@ -222,9 +227,7 @@ fn unknown_material_fields_are_refused() {
 
 /// The edited model must be accepted (the boundary case of a check).
 fn accepted(edit: impl FnOnce(&mut ModelFile)) {
-    let mut f = tentacle::tentacle();
-    edit(&mut f);
-    if let Err(e) = Model::build(&f, ExciterMode::File) {
+    if let Err(e) = edited(edit) {
         panic!("the edited model must be accepted: {e}");
     }
 }
