@@ -12,7 +12,8 @@ tongue-tip elevation through ``dist/tongue.fmu``, files ``tongue_r*``):
 - ``<scenario>_activations.png``: activation of every exciter over time;
 - ``<scenario>_tip.png``: tip centroid path against its target;
 - ``<scenario>_deformed.png``: the deformed tentacle at t = 0.5 s and 1 s
-  with fibres coloured by activation (white 0% → red 100%), from an exact
+  (from the side, and obliquely at 1 s) with fibres coloured by activation
+  (grey 0 → violet → red → yellow 1, on a square-root scale), from an exact
   forward replay of the recorded activations (``examples/replay.rs``).
 
 Then the tongue on an OpenSim mandible (``python/cosim_opensim.py``, a
@@ -35,7 +36,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from fmpy import read_model_description, simulate_fmu  # noqa: E402
-from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
+from matplotlib.colors import LinearSegmentedColormap, PowerNorm  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
 
 import cosim_opensim  # noqa: E402
@@ -45,7 +46,18 @@ from tongue_scenarios import sample as tongue_sample  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 STEP = 0.01  # s, communication step = the model's internal step
-WHITE_RED = LinearSegmentedColormap.from_list("white_red", ["#ffffff", "#ff0000"])
+# Fibre colours: dim grey (idle) → violet → red → orange → yellow (full),
+# on a square-root scale (violet at 0.06, red at 0.25, orange at 0.56).
+# The activations of these runs stay mostly below 0.3 (the tongue's SL
+# peaks at 0.26, its MH and TRANS at 0.15, the tentacle's superior
+# longitudinal fibres at 0.17), which a linear white → red scale drew as
+# one pale pink, with the idle fibres (white) the brightest lines on the
+# dark panes; the colour bar carries the same scale, so its ticks read
+# true activations.
+ACTIVATION_CMAP = LinearSegmentedColormap.from_list(
+    "idle_to_full", ["#5a5a5a", "#9b30ff", "#ff2000", "#ff9a00", "#ffff70"]
+)
+ACTIVATION_NORM = PowerNorm(gamma=0.5, vmin=0.0, vmax=1.0)
 
 
 def tip_rest_positions(md):
@@ -138,15 +150,16 @@ HEX_EDGES = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0,
 
 
 def draw_geometry(ax, geometry, frame, scale=1e3):
-    """Mesh edges in grey and fibres coloured by activation (white 0 → red 1)."""
+    """Mesh edges in grey and fibres coloured by activation (ACTIVATION_CMAP)."""
     x = np.array(frame["nodes"]) * scale
     edges = {tuple(sorted((el[a], el[b]))) for el in geometry["elements"] for a, b in HEX_EDGES}
     ax.add_collection3d(Line3DCollection([(x[a], x[b]) for a, b in edges], colors="0.45", linewidths=0.4))
     fibres = np.array(geometry["fibres"])
     act = np.clip(np.array(frame["fibre_activation"]), 0, 1)
-    order = np.argsort(act)
+    order = np.argsort(act)  # the most active drawn last, on top
     segs = [(x[fibres[f, 0]], x[fibres[f, 1]]) for f in order]
-    ax.add_collection3d(Line3DCollection(segs, colors=WHITE_RED(act[order]), linewidths=0.8 + 3.0 * act[order]))
+    shade = ACTIVATION_NORM(act[order])
+    ax.add_collection3d(Line3DCollection(segs, colors=ACTIVATION_CMAP(shade), linewidths=0.6 + 3.0 * shade))
     lo, hi = x.min(axis=0), x.max(axis=0)
     c, r = (lo + hi) / 2, (hi - lo).max() / 2 * 1.05
     ax.set_xlim(c[0] - r, c[0] + r)
@@ -161,6 +174,12 @@ def draw_geometry(ax, geometry, frame, scale=1e3):
     ax.set_facecolor("0.12")
 
 
+# (frame, elevation, azimuth, label): from the side (the x–z plane, in
+# which the bend goes) at 0.5 s and 1 s, and obliquely at 1 s (the
+# obliquely seen bend of 24 mm had been hard to make out)
+TENTACLE_VIEWS = [(0, 0, -90, "side (x–z)"), (1, 0, -90, "side (x–z)"), (1, 18, -60, "oblique")]
+
+
 def plot_deformed(path, geometry, title, views):
     """One panel per (frame index, elevation, azimuth, label) in `views`."""
     fig = plt.figure(figsize=(6 * len(views), 5.8))
@@ -170,10 +189,10 @@ def plot_deformed(path, geometry, title, views):
         draw_geometry(ax, geometry, frame)
         ax.view_init(elev=elev, azim=azim)
         ax.set_title(f"t = {frame['time']:.2f} s, {label}")
-    sm = plt.cm.ScalarMappable(cmap=WHITE_RED, norm=plt.Normalize(0, 1))
-    fig.colorbar(sm, ax=fig.axes, shrink=0.6, label="fibre activation")
+    sm = plt.cm.ScalarMappable(cmap=ACTIVATION_CMAP, norm=ACTIVATION_NORM)
+    fig.colorbar(sm, ax=fig.axes, shrink=0.6, label="fibre activation", ticks=[0, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1])
     fig.suptitle(f"{title}: deformed mesh, fibres coloured by activation")
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
@@ -246,7 +265,7 @@ def main():
         plot_activations(out / f"{name}_activations.png", result, title)
         plot_tip(out / f"{name}_tip.png", result, signals, title)
         geometry = replay(csv, out / f"{name}_geometry.json", [0.5, 1.0])
-        plot_deformed(out / f"{name}_deformed.png", geometry, title, [(0, 18, -60, "oblique"), (1, 18, -60, "oblique")])
+        plot_deformed(out / f"{name}_deformed.png", geometry, title, TENTACLE_VIEWS)
         report(name, result)
 
     tongue_fmu = str(pathlib.Path(args.dist) / "tongue.fmu")
