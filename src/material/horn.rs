@@ -37,7 +37,11 @@
 //! branches on which minors to evaluate; the lanes' flags are integers
 //! (bool arrays do not vectorise). Measured (callgrind, the tentacle's
 //! forward step): about 700 → 360 instructions a rotation, the corotated
-//! hex element with stiffness 17.7k → 14.9k instructions.
+//! hex element with stiffness 17.7k → 14.9k instructions. The lanes'
+//! validity (root, gap, finite `R`) is one integer flag per lane, ANDed
+//! over the nine entries in lane loops, instead of a test of each lane's
+//! assembled `R` (measured, session 26: 8 rotations at once 30.5 → 26.4–27.2
+//! ns each, the same bits).
 
 use super::Mat3;
 use std::array;
@@ -266,13 +270,19 @@ impl<const L: usize> Horn<L> {
                 re[l] = e;
             }
         }
-        array::from_fn(|l| {
-            // (false for a NaN d_k too)
-            let defined =
-                roots[l].is_some() && dk[l].abs() > HORN_GAP_FLOOR * self.n2[l] * self.norm[l];
-            let rl = Mat3::from_fn(|i, j| r[3 * i + j][l]);
-            (defined && rl.iter().all(|v| v.is_finite())).then_some(rl)
-        })
+        // per lane, as an integer (bool arrays do not vectorise): a root,
+        // a gap above the floor (false for a NaN d_k too), a finite R
+        let mut ok: [u64; L] = array::from_fn(|l| {
+            u64::from(
+                roots[l].is_some() && dk[l].abs() > HORN_GAP_FLOOR * self.n2[l] * self.norm[l],
+            )
+        });
+        for re in &r {
+            for (o, v) in ok.iter_mut().zip(re) {
+                *o &= u64::from(v.is_finite());
+            }
+        }
+        array::from_fn(|l| (ok[l] != 0).then(|| Mat3::from_fn(|i, j| r[3 * i + j][l])))
     }
 }
 
