@@ -191,51 +191,14 @@ impl WithSimd for Contraction<'_, '_, '_> {
         let nd = 3 * n;
         let (ratio, identity_ratio) = uniform_ratios(points).unzip();
         let identity_ratio = identity_ratio.flatten();
-        sc.basis.count = 0;
-        sc.swap.count = 0;
-        sc.identity.count = 0;
-        for (qp, t) in points.iter().flatten() {
-            debug_assert_eq!(qp.grad.len(), n);
-            let w = qp.weight;
-            let rank = t.rank.min(2);
-            // u_m = M_m g for the basis matrices used (the swap's included)
-            let mut u = [[0.0; ND]; 2];
-            for (um, mm) in u.iter_mut().zip(&t.basis).take(rank.max(t.swap_index + 1)) {
-                for (a, ga) in qp.grad.iter().enumerate() {
-                    um[3 * a..3 * a + 3].copy_from_slice((mm * ga).as_slice());
-                }
-            }
-            for (m, um) in u.iter().enumerate().take(rank) {
-                let (left, right) = sc.basis.push();
-                let c = t.coefficients[m];
-                if rank == 1 {
-                    for r in 0..nd {
-                        left[r] = w * c[0] * u[0][r];
-                    }
-                } else {
-                    for r in 0..nd {
-                        left[r] = w * (c[0] * u[0][r] + c[1] * u[1][r]);
-                    }
-                }
-                right[..nd].copy_from_slice(&um[..nd]);
-            }
-            if ratio.is_none() && t.swap != 0.0 {
-                let (left, right) = sc.swap.push();
-                let us = &u[t.swap_index.min(1)];
-                for r in 0..nd {
-                    left[r] = w * t.swap * us[r];
-                }
-                right[..nd].copy_from_slice(&us[..nd]);
-            }
-            if identity_ratio.is_none() {
-                for j in 0..3 {
-                    let (left, right) = sc.identity.push();
-                    for (a, ga) in qp.grad.iter().enumerate() {
-                        left[a] = w * t.identity * ga[j];
-                        right[a] = ga[j];
-                    }
-                }
-            }
+        // a hex element's node count as a constant, so that the staging
+        // loops have a fixed length (the same code either way; measured:
+        // the tentacle's assembly 76.2 → 73.5 µs, best of 8 interleaved
+        // runs of 2000)
+        if n == MAX_NODES {
+            stage(sc, points, MAX_NODES, ratio, identity_ratio);
+        } else {
+            stage(sc, points, n, ratio, identity_ratio);
         }
         sc.basis.upper(simd, nd, &mut sc.p);
         // (`element_pass` has checked n ≤ MAX_NODES; restated here so that
@@ -296,6 +259,64 @@ impl WithSimd for Contraction<'_, '_, '_> {
             for (col, kc) in blocks.k.chunks_exact_mut(nd).zip(kk.iter()) {
                 for (v, &add) in col.iter_mut().zip(kc) {
                     *v += add;
+                }
+            }
+        }
+    }
+}
+
+/// Stages the batch's outer-product terms (module docs) for `n`-node points.
+#[inline(always)]
+fn stage(
+    sc: &mut Scratch,
+    points: &[Option<(&QuadPoint, SeparableTangent)>],
+    n: usize,
+    ratio: Option<f64>,
+    identity_ratio: Option<f64>,
+) {
+    let nd = 3 * n;
+    sc.basis.count = 0;
+    sc.swap.count = 0;
+    sc.identity.count = 0;
+    for (qp, t) in points.iter().flatten() {
+        let grad = &qp.grad[..n];
+        let w = qp.weight;
+        let rank = t.rank.min(2);
+        // u_m = M_m g for the basis matrices used (the swap's included)
+        let mut u = [[0.0; ND]; 2];
+        for (um, mm) in u.iter_mut().zip(&t.basis).take(rank.max(t.swap_index + 1)) {
+            for (a, ga) in grad.iter().enumerate() {
+                um[3 * a..3 * a + 3].copy_from_slice((mm * ga).as_slice());
+            }
+        }
+        for (m, um) in u.iter().enumerate().take(rank) {
+            let (left, right) = sc.basis.push();
+            let c = t.coefficients[m];
+            if rank == 1 {
+                for r in 0..nd {
+                    left[r] = w * c[0] * u[0][r];
+                }
+            } else {
+                for r in 0..nd {
+                    left[r] = w * (c[0] * u[0][r] + c[1] * u[1][r]);
+                }
+            }
+            right[..nd].copy_from_slice(&um[..nd]);
+        }
+        if ratio.is_none() && t.swap != 0.0 {
+            let (left, right) = sc.swap.push();
+            let us = &u[t.swap_index.min(1)];
+            for r in 0..nd {
+                left[r] = w * t.swap * us[r];
+            }
+            right[..nd].copy_from_slice(&us[..nd]);
+        }
+        if identity_ratio.is_none() {
+            for j in 0..3 {
+                let (left, right) = sc.identity.push();
+                for (a, ga) in grad.iter().enumerate() {
+                    left[a] = w * t.identity * ga[j];
+                    right[a] = ga[j];
                 }
             }
         }
