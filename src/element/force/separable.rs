@@ -279,6 +279,7 @@ fn stage(
     sc.swap.count = 0;
     sc.identity.count = 0;
     for (qp, t) in points.iter().flatten() {
+        debug_assert_eq!(qp.grad.len(), n);
         let grad = &qp.grad[..n];
         let w = qp.weight;
         let rank = t.rank.min(2);
