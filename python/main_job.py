@@ -196,12 +196,35 @@ def plot_deformed(path, geometry, title, views):
     plt.close(fig)
 
 
+def replay_executable():
+    """Builds ``examples/replay.rs`` and returns its path.
+
+    fmu-build is selected in the same build, so cargo resolves the
+    dependencies' features as for the FMUs' build (``cargo run -p
+    fmu-build``): a plain ``cargo run --example replay`` resolves fewer
+    (``syn`` without the ``extra-traits`` and ``visit`` that fmu-build's
+    ``zip`` asks for), and since the cdylib's file name carries no hash, it
+    rebuilt the library the FMUs had just been built with (about 1 min of
+    a fresh main job) and the FMUs' next build rebuilt it again.
+    """
+    out = subprocess.run(
+        ["cargo", "build", "--quiet", "--release", "-p", "hydrostat-fmu", "-p", "fmu-build",
+         "--example", "replay", "--message-format=json-render-diagnostics"],
+        cwd=ROOT, check=True, stdout=subprocess.PIPE, text=True,
+    ).stdout
+    for line in out.splitlines():
+        msg = json.loads(line)
+        if msg.get("reason") == "compiler-artifact" and msg["target"]["name"] == "replay" and msg.get("executable"):
+            return msg["executable"]
+    raise RuntimeError("cargo built no replay executable")
+
+
 def replay(csv, geometry_file, times, model=None):
     """Exact forward replay of the recorded activations → node positions."""
-    # absolute paths: cargo runs in the repository's root, not in the
+    # absolute paths: the replay runs in the repository's root, not in the
     # caller's folder (a relative --out failed there)
     csv, geometry_file = pathlib.Path(csv).resolve(), pathlib.Path(geometry_file).resolve()
-    cmd = ["cargo", "run", "--quiet", "--release", "--example", "replay", "--", str(csv), str(geometry_file)]
+    cmd = [replay_executable(), str(csv), str(geometry_file)]
     if model:
         cmd += ["--model", str(pathlib.Path(model).resolve())]
     subprocess.run(cmd + [str(t) for t in times], cwd=ROOT, check=True)
