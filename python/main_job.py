@@ -26,6 +26,7 @@ of the opening, replayed with the recorded jaw poses and activations).
 """
 
 import argparse
+import functools
 import json
 import pathlib
 import subprocess
@@ -196,8 +197,9 @@ def plot_deformed(path, geometry, title, views):
     plt.close(fig)
 
 
+@functools.cache
 def replay_executable():
-    """Builds ``examples/replay.rs`` and returns its path.
+    """Builds ``examples/replay.rs`` (once per run) and returns its path.
 
     fmu-build is selected in the same build, so cargo resolves the
     dependencies' features as for the FMUs' build (``cargo run -p
