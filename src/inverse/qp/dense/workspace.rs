@@ -67,6 +67,10 @@ pub(super) struct Work {
     /// Current iterate and its half gradient.
     pub(super) x: Vec<f64>,
     pub(super) g: Vec<f64>,
+    /// The iterate `g` (and `r`) were evaluated at: [`Work::gradient`]
+    /// does not evaluate them again there (empty until the first
+    /// evaluation of a solve).
+    pub(super) g_at: Vec<f64>,
     /// Clipped warm start, later the interior-point starting point.
     pub(super) x0: Vec<f64>,
     /// `A x − b` (Woodbury mode) and a scratch vector, both of length `m`.
@@ -269,6 +273,7 @@ impl Work {
 
         resize(&mut self.g, n);
         resize(&mut self.r, m);
+        self.g_at.clear();
         resize(&mut self.tm, m);
         resize(&mut self.step, n);
 
@@ -298,8 +303,26 @@ impl Work {
         self.reserve_factor_scratch(m.max(n));
     }
 
-    /// `ĝ = H x − Aᵀb + c/2` at `self.x` (and `r = A x − b` in Woodbury mode).
+    /// `ĝ = H x − Aᵀb + c/2` at `self.x` (and `r = A x − b` in Woodbury
+    /// mode), unless they are already at this `x` bit for bit: within a
+    /// solve they depend on `x` alone. (The report at the end of a solve
+    /// evaluated them again where PDAS had just left them; measured, its
+    /// stage 9 → 4.5 µs on the tentacle's 276 fibres, and the whole QP
+    /// 0.079–0.080 → 0.073 ms a step.)
     pub(super) fn gradient(&mut self) {
+        if !self.gradient_is_current() {
+            self.evaluate_gradient();
+            assign(&mut self.g_at, &self.x);
+        }
+    }
+
+    /// Whether `g` (and `r`) are at `self.x`, bit for bit.
+    fn gradient_is_current(&self) -> bool {
+        let same = |(a, b): (&f64, &f64)| a.to_bits() == b.to_bits();
+        self.g_at.len() == self.n && self.x.iter().zip(&self.g_at).all(same)
+    }
+
+    fn evaluate_gradient(&mut self) {
         let (m, n) = (self.m, self.n);
         let xv = MatRef::from_column_major_slice(&self.x[..n], n, 1);
         if self.mode == Some(Mode::Gram) {
@@ -364,17 +387,23 @@ impl Work {
         }
     }
 
-    /// `f(self.x)` through the residual.
+    /// `f(self.x)` through the residual (Woodbury mode: the gradient's
+    /// `r` where that is current, the same product).
     pub(super) fn objective(&mut self) -> f64 {
         let (m, n) = (self.m, self.n);
-        for i in 0..m {
-            self.tm[i] = -self.b[i];
-        }
-        let am = MatRef::from_column_major_slice(&self.a[..m * n], m, n);
-        let xv = MatRef::from_column_major_slice(&self.x[..n], n, 1);
-        let tv = MatMut::from_column_major_slice_mut(&mut self.tm[..m], m, 1);
-        matmul(tv, Accum::Add, am, xv, 1.0, Par::Seq);
-        let mut f = dot(&self.tm, &self.tm);
+        let residual = if self.mode == Some(Mode::Woodbury) && self.gradient_is_current() {
+            &self.r
+        } else {
+            for i in 0..m {
+                self.tm[i] = -self.b[i];
+            }
+            let am = MatRef::from_column_major_slice(&self.a[..m * n], m, n);
+            let xv = MatRef::from_column_major_slice(&self.x[..n], n, 1);
+            let tv = MatMut::from_column_major_slice_mut(&mut self.tm[..m], m, 1);
+            matmul(tv, Accum::Add, am, xv, 1.0, Par::Seq);
+            &self.tm
+        };
+        let mut f = dot(residual, residual);
         for j in 0..n {
             f += (self.d[j] * self.x[j] + 2.0 * self.ch[j]) * self.x[j];
         }
