@@ -432,14 +432,15 @@ impl<M: Material + ?Sized> Pass<'_, M> {
             // the batch's points at once (the corotated law's rotations)
             let mut evaluated = [None; BATCH];
             material.energy_stress_separable_tangents(&fs[..nb], &mut evaluated[..nb]);
-            let mut separable: [Option<(&QuadPoint, SeparableTangent)>; BATCH] = [None; BATCH];
+            // (each tangent by reference, not copied: 216 bytes a point)
+            let mut separable: [Option<(&QuadPoint, &SeparableTangent)>; BATCH] = [None; BATCH];
             for (((qp, f), ev), slot) in batch.iter().zip(&fs).zip(&evaluated).zip(&mut separable) {
                 let w = qp.weight;
                 add_volume(qp, f);
                 if let Some((psi, p, t)) = ev {
                     energy += w * psi;
                     add_force(force, &qp.grad, p, w);
-                    *slot = Some((qp, *t));
+                    *slot = Some((qp, t));
                 } else {
                     let (psi, p, t) = material.energy_stress_tangent(f);
                     energy += w * psi;

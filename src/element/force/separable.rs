@@ -159,7 +159,7 @@ thread_local! {
 /// the stiffness's node count.
 pub(super) fn add_separable(
     blocks: &mut Stiffness,
-    points: &[Option<(&QuadPoint, SeparableTangent)>],
+    points: &[Option<(&QuadPoint, &SeparableTangent)>],
 ) {
     SCRATCH.with_borrow_mut(|scratch| {
         Arch::new().dispatch(Contraction {
@@ -172,7 +172,7 @@ pub(super) fn add_separable(
 
 struct Contraction<'a, 'b, 'c> {
     blocks: &'a mut Stiffness<'b>,
-    points: &'a [Option<(&'c QuadPoint, SeparableTangent)>],
+    points: &'a [Option<(&'c QuadPoint, &'c SeparableTangent)>],
     scratch: &'a mut Scratch,
 }
 
@@ -269,7 +269,7 @@ impl WithSimd for Contraction<'_, '_, '_> {
 #[inline(always)]
 fn stage(
     sc: &mut Scratch,
-    points: &[Option<(&QuadPoint, SeparableTangent)>],
+    points: &[Option<(&QuadPoint, &SeparableTangent)>],
     n: usize,
     ratio: Option<f64>,
     identity_ratio: Option<f64>,
@@ -370,7 +370,9 @@ fn combine(
 /// this same ratio (then `X = (τ / c₀₀) P`); with it `σ / c₀₀` when besides
 /// every basis matrix is orthogonal and this ratio is the same too (then
 /// `L_ab = (σ / c₀₀) tr P_ab`, since `(M g_a) · (M g_b) = g_a · g_b`).
-fn uniform_ratios(points: &[Option<(&QuadPoint, SeparableTangent)>]) -> Option<(f64, Option<f64>)> {
+fn uniform_ratios(
+    points: &[Option<(&QuadPoint, &SeparableTangent)>],
+) -> Option<(f64, Option<f64>)> {
     let mut ratios = None;
     for (_, t) in points.iter().flatten() {
         let c = t.coefficients[0][0];
