@@ -262,6 +262,9 @@ pub struct Controller {
     solver: Box<dyn QpSolver>,
     backend: QpBackend,
     adjoint: Option<Adjoint>,
+    /// the QP's matrix, the row-scaled H_v, kept between steps so that
+    /// it is written in one pass, not cloned and then scaled
+    qp_matrix: Mat<f64>,
 }
 
 /// The adjoint solutions Yᵀ (m × dim) of one factorisation.
@@ -281,6 +284,7 @@ impl Controller {
             backend,
             params,
             adjoint: None,
+            qp_matrix: Mat::new(),
         }
     }
 
@@ -434,10 +438,14 @@ impl Controller {
         let row_scale: Vec<f64> = (0..m).map(|i| (p.w_motion * tw(i)).sqrt() * s).collect();
         // row-scaled copy, column by column (a closure per entry, with its
         // bounds checks, was 2 % of the 276-fibre step)
-        let mut a_mat = hv.clone();
+        let a_mat = &mut self.qp_matrix;
+        if a_mat.shape() != (m, n) {
+            *a_mat = Mat::zeros(m, n);
+        }
         for j in 0..n {
-            for (v, &r) in a_mat.col_as_slice_mut(j).iter_mut().zip(&row_scale) {
-                *v *= r;
+            let col = a_mat.col_as_slice_mut(j).iter_mut();
+            for ((v, &h), &r) in col.zip(hv.col_as_slice(j)).zip(&row_scale) {
+                *v = h * r;
             }
         }
         let b: Vec<f64> = (0..m)
