@@ -141,6 +141,7 @@ pub(super) fn hash_state(state: &[u8]) -> u64 {
     })
 }
 
+#[inline(always)]
 pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     // Four accumulators so that the loop vectorises.
     let mut acc = [0.0; 4];
@@ -160,6 +161,21 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// [`Work::setup_columns`] under `pulp`'s dispatch.
+struct Columns<'a, 'b> {
+    w: &'a mut Work,
+    p: &'a LsqBoxProblem<'b>,
+}
+
+impl pulp::WithSimd for Columns<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        self.w.setup_columns(self.p)
+    }
+}
+
 /// The unit `s` (a power of two) of variable `j` in which its gradient
 /// range `γ = (‖aⱼ‖² + dⱼ) wⱼ + |q|` (half units: how far its half
 /// gradient moves across its box of width `wⱼ`, and where it starts,
@@ -170,6 +186,7 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// float). The variable in these units is `xⱼ / s`: column `j` of `A`
 /// times `s`, `dⱼ` times `s²`, `cⱼ` times `s`, the bounds divided by `s`.
 /// `norm2` is `‖aⱼ‖²`.
+#[inline(always)]
 pub(super) fn variable_unit(p: &LsqBoxProblem<'_>, j: usize, norm2: f64, q: f64) -> f64 {
     let (lo, hi) = (p.lower[j], p.upper[j]);
     let s = unit_gradient((norm2 + p.diag[j]) * (hi - lo) + q.abs());
@@ -225,34 +242,7 @@ impl Work {
         fit(&mut self.hi, n);
         fit(&mut self.q, n);
         fit(&mut self.h, n);
-        for j in 0..n {
-            let col = p.a.col(j);
-            let contiguous = col.try_as_col_major().map(|c| c.as_slice());
-            let (norm2, atb) = match contiguous {
-                Some(c) => (dot(c, c), dot(c, p.b)),
-                None => (0..m).fold((0.0, 0.0), |(n2, ab), i| {
-                    (n2 + col[i] * col[i], ab + col[i] * p.b[i])
-                }),
-            };
-            let q = 0.5 * p.linear[j] - atb;
-            let s = variable_unit(p, j, norm2, q);
-            let copy = &mut self.a[j * m..(j + 1) * m];
-            match contiguous {
-                Some(c) => copy.iter_mut().zip(c).for_each(|(v, &a)| *v = a * s),
-                None => copy
-                    .iter_mut()
-                    .enumerate()
-                    .for_each(|(i, v)| *v = col[i] * s),
-            }
-            self.unit[j] = s;
-            self.d[j] = p.diag[j] * s * s;
-            self.ch[j] = 0.5 * p.linear[j] * s;
-            self.lo[j] = p.lower[j] / s;
-            self.hi[j] = p.upper[j] / s;
-            // ch − (s aⱼ)ᵀb and ‖s aⱼ‖² + d, exactly (s a power of two)
-            self.q[j] = q * s;
-            self.h[j] = norm2 * s * s + self.d[j];
-        }
+        pulp::Arch::new().dispatch(Columns { w: self, p });
         self.dfac.clone_from(&self.d);
         self.q_norm = inf_norm(&self.q);
         // each variable's own curvature times its own width (in these
@@ -301,6 +291,45 @@ impl Work {
         self.x0.clone_from(&self.x);
 
         self.reserve_factor_scratch(m.max(n));
+    }
+
+    /// The per-variable part of [`Work::setup`]: each column's units,
+    /// curvature and copy. Run under [`Columns`]' dispatch, so that its
+    /// dots and copies are compiled for the widest instruction set (the
+    /// same operations in the same order, so the same bits; measured,
+    /// callgrind, 200 QP solves of the 276-fibre tentacle: the setup 48.1
+    /// → 41.6 M instructions, its dots 15.3 → 6.0 M).
+    #[inline(always)]
+    fn setup_columns(&mut self, p: &LsqBoxProblem<'_>) {
+        let (m, n) = (self.m, self.n);
+        for j in 0..n {
+            let col = p.a.col(j);
+            let contiguous = col.try_as_col_major().map(|c| c.as_slice());
+            let (norm2, atb) = match contiguous {
+                Some(c) => (dot(c, c), dot(c, p.b)),
+                None => (0..m).fold((0.0, 0.0), |(n2, ab), i| {
+                    (n2 + col[i] * col[i], ab + col[i] * p.b[i])
+                }),
+            };
+            let q = 0.5 * p.linear[j] - atb;
+            let s = variable_unit(p, j, norm2, q);
+            let copy = &mut self.a[j * m..(j + 1) * m];
+            match contiguous {
+                Some(c) => copy.iter_mut().zip(c).for_each(|(v, &a)| *v = a * s),
+                None => copy
+                    .iter_mut()
+                    .enumerate()
+                    .for_each(|(i, v)| *v = col[i] * s),
+            }
+            self.unit[j] = s;
+            self.d[j] = p.diag[j] * s * s;
+            self.ch[j] = 0.5 * p.linear[j] * s;
+            self.lo[j] = p.lower[j] / s;
+            self.hi[j] = p.upper[j] / s;
+            // ch − (s aⱼ)ᵀb and ‖s aⱼ‖² + d, exactly (s a power of two)
+            self.q[j] = q * s;
+            self.h[j] = norm2 * s * s + self.d[j];
+        }
     }
 
     /// `ĝ = H x − Aᵀb + c/2` at `self.x` (and `r = A x − b` in Woodbury
