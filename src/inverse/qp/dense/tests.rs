@@ -513,3 +513,30 @@ fn extreme_units_and_widths_are_solved() {
     assert_eq!(r.status, QpStatus::Optimal, "{r:?}");
     assert_eq!(x[0], 0.0);
 }
+
+/// Guards the reuse of the gradient (session 27): the setup of a new
+/// problem forgets the last one's gradient, also where the iterate is the
+/// same bit for bit (the zero warm start, zero in every problem's units,
+/// as a controller's warm start is the previous step's solution).
+#[test]
+fn a_new_problem_does_not_reuse_the_last_problems_gradient() {
+    let mut rng = Rng::new(11);
+    let first = random_problem(&mut rng, 5, 8, 0.2, BoxKind::Unit);
+    let mut second = first.clone();
+    for v in &mut second.b {
+        *v += 1.0;
+    }
+    let zero = [0.0; 8];
+    let gradient_at_zero = |w: &mut workspace::Work, p: &OwnedProblem| {
+        w.setup(&p.view(), &zero);
+        assert!(w.x.iter().all(|&v| v == 0.0));
+        w.gradient();
+        w.g.clone()
+    };
+    let mut reused = workspace::Work::default();
+    let of_first = gradient_at_zero(&mut reused, &first);
+    let of_second = gradient_at_zero(&mut reused, &second);
+    let fresh = gradient_at_zero(&mut workspace::Work::default(), &second);
+    assert_ne!(of_first, fresh, "the two problems' gradients differ at 0");
+    assert_eq!(of_second, fresh);
+}
