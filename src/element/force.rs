@@ -50,7 +50,17 @@
 //! deformation gradients, forces and volume gradients wider. Rust never
 //! fuses a multiply and an add by itself, so these are the same bits on
 //! every processor (measured, corotated hex element: 1.93 → 1.76 µs with
-//! stiffness, 1.08 → 0.94 µs without).
+//! stiffness, 1.08 → 0.94 µs without). The laws' batch evaluations, their
+//! dispatch through [`MaterialSpec`](crate::material::MaterialSpec) and
+//! [`Definite`](crate::material::Definite), and the Mooney-Rivlin law's
+//! point functions are `#[inline(always)]` for this: without, the
+//! compiler kept the Mooney-Rivlin evaluation out of line, compiled for
+//! baseline x86-64, with two copies of its 144-byte basis a point
+//! (measured, the tongue's assembly repeated alone, best of 7 rounds in
+//! four interleaved runs: 2.08–2.29 → 2.04–2.17 ms with stiffness,
+//! 0.73–0.80 → 0.70–0.74 ms without, the same bits). The corotated law's
+//! rotations keep their own dispatch ([`crate::material::horn`]); inlining
+//! its batch loops too changed nothing measurable on the tentacle.
 //!
 //! Everything lives on the stack; nothing is allocated per element.
 

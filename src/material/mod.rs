@@ -193,6 +193,7 @@ pub trait Material: Send + Sync {
     /// [`Material::energy_stress_separable_tangent`] at each of `fs`, into
     /// `out` (as long). Default: point by point; a law evaluates several
     /// points at once where that is faster, with the same results.
+    #[inline(always)]
     fn energy_stress_separable_tangents(&self, fs: &[Mat3], out: &mut [SeparableEvaluation]) {
         for (f, o) in fs.iter().zip(out) {
             *o = self.energy_stress_separable_tangent(f);
@@ -201,6 +202,7 @@ pub trait Material: Send + Sync {
 
     /// [`Material::energy_and_stress`] at each of `fs`, into `out`, as
     /// [`Material::energy_stress_separable_tangents`].
+    #[inline(always)]
     fn energies_and_stresses(&self, fs: &[Mat3], out: &mut [(f64, Mat3)]) {
         for (f, o) in fs.iter().zip(out) {
             *o = self.energy_and_stress(f);
@@ -209,6 +211,7 @@ pub trait Material: Send + Sync {
 
     /// [`Material::energy_stress_definite_separable_tangent`] at each of
     /// `fs`, as [`Material::energy_stress_separable_tangents`].
+    #[inline(always)]
     fn energy_stress_definite_separable_tangents(
         &self,
         fs: &[Mat3],
@@ -252,12 +255,15 @@ impl<M: Material + ?Sized> Material for Definite<'_, M> {
     ) -> Option<(f64, Mat3, SeparableTangent)> {
         self.0.energy_stress_definite_separable_tangent(f)
     }
+    #[inline(always)]
     fn energies_and_stresses(&self, fs: &[Mat3], out: &mut [(f64, Mat3)]) {
         self.0.energies_and_stresses(fs, out)
     }
+    #[inline(always)]
     fn energy_stress_separable_tangents(&self, fs: &[Mat3], out: &mut [SeparableEvaluation]) {
         self.0.energy_stress_definite_separable_tangents(fs, out)
     }
+    #[inline(always)]
     fn energy_stress_definite_separable_tangents(
         &self,
         fs: &[Mat3],
@@ -391,12 +397,15 @@ impl Material for MaterialSpec {
     ) -> Option<(f64, Mat3, SeparableTangent)> {
         dispatch!(self, m => m.energy_stress_definite_separable_tangent(f))
     }
+    #[inline(always)]
     fn energies_and_stresses(&self, fs: &[Mat3], out: &mut [(f64, Mat3)]) {
         dispatch!(self, m => m.energies_and_stresses(fs, out))
     }
+    #[inline(always)]
     fn energy_stress_separable_tangents(&self, fs: &[Mat3], out: &mut [SeparableEvaluation]) {
         dispatch!(self, m => m.energy_stress_separable_tangents(fs, out))
     }
+    #[inline(always)]
     fn energy_stress_definite_separable_tangents(
         &self,
         fs: &[Mat3],

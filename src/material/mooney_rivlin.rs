@@ -66,6 +66,7 @@ struct Kinematics {
 /// Newton steps `y ← y + y (1 − J y³)/3` (each squares the relative
 /// error: ≤ 6e-12, then round-off), about half the time of `cbrt` (measured
 /// 0.19 ms per tongue step, 2.3% of it).
+#[inline(always)]
 fn j_pow_minus_two_thirds(j: f64) -> f64 {
     let x = j - 1.0;
     if x.abs() <= 0.02 {
@@ -81,6 +82,7 @@ fn j_pow_minus_two_thirds(j: f64) -> f64 {
 }
 
 impl Kinematics {
+    #[inline(always)]
     fn new(f: &Mat3) -> Self {
         let j = f.determinant();
         let i1 = f.norm_squared();
@@ -91,22 +93,26 @@ impl Kinematics {
         Kinematics { j, i1, a, g, d }
     }
 
+    #[inline(always)]
     fn i1_bar_minus_3(&self) -> f64 {
         self.i1 * self.a - 3.0
     }
 }
 
 impl MooneyRivlin {
+    #[inline(always)]
     fn energy_from(&self, k: &Kinematics) -> f64 {
         let e = k.i1_bar_minus_3();
         let v = k.j - 1.0;
         self.c10 * e + self.c20 * e * e + 0.5 * self.bulk * v * v
     }
 
+    #[inline(always)]
     fn w1(&self, k: &Kinematics) -> f64 {
         self.c10 + 2.0 * self.c20 * k.i1_bar_minus_3()
     }
 
+    #[inline(always)]
     fn stress_from(&self, k: &Kinematics) -> Mat3 {
         self.w1(k) * k.d + self.bulk * (k.j - 1.0) * k.j * k.g
     }
@@ -147,6 +153,7 @@ impl MooneyRivlin {
         self.separable_from(&Kinematics::new(f))
     }
 
+    #[inline(always)]
     fn separable_from(&self, k: &Kinematics) -> SeparableTangent {
         let w1 = self.w1(k);
         let w2 = 2.0 * self.c20;
@@ -185,6 +192,7 @@ impl Material for MooneyRivlin {
         (self.stress_from(&k), self.tangent_from(f, &k))
     }
 
+    #[inline(always)]
     fn energy_and_stress(&self, f: &Mat3) -> (f64, Mat3) {
         let k = Kinematics::new(f);
         (self.energy_from(&k), self.stress_from(&k))
@@ -199,6 +207,7 @@ impl Material for MooneyRivlin {
         )
     }
 
+    #[inline(always)]
     fn energy_stress_separable_tangent(&self, f: &Mat3) -> Option<(f64, Mat3, SeparableTangent)> {
         let k = Kinematics::new(f);
         Some((
@@ -209,6 +218,7 @@ impl Material for MooneyRivlin {
     }
 
     /// The exact tangent (the law's definite tangent is the exact one).
+    #[inline(always)]
     fn energy_stress_definite_separable_tangent(
         &self,
         f: &Mat3,
