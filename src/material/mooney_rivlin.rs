@@ -61,24 +61,34 @@ struct Kinematics {
     d: Mat3,
 }
 
-/// `J^(−2/3)` (as `1/cbrt(J)²`). For |J − 1| ≤ 0.02 from y = J^(−1/3):
-/// the Taylor start `1 − x/3 + 2x²/9` (x = J − 1, error ≤ 1.4e-6) and two
-/// Newton steps `y ← y + y (1 − J y³)/3` (each squares the relative
-/// error: ≤ 6e-12, then round-off), about half the time of `cbrt` (measured
-/// 0.19 ms per tongue step, 2.3% of it).
+/// `J^(−2/3)` (as `1/cbrt(J)²`). For |J − 1| ≤ 0.2 from y = J^(−1/3):
+/// the Taylor start `1 − x/3 + 2x²/9` (x = J − 1, relative error ≤ 1.4e-6
+/// for |x| ≤ 0.02, ≤ 1.6e-3 for |x| ≤ 0.2) and Newton steps
+/// `y ← y + y (1 − J y³)/3`, each taking a relative error e to about 2e²:
+/// two steps for |x| ≤ 0.02 (≤ 6e-12, then round-off), three beyond
+/// (≤ 5e-6, 5e-11, then round-off); `cbrt` only for |x| > 0.2. Both tiers
+/// end within 3 ulp of J^(−2/3), the `cbrt` form (glibc's) within 8 (the same
+/// operations in IEEE doubles against 50-digit decimal arithmetic, 10⁵
+/// random J in each tier). Near one it is about half the time of `cbrt`
+/// (measured 0.19 ms per tongue step, 2.3 % of it); the tongue's /r/ has
+/// a third (21 muscles) to a half (1574 fibres) of its points at
+/// 0.02 < |x| ≤ 0.2 and 0.2–1.8 % beyond, where `cbrt` stays.
 #[inline(always)]
 fn j_pow_minus_two_thirds(j: f64) -> f64 {
     let x = j - 1.0;
-    if x.abs() <= 0.02 {
-        let mut y = 1.0 + x * (-1.0 / 3.0 + x * (2.0 / 9.0));
-        for _ in 0..2 {
-            y += y * (1.0 - j * y * y * y) * (1.0 / 3.0);
-        }
-        y * y
+    let steps = if x.abs() <= 0.02 {
+        2
+    } else if x.abs() <= 0.2 {
+        3
     } else {
         let c = j.cbrt();
-        1.0 / (c * c)
+        return 1.0 / (c * c);
+    };
+    let mut y = 1.0 + x * (-1.0 / 3.0 + x * (2.0 / 9.0));
+    for _ in 0..steps {
+        y += y * (1.0 - j * y * y * y) * (1.0 / 3.0);
     }
+    y * y
 }
 
 impl Kinematics {
@@ -231,7 +241,8 @@ impl Material for MooneyRivlin {
 mod tests {
     #[test]
     fn j_to_the_minus_two_thirds_near_one_matches_cbrt() {
-        for k in -2000..=2000 {
+        // both tiers of Newton steps, their joint at 0.02 and the edge at 0.2
+        for k in -20000..=20000 {
             let j = 1.0 + 1e-5 * f64::from(k);
             let c = j.cbrt();
             let reference = 1.0 / (c * c);
@@ -241,7 +252,7 @@ mod tests {
                 "J = {j}: {fast} vs {reference}"
             );
         }
-        for j in [0.5, 0.97, 1.03, 2.0, -0.5] {
+        for j in [0.5, 0.79, 1.21, 2.0, -0.5] {
             let c = f64::cbrt(j);
             assert_eq!(j_pow_minus_two_thirds(j), 1.0 / (c * c));
         }
