@@ -36,7 +36,7 @@
 //! Near `J = 1` (|J − 1| ≤ 0.02, every point of a nearly incompressible
 //! tissue) it is computed without `cbrt` ([`j_pow_minus_two_thirds`]).
 
-use super::{cofactor, vec_index, Mat3, Material, SeparableTangent, Tangent};
+use super::{cofactor, vec_index, Mat3, Material, SeparableEvaluation, SeparableTangent, Tangent};
 
 /// Mooney-Rivlin material: `c10`, `c20` (Pa) and bulk modulus `bulk` (κ, Pa).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,19 +84,73 @@ fn j_pow_minus_two_thirds(j: f64) -> f64 {
         let c = j.cbrt();
         return 1.0 / (c * c);
     };
-    let mut y = 1.0 + x * (-1.0 / 3.0 + x * (2.0 / 9.0));
+    let mut y = taylor_start(x);
     for _ in 0..steps {
-        y += y * (1.0 - j * y * y * y) * (1.0 / 3.0);
+        y = newton_step(j, y);
     }
     y * y
+}
+
+/// `(1 + x)^(−1/3)` to second order: [`j_pow_minus_two_thirds`]'s start.
+#[inline(always)]
+fn taylor_start(x: f64) -> f64 {
+    1.0 + x * (-1.0 / 3.0 + x * (2.0 / 9.0))
+}
+
+/// One Newton step towards `y = J^(−1/3)`.
+#[inline(always)]
+fn newton_step(j: f64, y: f64) -> f64 {
+    y + y * (1.0 - j * y * y * y) * (1.0 / 3.0)
+}
+
+/// Points whose `J^(−2/3)` the batch evaluations compute together: 8, a
+/// hex element's Gauss points.
+const LANES: usize = 8;
+
+/// `J = det F` and [`j_pow_minus_two_thirds`] of each of the (up to
+/// [`LANES`]) points `fc`, the same bits, the Newton steps of all points
+/// at once (a third step kept where a point needs it):
+/// one point's steps are a chain of dependent products that the
+/// processor cannot overlap with the next point's law evaluation
+/// (measured, the tongue's assembly repeated alone, five interleaved
+/// runs: 1.90–2.04 → 1.80–1.95 ms with stiffness, 0.66–0.77 → 0.60–0.65
+/// ms without). Lanes past the points are J = 1.
+#[inline(always)]
+fn lane_powers(fc: &[Mat3]) -> ([f64; LANES], [f64; LANES]) {
+    let j: [f64; LANES] = std::array::from_fn(|l| fc.get(l).map_or(1.0, Mat3::determinant));
+    let mut two = j.map(|j| taylor_start(j - 1.0));
+    for _ in 0..2 {
+        for (y, &j) in two.iter_mut().zip(&j) {
+            *y = newton_step(j, *y);
+        }
+    }
+    let mut a: [f64; LANES] = std::array::from_fn(|l| {
+        let y = if (j[l] - 1.0).abs() <= 0.02 {
+            two[l]
+        } else {
+            newton_step(j[l], two[l])
+        };
+        y * y
+    });
+    for (a, &j) in a.iter_mut().zip(&j) {
+        if (j - 1.0).abs() > 0.2 || j.is_nan() {
+            *a = j_pow_minus_two_thirds(j);
+        }
+    }
+    (j, a)
 }
 
 impl Kinematics {
     #[inline(always)]
     fn new(f: &Mat3) -> Self {
         let j = f.determinant();
+        Kinematics::with(f, j, j_pow_minus_two_thirds(j))
+    }
+
+    /// From `F`, `J = det F` and `a = J^(−2/3)`.
+    #[inline(always)]
+    fn with(f: &Mat3, j: f64, a: f64) -> Self {
         let i1 = f.norm_squared();
-        let a = j_pow_minus_two_thirds(j);
         // F^(−T) = cof(F) / J (NaN/inf for singular F, like the energy).
         let g = cofactor(f) / j;
         let d = a * (2.0 * f - (2.0 / 3.0) * i1 * g);
@@ -235,6 +289,44 @@ impl Material for MooneyRivlin {
     ) -> Option<(f64, Mat3, SeparableTangent)> {
         self.energy_stress_separable_tangent(f)
     }
+
+    /// As point by point, with the powers of [`lane_powers`].
+    #[inline(always)]
+    fn energies_and_stresses(&self, fs: &[Mat3], out: &mut [(f64, Mat3)]) {
+        for (fc, oc) in fs.chunks(LANES).zip(out.chunks_mut(LANES)) {
+            let (j, a) = lane_powers(fc);
+            for (l, (f, o)) in fc.iter().zip(oc).enumerate() {
+                let k = Kinematics::with(f, j[l], a[l]);
+                *o = (self.energy_from(&k), self.stress_from(&k));
+            }
+        }
+    }
+
+    /// As point by point, with the powers of [`lane_powers`].
+    #[inline(always)]
+    fn energy_stress_separable_tangents(&self, fs: &[Mat3], out: &mut [SeparableEvaluation]) {
+        for (fc, oc) in fs.chunks(LANES).zip(out.chunks_mut(LANES)) {
+            let (j, a) = lane_powers(fc);
+            for (l, (f, o)) in fc.iter().zip(oc).enumerate() {
+                let k = Kinematics::with(f, j[l], a[l]);
+                *o = Some((
+                    self.energy_from(&k),
+                    self.stress_from(&k),
+                    self.separable_from(&k),
+                ));
+            }
+        }
+    }
+
+    /// The exact tangent's, [`Material::energy_stress_separable_tangents`].
+    #[inline(always)]
+    fn energy_stress_definite_separable_tangents(
+        &self,
+        fs: &[Mat3],
+        out: &mut [SeparableEvaluation],
+    ) {
+        self.energy_stress_separable_tangents(fs, out)
+    }
 }
 
 #[cfg(test)]
@@ -255,6 +347,55 @@ mod tests {
         for j in [0.5, 0.79, 1.21, 2.0, -0.5] {
             let c = f64::cbrt(j);
             assert_eq!(j_pow_minus_two_thirds(j), 1.0 / (c * c));
+        }
+    }
+
+    /// The lanes' powers are the point-by-point ones, bit for bit, in
+    /// every tier (and for inverted, singular and non-finite J), for
+    /// whole and partial batches.
+    #[test]
+    fn lane_powers_are_the_pointwise_powers() {
+        let js = [
+            1.0,
+            1.013,
+            0.985,
+            1.02,
+            1.0200001,
+            0.93,
+            1.15,
+            0.8,
+            1.2,
+            0.79,
+            1.21,
+            3.0,
+            0.3,
+            0.0,
+            -0.4,
+            -1.0,
+            f64::NAN,
+            f64::INFINITY,
+            1e-300,
+            1.0 - 1e-12,
+        ];
+        for len in [1, 5, LANES] {
+            for start in 0..js.len() - len {
+                let fs: Vec<Mat3> = js[start..start + len]
+                    .iter()
+                    .map(|&j| Mat3::from_diagonal(&nalgebra::Vector3::new(j, 1.0, 1.0)))
+                    .collect();
+                let (j, a) = lane_powers(&fs);
+                for (l, f) in fs.iter().enumerate() {
+                    let jl = f.determinant();
+                    assert_eq!(j[l].to_bits(), jl.to_bits(), "J of lane {l}");
+                    let pointwise = j_pow_minus_two_thirds(jl);
+                    assert_eq!(
+                        a[l].to_bits(),
+                        pointwise.to_bits(),
+                        "J = {jl}: {} vs {pointwise}",
+                        a[l]
+                    );
+                }
+            }
         }
     }
 
