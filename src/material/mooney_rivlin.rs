@@ -33,8 +33,9 @@
 //!
 //! `J^(−2/3)` is taken as `1/cbrt(J)²`, so the formulas stay real (and the
 //! derivatives consistent) for inverted `F`; at `J = 0` they are infinite.
-//! Near `J = 1` (|J − 1| ≤ 0.02, every point of a nearly incompressible
-//! tissue) it is computed without `cbrt` ([`j_pow_minus_two_thirds`]).
+//! Near `J = 1` (|J − 1| ≤ 0.2: all but 0.2–1.8 % of the tongue's points
+//! on its /r/) it is computed without `cbrt` ([`j_pow_minus_two_thirds`]),
+//! for the points of a batch together ([`lane_powers`]).
 
 use super::{cofactor, vec_index, Mat3, Material, SeparableEvaluation, SeparableTangent, Tangent};
 
@@ -381,7 +382,7 @@ mod tests {
             for start in 0..js.len() - len {
                 let fs: Vec<Mat3> = js[start..start + len]
                     .iter()
-                    .map(|&j| Mat3::from_diagonal(&nalgebra::Vector3::new(j, 1.0, 1.0)))
+                    .map(|&j| Mat3::from_diagonal(&Vector3::new(j, 1.0, 1.0)))
                     .collect();
                 let (j, a) = lane_powers(&fs);
                 for (l, f) in fs.iter().enumerate() {
