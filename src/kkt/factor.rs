@@ -34,7 +34,7 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::linalg::{SupernodalThreshold, SymbolicSupernodalParams};
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
-use faer::{Accum, Mat, MatMut, Par, Side};
+use faer::{Accum, MatMut, MatRef, Par, Side};
 
 /// Supernode amalgamation of the symbolic analysis: two adjacent supernodes
 /// of together at most `n` columns are merged while the merged block has a
@@ -66,6 +66,11 @@ pub(crate) struct Factor {
     supernode_of: Vec<u32>,
     supernode_parent: Vec<u32>,
     mem: MemBuffer,
+    /// [`Factor::solve`]'s scratch, kept between solves: the right-hand
+    /// sides row by row, and a supernode's products below its diagonal
+    /// block
+    rows: Vec<f64>,
+    below: Vec<f64>,
 }
 
 impl Factor {
@@ -82,6 +87,8 @@ impl Factor {
             symbolic,
             supernode_of,
             supernode_parent,
+            rows: Vec::new(),
+            below: Vec::new(),
         };
         Ok(Analysis {
             factor,
@@ -147,14 +154,49 @@ impl Factor {
     /// A_w⁻¹ x in the stored order with the supernodal factor L Lᵀ:
     /// forward substitution (over `forward` only, if given), then backward
     /// substitution, each supernode a dense triangular solve and product.
-    pub(crate) fn solve(&self, mut x: MatMut<'_, f64>, forward: Option<&[usize]>) {
+    /// The right-hand sides are copied in row by row (each unknown's
+    /// values contiguous), so that the scatter and gather of a supernode's
+    /// rows below its diagonal block move a row of all right-hand sides at
+    /// a time instead of one value per column: the same operations on each
+    /// value, so the same bits (measured in three interleaved runs, the
+    /// sensitivities' time over the factorisation's: the tongue's 22
+    /// direct columns 0.345–0.353 → 0.306–0.314, its 42 adjoint ones about
+    /// 5 % less; a single column, its own rows, as before).
+    pub(crate) fn solve(&mut self, mut x: MatMut<'_, f64>, forward: Option<&[usize]>) {
+        let (n, k) = (x.nrows(), x.ncols());
+        if k == 1 {
+            // (one column is its own rows)
+            return self.substitute(column(x, 0), 1, forward);
+        }
+        let mut rows = std::mem::take(&mut self.rows);
+        // (every entry is written before it is read)
+        rows.resize(n * k, 0.0);
+        for j in 0..k {
+            for (i, &v) in column(x.as_mut(), j).iter().enumerate() {
+                rows[i * k + j] = v;
+            }
+        }
+        self.substitute(&mut rows, k, forward);
+        for j in 0..k {
+            for (i, v) in column(x.as_mut(), j).iter_mut().enumerate() {
+                *v = rows[i * k + j];
+            }
+        }
+        self.rows = rows;
+    }
+
+    /// [`Factor::solve`] on `k` right-hand sides stored row by row in `x`.
+    fn substitute(&mut self, x: &mut [f64], k: usize, forward: Option<&[usize]>) {
         let SymbolicCholeskyRaw::Supernodal(symbolic) = self.symbolic.raw() else {
             unreachable!("the analysis is forced supernodal")
         };
         let factor = SupernodalLltRef::new(symbolic, &self.l_values);
-        let (ns, k) = (symbolic.n_supernodes(), x.ncols());
+        let ns = symbolic.n_supernodes();
         let widest = symbolic.nnz_per_super().iter().max().copied().unwrap_or(0);
-        let mut tmp = Mat::<f64>::zeros(widest, k);
+        let below = &mut self.below;
+        // (every entry is written before it is read)
+        below.resize(widest * k, 0.0);
+        let row = |i: usize| i * k..(i + 1) * k;
         let all: Vec<usize>;
         let forward = match forward {
             Some(f) => f,
@@ -167,21 +209,27 @@ impl Factor {
             let node = factor.supernode(s);
             let (size, pattern) = (node.val().ncols(), node.pattern());
             let (top, bottom) = node.val().split_at_row(size);
-            let mut xs = x.as_mut().subrows_mut(node.start(), size);
+            let xs = &mut x[node.start() * k..(node.start() + size) * k];
+            let mut xs = MatMut::from_row_major_slice_mut(xs, size, k);
             solve_lower_triangular_in_place(top, xs.as_mut(), Par::Seq);
-            let mut t = tmp.as_mut().subrows_mut(0, pattern.len());
+            let t = &mut below[..pattern.len() * k];
             matmul(
-                t.as_mut(),
+                MatMut::from_row_major_slice_mut(t, pattern.len(), k),
                 Accum::Replace,
                 bottom,
                 xs.as_ref(),
                 1.0,
                 Par::Seq,
             );
-            for j in 0..k {
-                let (xj, tj) = (column(x.as_mut(), j), t.as_ref().col(j));
-                for (&i, tv) in pattern.iter().zip(tj.iter()) {
-                    xj[i] -= tv;
+            if k == 1 {
+                for (&i, tv) in pattern.iter().zip(t.iter()) {
+                    x[i] -= tv;
+                }
+            } else {
+                for (&i, ti) in pattern.iter().zip(t.chunks_exact(k)) {
+                    for (xv, tv) in x[row(i)].iter_mut().zip(ti) {
+                        *xv -= tv;
+                    }
                 }
             }
         }
@@ -189,19 +237,23 @@ impl Factor {
             let node = factor.supernode(s);
             let (size, pattern) = (node.val().ncols(), node.pattern());
             let (top, bottom) = node.val().split_at_row(size);
-            let mut t = tmp.as_mut().subrows_mut(0, pattern.len());
-            for j in 0..k {
-                let xj = column(x.as_mut(), j);
-                for (tv, &i) in t.as_mut().col_mut(j).iter_mut().zip(pattern) {
-                    *tv = xj[i];
+            let t = &mut below[..pattern.len() * k];
+            if k == 1 {
+                for (&i, tv) in pattern.iter().zip(t.iter_mut()) {
+                    *tv = x[i];
+                }
+            } else {
+                for (&i, ti) in pattern.iter().zip(t.chunks_exact_mut(k)) {
+                    ti.copy_from_slice(&x[row(i)]);
                 }
             }
-            let mut xs = x.as_mut().subrows_mut(node.start(), size);
+            let xs = &mut x[node.start() * k..(node.start() + size) * k];
+            let mut xs = MatMut::from_row_major_slice_mut(xs, size, k);
             matmul(
                 xs.as_mut(),
                 Accum::Add,
                 bottom.transpose(),
-                t.as_ref(),
+                MatRef::from_row_major_slice(t, pattern.len(), k),
                 -1.0,
                 Par::Seq,
             );
