@@ -77,9 +77,9 @@ struct Kinematics {
 #[inline(always)]
 fn j_pow_minus_two_thirds(j: f64) -> f64 {
     let x = j - 1.0;
-    let steps = if x.abs() <= 0.02 {
+    let steps = if x.abs() <= TWO_STEPS {
         2
-    } else if x.abs() <= 0.2 {
+    } else if x.abs() <= THREE_STEPS {
         3
     } else {
         let c = j.cbrt();
@@ -91,6 +91,13 @@ fn j_pow_minus_two_thirds(j: f64) -> f64 {
     }
     y * y
 }
+
+/// |J − 1| up to which two Newton steps from [`taylor_start`] reach
+/// round-off, and up to which three do (beyond, `cbrt`): the tiers of
+/// [`j_pow_minus_two_thirds`] and [`lane_powers`], which must agree bit
+/// for bit.
+const TWO_STEPS: f64 = 0.02;
+const THREE_STEPS: f64 = 0.2;
 
 /// `(1 + x)^(−1/3)` to second order: [`j_pow_minus_two_thirds`]'s start.
 #[inline(always)]
@@ -126,7 +133,7 @@ fn lane_powers(fc: &[Mat3]) -> ([f64; LANES], [f64; LANES]) {
         }
     }
     let mut a: [f64; LANES] = std::array::from_fn(|l| {
-        let y = if (j[l] - 1.0).abs() <= 0.02 {
+        let y = if (j[l] - 1.0).abs() <= TWO_STEPS {
             two[l]
         } else {
             newton_step(j[l], two[l])
@@ -134,7 +141,7 @@ fn lane_powers(fc: &[Mat3]) -> ([f64; LANES], [f64; LANES]) {
         y * y
     });
     for (a, &j) in a.iter_mut().zip(&j) {
-        if (j - 1.0).abs() > 0.2 || j.is_nan() {
+        if (j - 1.0).abs() > THREE_STEPS || j.is_nan() {
             *a = j_pow_minus_two_thirds(j);
         }
     }
