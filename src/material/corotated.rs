@@ -18,10 +18,11 @@
 //! smallest singular value is negated, so `S = V Σ Vᵀ` has one negative
 //! eigenvalue and `R = U Vᵀ` stays a rotation. Equivalently, `R` is the
 //! rotation maximising `tr(Rᵀ F)` (Procrustes), which [`nearest_rotation`]
-//! computes without an SVD by Horn's quaternion method (a 4×4 symmetric
-//! eigenproblem solved in closed form: Newton on its characteristic quartic,
-//! the eigenvector from the adjugate; ~60 ns against ~600 ns for nalgebra's
-//! SVD). [`rotation`] uses it and falls back to the SVD
+//! computes without an SVD from the largest eigenvalue of Horn's 4×4
+//! quaternion matrix (Newton on its characteristic quartic gives
+//! `tr S`, and `R` is a combination of `F`, `cof F` and `F FᵀF` with the
+//! invariants of `S`; 30–40 ns a rotation eight at once, against ~600 ns
+//! for nalgebra's SVD). [`rotation`] uses it and falls back to the SVD
 //! ([`polar_decomposition_svd`]) where `R` is ill-conditioned
 //! ([`HORN_GAP_FLOOR`]). Energy, stress and the warped tangent need only
 //! `R` (and `tr S = R : F`); the exact tangent also needs `σ` and `V`, from
