@@ -131,7 +131,13 @@ impl Attachment {
     /// Adds the coupling terms of the kept blocks with the prescribed
     /// velocities to the right-hand side `rhs`: `−(A_fa u_a)` on the free
     /// dofs and `−G_a u_a` on the constraint rows (which start at `n_u`).
+    /// Nothing when every attached node is at rest (a fixed base: measured,
+    /// the tentacle's right-hand-side assembly spent 4 % of its time adding
+    /// these zeros).
     pub fn couple(&self, model: &Model, n_u: usize, rhs: &mut [f64]) {
+        if self.velocity.iter().all(|u| *u == Vector3::zeros()) {
+            return;
+        }
         for (slot, (e, k)) in self.elements.iter().enumerate() {
             let nodes = &model.elements[*e].nodes;
             for (a, &na) in nodes.iter().enumerate() {
