@@ -127,16 +127,15 @@ impl<const L: usize> pulp::WithSimd for Batch<'_, L> {
 /// columns are the cross products of `F`'s columns).
 #[inline(always)]
 fn invariants<const L: usize>(f: &[[f64; L]; 9]) -> [[f64; L]; 3] {
-    let mut out = [[0.0; L]; 3];
-    for l in 0..L {
-        let c = |j: usize| [f[3 * j][l], f[3 * j + 1][l], f[3 * j + 2][l]];
-        let (c0, c1, c2) = (c(0), c(1), c(2));
+    let [mut n2, mut det, mut cof2] = [[0.0; L]; 3];
+    for (l, ((n2, det), cof2)) in n2.iter_mut().zip(&mut det).zip(&mut cof2).enumerate() {
+        let [c0, c1, c2] = columns(f, l);
         let x = [cross(c1, c2), cross(c2, c0), cross(c0, c1)];
-        out[0][l] = dot(c0, c0) + dot(c1, c1) + dot(c2, c2);
-        out[1][l] = dot(c0, x[0]);
-        out[2][l] = dot(x[0], x[0]) + dot(x[1], x[1]) + dot(x[2], x[2]);
+        *n2 = dot(c0, c0) + dot(c1, c1) + dot(c2, c2);
+        *det = dot(c0, x[0]);
+        *cof2 = dot(x[0], x[0]) + dot(x[1], x[1]) + dot(x[2], x[2]);
     }
-    out
+    [n2, det, cof2]
 }
 
 /// The largest root `λ` of each lane's polynomial
@@ -206,19 +205,14 @@ fn rotations<const L: usize>(
         let d = i1 * i2 - det[l];
         let a = i1 * i1 - i2;
         let inv = 1.0 / d;
-        let c = |j: usize| [f[3 * j][l], f[3 * j + 1][l], f[3 * j + 2][l]];
-        let (c0, c1, c2) = (c(0), c(1), c(2));
-        // C = FᵀF (symmetric) and cof F (the columns of F crossed)
-        let (s00, s11, s22) = (dot(c0, c0), dot(c1, c1), dot(c2, c2));
-        let (s01, s02, s12) = (dot(c0, c1), dot(c0, c2), dot(c1, c2));
-        let columns = [[s00, s01, s02], [s01, s11, s12], [s02, s12, s22]];
+        let c = columns(f, l);
+        let [c0, c1, c2] = c;
+        // F FᵀF and cof F (the columns of F crossed), column by column
+        let fc = times_gram(c);
         let cof = [cross(c1, c2), cross(c2, c0), cross(c0, c1)];
-        for (k, ck) in columns.iter().enumerate() {
+        for k in 0..3 {
             for i in 0..3 {
-                // (F C)_ik
-                let fc = c0[i] * ck[0] + c1[i] * ck[1] + c2[i] * ck[2];
-                let e = 3 * k + i;
-                r[e][l] = (a * f[e][l] + i1 * cof[k][i] - fc) * inv;
+                r[3 * k + i][l] = (a * c[k][i] + i1 * cof[k][i] - fc[k][i]) * inv;
             }
         }
         // a root and a gap above the floor (false for a NaN D too)
@@ -229,20 +223,14 @@ fn rotations<const L: usize>(
     if polish.iter().any(|&p| p != 0) {
         // R ← R (3 I − RᵀR) / 2 (Björck), where this lane needs it
         for l in 0..L {
-            let c = |j: usize| [r[3 * j][l], r[3 * j + 1][l], r[3 * j + 2][l]];
-            let (c0, c1, c2) = (c(0), c(1), c(2));
-            let (s00, s11, s22) = (dot(c0, c0), dot(c1, c1), dot(c2, c2));
-            let (s01, s02, s12) = (dot(c0, c1), dot(c0, c2), dot(c1, c2));
-            let columns = [[s00, s01, s02], [s01, s11, s12], [s02, s12, s22]];
-            let mut polished = [0.0; 9];
-            for (k, ck) in columns.iter().enumerate() {
+            let c = columns(&r, l);
+            let rs = times_gram(c);
+            for k in 0..3 {
                 for i in 0..3 {
-                    let rs = c0[i] * ck[0] + c1[i] * ck[1] + c2[i] * ck[2];
-                    polished[3 * k + i] = 1.5 * r[3 * k + i][l] - 0.5 * rs;
+                    let polished = 1.5 * c[k][i] - 0.5 * rs[k][i];
+                    let e = &mut r[3 * k + i][l];
+                    *e = if polish[l] != 0 { polished } else { *e };
                 }
-            }
-            for (re, p) in r.iter_mut().zip(polished) {
-                re[l] = if polish[l] != 0 { p } else { re[l] };
             }
         }
     }
@@ -253,6 +241,31 @@ fn rotations<const L: usize>(
         }
     }
     array::from_fn(|l| (ok[l] != 0).then(|| Mat3::from_fn(|i, j| r[3 * j + i][l])))
+}
+
+/// Lane `l`'s matrix (stored column by column, `[3j + i]`) as its columns.
+#[inline(always)]
+fn columns<const L: usize>(m: &[[f64; L]; 9], l: usize) -> [[f64; 3]; 3] {
+    array::from_fn(|j| [m[3 * j][l], m[3 * j + 1][l], m[3 * j + 2][l]])
+}
+
+/// `X XᵀX`, column by column, for the matrix `X` with columns `c`: the
+/// product with its Gram matrix (`F FᵀF = R S³`; `R RᵀR` for the Björck
+/// step).
+#[inline(always)]
+fn times_gram(c: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let [c0, c1, c2] = c;
+    let (s00, s11, s22) = (dot(c0, c0), dot(c1, c1), dot(c2, c2));
+    let (s01, s02, s12) = (dot(c0, c1), dot(c0, c2), dot(c1, c2));
+    let gram = [[s00, s01, s02], [s01, s11, s12], [s02, s12, s22]];
+    // (loops: `map` here was kept out of line, and the lanes unvectorised)
+    let mut out = [[0.0; 3]; 3];
+    for (o, g) in out.iter_mut().zip(&gram) {
+        for (i, v) in o.iter_mut().enumerate() {
+            *v = c0[i] * g[0] + c1[i] * g[1] + c2[i] * g[2];
+        }
+    }
+    out
 }
 
 /// One value per lane.
