@@ -38,8 +38,9 @@
 //! 2.8e-15 / g², `g = min(σ_i+σ_j)/‖F‖`). Measured against the
 //! eigenvector from the adjugate of `B − λ I` (ten 3×3 cofactors, a column
 //! choice and the quaternion's `R`), 8 rotations at once: 350 → 240
-//! instructions a rotation (callgrind), 45 → 32 ns; the tentacle's assembly
-//! 4 % fewer instructions with stiffness, 10 % fewer without.
+//! instructions a rotation (callgrind), 45–73 → 30–48 ns (interleaved
+//! runs on a noisy spell); the tentacle's assembly 4 % fewer instructions
+//! with stiffness, 10 % fewer without.
 //!
 //! Newton's iteration is a serial chain of divisions (2–4 iterations), so
 //! one matrix at a time leaves the processor mostly waiting.
