@@ -148,6 +148,19 @@ fn lane_powers(fc: &[Mat3]) -> ([f64; LANES], [f64; LANES]) {
     (j, a)
 }
 
+/// Visits `(Kinematics of F_i, out_i)` for each of `fs` in order, the
+/// powers of up to [`LANES`] points at a time from [`lane_powers`] (the
+/// same bits as [`Kinematics::new`]): the batch evaluations' one loop.
+#[inline(always)]
+fn for_each_kinematics<O>(fs: &[Mat3], out: &mut [O], mut visit: impl FnMut(&Kinematics, &mut O)) {
+    for (fc, oc) in fs.chunks(LANES).zip(out.chunks_mut(LANES)) {
+        let (j, a) = lane_powers(fc);
+        for (l, (f, o)) in fc.iter().zip(oc).enumerate() {
+            visit(&Kinematics::with(f, j[l], a[l]), o);
+        }
+    }
+}
+
 impl Kinematics {
     #[inline(always)]
     fn new(f: &Mat3) -> Self {
@@ -301,29 +314,21 @@ impl Material for MooneyRivlin {
     /// As point by point, with the powers of [`lane_powers`].
     #[inline(always)]
     fn energies_and_stresses(&self, fs: &[Mat3], out: &mut [(f64, Mat3)]) {
-        for (fc, oc) in fs.chunks(LANES).zip(out.chunks_mut(LANES)) {
-            let (j, a) = lane_powers(fc);
-            for (l, (f, o)) in fc.iter().zip(oc).enumerate() {
-                let k = Kinematics::with(f, j[l], a[l]);
-                *o = (self.energy_from(&k), self.stress_from(&k));
-            }
-        }
+        for_each_kinematics(fs, out, |k, o| {
+            *o = (self.energy_from(k), self.stress_from(k));
+        });
     }
 
     /// As point by point, with the powers of [`lane_powers`].
     #[inline(always)]
     fn energy_stress_separable_tangents(&self, fs: &[Mat3], out: &mut [SeparableEvaluation]) {
-        for (fc, oc) in fs.chunks(LANES).zip(out.chunks_mut(LANES)) {
-            let (j, a) = lane_powers(fc);
-            for (l, (f, o)) in fc.iter().zip(oc).enumerate() {
-                let k = Kinematics::with(f, j[l], a[l]);
-                *o = Some((
-                    self.energy_from(&k),
-                    self.stress_from(&k),
-                    self.separable_from(&k),
-                ));
-            }
-        }
+        for_each_kinematics(fs, out, |k, o| {
+            *o = Some((
+                self.energy_from(k),
+                self.stress_from(k),
+                self.separable_from(k),
+            ));
+        });
     }
 
     /// The exact tangent's, [`Material::energy_stress_separable_tangents`].
